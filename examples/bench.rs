@@ -106,6 +106,7 @@ fn solve_once<S: Solver>(solver: &mut S, m: &FeModel, deck: &str, load: &LoadCas
 }
 
 fn main() {
+    let _ = tracing_subscriber::fmt().with_env_filter(tracing_subscriber::EnvFilter::from_default_env()).with_writer(std::io::stderr).try_init();
     let args: Vec<String> = std::env::args().collect();
     let cmd = args.get(1).map(String::as_str).unwrap_or("");
     match cmd {
@@ -116,6 +117,7 @@ fn main() {
             let (m, deck, load, normals) = plate(n);
             let gen = t0.elapsed().as_secs_f64();
             let dir = tempfile::tempdir().unwrap();
+            let mut split = String::new();
             let (first, second, u) = match args[3].as_str() {
                 "builtin" => {
                     let mut s = twinmorph_builtin::BuiltinSolver::new();
@@ -132,6 +134,12 @@ fn main() {
                             .collect(),
                     };
                     let (t2, _) = solve_once(&mut s, &m, &deck, &load2, &normals, dir.path());
+                    if let Some(st) = &s.last_stats {
+                        split = format!(
+                            ",\"reuse_split_s\":{{\"assembly\":{:.3},\"numeric\":{:.3},\"solve\":{:.3}}},\"ndof\":{},\"nnz_l\":{}",
+                            st.assembly.as_secs_f64(), st.numeric.as_secs_f64(), st.solve.as_secs_f64(), st.ndof, st.nnz_l
+                        );
+                    }
                     (t1, t2, u1)
                 }
                 "calculix" => {
@@ -145,7 +153,7 @@ fn main() {
             std::fs::write(&args[4], bytes).unwrap();
             let max_u = u.u.iter().map(|p| (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt()).fold(0.0, f64::max);
             println!(
-                "{{\"bench\":\"solve\",\"solver\":\"{}\",\"elements\":{},\"nodes\":{},\"bc_nodes\":{},\"generate_s\":{gen:.3},\"first_solve_s\":{first:.3},\"reuse_solve_s\":{},\"max_u_mm\":{max_u:.6},\"peak_rss_mb\":{:.1}}}",
+                "{{\"bench\":\"solve\",\"solver\":\"{}\",\"elements\":{},\"nodes\":{},\"bc_nodes\":{},\"generate_s\":{gen:.3},\"first_solve_s\":{first:.3},\"reuse_solve_s\":{},\"max_u_mm\":{max_u:.6},\"peak_rss_mb\":{:.1}{split}}}",
                 args[3],
                 m.elements.len(),
                 m.coords.len(),

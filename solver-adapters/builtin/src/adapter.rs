@@ -77,6 +77,7 @@ impl Solver for BuiltinSolver {
             numeric_s = s.numeric.as_secs_f64(),
             solve_s = s.solve.as_secs_f64(),
             symbolic_reused = s.symbolic_reused,
+            two_domain = s.two_domain,
             mem_mb = s.bytes as f64 / 1e6,
             "built-in solve"
         );

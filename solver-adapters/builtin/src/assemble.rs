@@ -106,9 +106,14 @@ pub fn assemble(
                         },
                         message: e.to_string(),
                     })?;
+                    let nodes = kind.nodes();
+                    if nodes.iter().all(|&n| layout.node_ndof(n) == 6) {
+                        scatter_plain(layout, frames, nodes, ke, &mut out);
+                        continue;
+                    }
                     exp.clear();
                     ranges.clear();
-                    for &n in kind.nodes() {
+                    for &n in nodes {
                         for d in 0..6u8 {
                             let s = exp.len();
                             expand(layout, deps, frames, n, d, &mut exp);
@@ -141,6 +146,42 @@ pub fn assemble(
         }
     }
     Ok(())
+}
+
+/// The fast path for elements whose nodes keep all six DOFs (no constraint eliminates any):
+/// the reduced DOFs are the nodal ones, rotated into the node frame where there is one, and
+/// every 6×6 block lands contiguously in the pattern.
+fn scatter_plain(layout: &Layout, frames: &Frames, nodes: &[u32], mut ke: DMatrix<f64>, out: &mut Vec<(u32, f64)>) {
+    // u_global = Rᵀ·q on a framed node's translations: K ← Tᵀ·K·T
+    for (a, &n) in nodes.iter().enumerate() {
+        let Some(r) = &frames[n as usize] else { continue };
+        let rm = nalgebra::Matrix3::from_fn(|i, j| r[i][j]);
+        let rows = rm * ke.rows(6 * a, 3);
+        ke.rows_mut(6 * a, 3).copy_from(&rows);
+        let cols = ke.columns(6 * a, 3) * rm.transpose();
+        ke.columns_mut(6 * a, 3).copy_from(&cols);
+    }
+    for (b, &j) in nodes.iter().enumerate() {
+        for (a, &i) in nodes.iter().enumerate() {
+            if i < j {
+                continue;
+            }
+            for lj in 0..6u32 {
+                let col = ke.column(6 * b + lj as usize);
+                if i == j {
+                    let base = layout.col_ptr[(layout.node_start[j as usize] + lj) as usize] as usize;
+                    for li in lj..6 {
+                        out.push(((base + (li - lj) as usize) as u32, col[6 * a + li as usize]));
+                    }
+                } else {
+                    let base = layout.block_pos(i, j, lj);
+                    for li in 0..6 {
+                        out.push(((base + li) as u32, col[6 * a + li]));
+                    }
+                }
+            }
+        }
+    }
 }
 
 /// Reduced load vector Tᵀ·f from global nodal forces/moments.

@@ -24,6 +24,8 @@ pub struct Stats {
     pub numeric: Duration,
     pub solve: Duration,
     pub symbolic_reused: bool,
+    /// Whether the factorisation ran as two domains on two threads ([`crate::split`]).
+    pub two_domain: bool,
     /// Bytes held by pattern, matrix values, factor and workspace.
     pub bytes: usize,
     /// Normwise backward error of the scaled reduced solve (after one refinement step).
@@ -125,8 +127,7 @@ impl Engine {
             let t0 = Instant::now();
             let refs: Vec<&[u32]> = prep.elements.iter().map(|(_, e)| e.nodes()).collect();
             let layout = Layout::build(n, &refs, &deps)?;
-            // parallel supernode kernels only pay off with several free cores (reference notes §3)
-            let factor = Factor::symbolic(&layout, if self.threads >= 4 { self.threads } else { 1 })?;
+            let factor = Factor::symbolic(&layout, &model.coords, self.threads)?;
             stats.symbolic = t0.elapsed();
             self.cache = Some(Cached {
                 key,
@@ -275,6 +276,7 @@ impl Engine {
         stats.ndof = ndof;
         stats.nnz_a = layout.nnz();
         stats.nnz_l = factor.l_len();
+        stats.two_domain = factor.is_split();
         stats.bytes = layout.bytes() + 8 * values.capacity() + factor.bytes() + 8 * 4 * ndof;
         Ok(Solution { u, stats })
     }

@@ -1,9 +1,12 @@
 //! faer supernodal Cholesky (LLᵀ) of the reduced, diagonally scaled system: symbolic analysis
-//! once per layout, numeric refactorisation into a reused buffer, and pivot-based detection of
-//! mechanisms (pivots below a relative threshold are pinned, located and reported).
+//! once per layout, numeric refactorisation into reused buffers, and pivot-based detection of
+//! mechanisms (pivots below a relative threshold are pinned, located and reported). With two
+//! or more threads a large system is factored as two domains ([`crate::split`]); any pivot
+//! trouble there falls back to the single factorisation, which locates the mechanism.
 
 use crate::error::BuiltinError;
 use crate::layout::Layout;
+use crate::split::{self, SplitFactor};
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::sparse::linalg::cholesky::{
@@ -18,9 +21,95 @@ use faer::{Conj, MatMut, Par, Side};
 pub const PIVOT_TOL: f64 = 1e-12;
 /// Value faer gives a pivot below [`PIVOT_TOL`] (when its regularisation applies), so that
 /// pinned DOFs can be found in L afterwards; tiny unpinned pivots are found directly.
-const PIN: f64 = 1e8;
+pub(crate) const PIN: f64 = 1e8;
 
+/// The factorisation of one layout: two domains on two threads when that applies, otherwise
+/// (and after a pivot problem in the split one) a single faer factorisation.
 pub struct Factor {
+    split: Option<SplitFactor>,
+    single: Option<Single>,
+    /// Whether the last successful numeric factorisation was the split one.
+    use_split: bool,
+    threads: usize,
+}
+
+impl std::fmt::Debug for Factor {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Factor")
+            .field("split", &self.split.is_some())
+            .field("single", &self.single)
+            .finish()
+    }
+}
+
+impl Factor {
+    /// Symbolic analysis: two domains when `threads` ≥ 2 and the system is large and splits
+    /// well (`coords` give the cutting direction), else one with the layout's ordering.
+    pub fn symbolic(layout: &Layout, coords: &[[f64; 3]], threads: usize) -> Result<Factor, BuiltinError> {
+        let split = if threads >= 2 && layout.ndof() >= split::MIN_DOF {
+            SplitFactor::new(layout, &crate::ordering::dissect(layout, coords)?)?
+        } else {
+            None
+        };
+        let single = match split {
+            Some(_) => None,
+            None => Some(Single::symbolic(layout, single_par(threads))?),
+        };
+        Ok(Factor { use_split: split.is_some(), split, single, threads })
+    }
+
+    pub fn l_len(&self) -> usize {
+        self.split.as_ref().map_or(0, |s| s.l_len()) + self.single.as_ref().map_or(0, |s| s.l_len())
+    }
+
+    pub fn bytes(&self) -> usize {
+        self.split.as_ref().map_or(0, |s| s.bytes()) + self.single.as_ref().map_or(0, |s| s.bytes())
+    }
+
+    pub fn is_split(&self) -> bool {
+        self.use_split
+    }
+
+    /// Numeric LLᵀ of the scaled matrix (unit diagonal expected).
+    pub fn numeric(&mut self, layout: &Layout, values: &[f64]) -> Result<Numeric, BuiltinError> {
+        if let Some(split) = &mut self.split {
+            if split.numeric(values) {
+                self.use_split = true;
+                return Ok(Numeric::Ok);
+            }
+            tracing::debug!("two-domain factorisation met a small pivot: single factorisation");
+            self.split = None;
+        }
+        self.use_split = false;
+        let single = match &mut self.single {
+            Some(s) => s,
+            None => self.single.insert(Single::symbolic(layout, single_par(self.threads))?),
+        };
+        single.numeric(layout, values)
+    }
+
+    /// Solves in place with the last numeric factorisation.
+    pub fn solve(&mut self, rhs: &mut [f64]) {
+        match (&mut self.split, &mut self.single) {
+            (Some(split), _) if self.use_split => split.solve(rhs),
+            (_, Some(single)) => single.solve(rhs),
+            _ => debug_assert!(false, "solve before a numeric factorisation"),
+        }
+    }
+}
+
+/// Parallel supernode kernels only pay off with several free cores (reference notes §3).
+fn single_par(threads: usize) -> usize {
+    if threads >= 4 {
+        threads
+    } else {
+        1
+    }
+}
+
+struct Single {
+    /// Elimination order of the reduced DOFs (new → old).
+    perm_fwd: Vec<u32>,
     symbolic: SymbolicCholesky<u32>,
     l_values: Vec<f64>,
     mem: MemBuffer,
@@ -28,9 +117,9 @@ pub struct Factor {
     par: Par,
 }
 
-impl std::fmt::Debug for Factor {
+impl std::fmt::Debug for Single {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Factor")
+        f.debug_struct("Single")
             .field("n", &self.symbolic.nrows())
             .field("len_val", &self.l_values.len())
             .finish()
@@ -46,12 +135,13 @@ pub enum Numeric {
     Failed(u32),
 }
 
-impl Factor {
+impl Single {
     /// Symbolic analysis with the layout's node-based fill-reducing ordering.
-    pub fn symbolic(layout: &Layout, threads: usize) -> Result<Factor, BuiltinError> {
+    fn symbolic(layout: &Layout, threads: usize) -> Result<Single, BuiltinError> {
         let n = layout.ndof();
         let a = SymbolicSparseColMatRef::new_checked(n, n, &layout.col_ptr, None, &layout.row_idx);
-        let perm = faer::perm::PermRef::new_checked(&layout.perm_fwd, &layout.perm_inv, n);
+        let (perm_fwd, perm_inv) = layout.amd_dof_order()?;
+        let perm = faer::perm::PermRef::new_checked(&perm_fwd, &perm_inv, n);
         let params = CholeskySymbolicParams {
             supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
             ..Default::default()
@@ -79,7 +169,8 @@ impl Factor {
             .try_reserve_exact(len)
             .map_err(|_| BuiltinError::Numeric(format!("out of memory for L ({len} values)")))?;
         l_values.resize(len, 0.0);
-        Ok(Factor {
+        Ok(Single {
+            perm_fwd,
             symbolic,
             l_values,
             mem,
@@ -89,16 +180,16 @@ impl Factor {
     }
 
     /// Non-zeros stored for L (faer counts the dense supernode blocks).
-    pub fn l_len(&self) -> usize {
+    fn l_len(&self) -> usize {
         self.l_values.len()
     }
 
-    pub fn bytes(&self) -> usize {
+    fn bytes(&self) -> usize {
         8 * self.l_values.len() + self.scratch_bytes
     }
 
     /// Numeric LLᵀ of the scaled matrix (unit diagonal expected) into the reused buffer.
-    pub fn numeric(&mut self, layout: &Layout, values: &[f64]) -> Result<Numeric, BuiltinError> {
+    fn numeric(&mut self, layout: &Layout, values: &[f64]) -> Result<Numeric, BuiltinError> {
         let n = layout.ndof();
         let a = SparseColMatRef::new(
             SymbolicSparseColMatRef::new_checked(n, n, &layout.col_ptr, None, &layout.row_idx),
@@ -122,7 +213,7 @@ impl Factor {
             Ok(_) => {}
             Err(faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot { index }) => {
                 return Ok(Numeric::Failed(
-                    layout.perm_fwd.get(index).copied().unwrap_or(0),
+                    self.perm_fwd.get(index).copied().unwrap_or(0),
                 ));
             }
         }
@@ -136,7 +227,7 @@ impl Factor {
             s,
             &self.l_values,
         );
-        let fwd = &layout.perm_fwd;
+        let fwd = &self.perm_fwd;
         let mut pinned = Vec::new();
         let mut min_piv = f64::INFINITY;
         for sn in 0..s.n_supernodes() {
@@ -159,8 +250,7 @@ impl Factor {
         })
     }
 
-    /// Solves in place with the last numeric factorisation.
-    pub fn solve(&mut self, rhs: &mut [f64]) {
+    fn solve(&mut self, rhs: &mut [f64]) {
         let n = rhs.len();
         let llt = LltRef::<u32, f64>::new(&self.symbolic, &self.l_values);
         let stack = MemStack::new(&mut self.mem);

@@ -1,6 +1,6 @@
 //! DOF numbering and the fixed lower-triangular CSC sparsity pattern of the reduced system:
-//! 6 DOFs per node minus the constraint-eliminated ones, node blocks dense, fill-reducing
-//! ordering computed on the node graph and expanded to DOFs.
+//! 6 DOFs per node minus the constraint-eliminated ones, node blocks dense; an AMD ordering
+//! on the node graph, expanded to DOFs, on request.
 
 use crate::constraints::Dependencies;
 use crate::error::BuiltinError;
@@ -23,9 +23,6 @@ pub struct Layout {
     nb_off: Vec<u32>,
     /// Nodes that carry stiffness or constraints (others are pinned when unprescribed).
     pub attached: Vec<bool>,
-    /// Fill-reducing permutation of the reduced DOFs (forward: new → old, inverse: old → new).
-    pub perm_fwd: Vec<u32>,
-    pub perm_inv: Vec<u32>,
 }
 
 impl Layout {
@@ -35,6 +32,15 @@ impl Layout {
 
     pub fn nnz(&self) -> usize {
         self.row_idx.len()
+    }
+
+    pub fn n_nodes(&self) -> usize {
+        self.local.len()
+    }
+
+    /// The nodes I > J coupled to node J in the pattern.
+    pub fn upper_neighbours(&self, j: u32) -> &[u32] {
+        &self.nb[self.nb_ptr[j as usize] as usize..self.nb_ptr[j as usize + 1] as usize]
     }
 
     pub fn node_ndof(&self, n: u32) -> u32 {
@@ -61,6 +67,21 @@ impl Layout {
             .binary_search(&i)
             .expect("entry outside the sparsity pattern");
         base + (self.node_ndof(j) - lj) as usize + self.nb_off[k] as usize + li as usize
+    }
+
+    /// Position of the entry (first DOF of node I, DOF `lj` of node J) for coupled nodes I > J;
+    /// the rows of node I's DOFs follow it contiguously.
+    #[inline]
+    pub fn block_pos(&self, i: u32, j: u32, lj: u32) -> usize {
+        let c = (self.node_start[j as usize] + lj) as usize;
+        let (a, b) = (
+            self.nb_ptr[j as usize] as usize,
+            self.nb_ptr[j as usize + 1] as usize,
+        );
+        let k = a + self.nb[a..b]
+            .binary_search(&i)
+            .expect("entry outside the sparsity pattern");
+        self.col_ptr[c] as usize + (self.node_ndof(j) - lj) as usize + self.nb_off[k] as usize
     }
 
     /// Builds the layout from element connectivity (node lists) and the dependencies.
@@ -171,7 +192,6 @@ impl Layout {
                 col_ptr.push(row_idx.len() as u32);
             }
         }
-        let (perm_fwd, perm_inv) = node_ordering(n_nodes, &nb_ptr, &nb, &node_start)?;
         Ok(Layout {
             node_start,
             local,
@@ -182,9 +202,13 @@ impl Layout {
             nb,
             nb_off,
             attached,
-            perm_fwd,
-            perm_inv,
         })
+    }
+
+    /// Fill-reducing permutation of the reduced DOFs (forward: new → old, inverse: old → new):
+    /// AMD on the node graph, expanded to each node's DOFs.
+    pub fn amd_dof_order(&self) -> Result<(Vec<u32>, Vec<u32>), BuiltinError> {
+        node_ordering(self.n_nodes(), &self.nb_ptr, &self.nb, &self.node_start)
     }
 
     /// Approximate bytes held by the pattern.
@@ -206,8 +230,6 @@ fn node_ordering(
     nb: &[u32],
     node_start: &[u32],
 ) -> Result<(Vec<u32>, Vec<u32>), BuiltinError> {
-    use faer::dyn_stack::{MemBuffer, MemStack};
-    use faer::sparse::SymbolicSparseColMatRef;
     let ndof = node_start[n] as usize;
     // full symmetric node graph (AMD uses the pattern of A + Aᵀ)
     let mut cols: Vec<Vec<u32>> = vec![Vec::new(); n];
@@ -226,10 +248,26 @@ fn node_ordering(
         cp[j + 1] = ri.len() as u32;
     }
     drop(cols);
+    let fwd = amd_order(n, &cp, &ri)?;
+    let mut dfwd = Vec::with_capacity(ndof);
+    for &node in &fwd {
+        dfwd.extend(node_start[node as usize]..node_start[node as usize + 1]);
+    }
+    let mut dinv = vec![0u32; ndof];
+    for (new, &old) in dfwd.iter().enumerate() {
+        dinv[old as usize] = new as u32;
+    }
+    Ok((dfwd, dinv))
+}
+
+/// faer's AMD on a full symmetric pattern (diagonal included): the forward permutation.
+pub(crate) fn amd_order(n: usize, cp: &[u32], ri: &[u32]) -> Result<Vec<u32>, BuiltinError> {
+    use faer::dyn_stack::{MemBuffer, MemStack};
+    use faer::sparse::SymbolicSparseColMatRef;
     let mut fwd = vec![0u32; n];
     let mut inv = vec![0u32; n];
     if n > 0 {
-        let a = SymbolicSparseColMatRef::new_checked(n, n, &cp, None, &ri);
+        let a = SymbolicSparseColMatRef::new_checked(n, n, cp, None, ri);
         let mut mem =
             MemBuffer::try_new(faer::sparse::linalg::amd::order_scratch::<u32>(n, ri.len()))
                 .map_err(|_| BuiltinError::Numeric("out of memory for the ordering".into()))?;
@@ -242,15 +280,7 @@ fn node_ordering(
         )
         .map_err(|e| BuiltinError::Numeric(format!("AMD ordering failed: {e:?}")))?;
     }
-    let mut dfwd = Vec::with_capacity(ndof);
-    for &node in &fwd {
-        dfwd.extend(node_start[node as usize]..node_start[node as usize + 1]);
-    }
-    let mut dinv = vec![0u32; ndof];
-    for (new, &old) in dfwd.iter().enumerate() {
-        dinv[old as usize] = new as u32;
-    }
-    Ok((dfwd, dinv))
+    Ok(fwd)
 }
 
 #[cfg(test)]
@@ -285,7 +315,7 @@ mod tests {
             }
         }
         assert_eq!(seen.len(), l.nnz());
-        let mut sorted = l.perm_fwd.clone();
+        let mut sorted = l.amd_dof_order().unwrap().0;
         sorted.sort();
         assert_eq!(sorted, (0..29).collect::<Vec<u32>>());
     }

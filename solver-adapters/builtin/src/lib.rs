@@ -4,7 +4,8 @@
 //! Pipeline ([`engine::Engine::solve`]): [`prepare`] refuses what is not modelled →
 //! [`constraints`] turns `*EQUATION`/`*MPC`/`*TIE` into eliminations → [`layout`] fixes the
 //! sparsity pattern (independent of the prescribed set, so the symbolic factorisation is reused
-//! across morph iterations) → [`assemble`] (rayon) → [`factor`] (faer supernodal LLᵀ).
+//! across morph iterations) → [`assemble`] (rayon) → [`factor`] (faer supernodal LLᵀ; with two
+//! threads as two domains of a geometric nested dissection, [`split`] and [`ordering`]).
 //! Normal-only displacements are exact: the node's translations are rotated so that local axis
 //! 1 is the normal, and that local DOF is eliminated like any Dirichlet DOF.
 
@@ -26,7 +27,9 @@ pub mod error;
 pub mod factor;
 pub mod layout;
 pub mod meshgen;
+pub mod ordering;
 pub mod prepare;
+pub mod split;
 
 pub use adapter::BuiltinSolver;
 pub use case::{NodeBc, StaticCase};

@@ -1,0 +1,495 @@
+//! Two-domain substructured Cholesky, so that two cores share one factorisation: a plane
+//! across the part's longest axis splits the nodes into halves and a one-node-layer separator.
+//!
+//! With the reduced DOFs ordered [interior 1, interior 2, separator], the Cholesky factor of K
+//! is [L₁ 0 0; 0 L₂ 0; B₁ B₂ L_S]. Factoring Mᵢ = [Aᵢ Cᵢᵀ; Cᵢ C] (domain i with the separator
+//! ordered last, C the whole separator block) gives Lᵢ and Bᵢ exactly and a trailing block Tᵢ
+//! with TᵢTᵢᵀ = C − BᵢBᵢᵀ, so L_S L_Sᵀ = C − B₁B₁ᵀ − B₂B₂ᵀ = T₁T₁ᵀ + T₂T₂ᵀ − C (dense). The two
+//! domain factorisations, forward and backward sweeps run on two threads; faer's own
+//! parallelism works only inside supernodes and measured slower on two cores.
+
+use crate::error::BuiltinError;
+use crate::factor::{PIN, PIVOT_TOL};
+use crate::layout::Layout;
+use crate::ordering::Dissection;
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::cholesky::llt::factor::{
+    cholesky_in_place, cholesky_in_place_scratch, LltRegularization,
+};
+use faer::linalg::matmul::matmul as dense_matmul;
+use faer::linalg::matmul::triangular::{matmul, BlockStructure};
+use faer::linalg::triangular_solve::{
+    solve_lower_triangular_in_place, solve_upper_triangular_in_place,
+};
+use faer::sparse::linalg::cholesky::supernodal::{SupernodalLltRef, SymbolicSupernodalCholesky};
+use faer::sparse::linalg::cholesky::{
+    factorize_symbolic_cholesky, CholeskySymbolicParams, SymbolicCholesky, SymbolicCholeskyRaw,
+    SymmetricOrdering,
+};
+use faer::sparse::linalg::SupernodalThreshold;
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
+use faer::{Accum, Mat, MatMut, MatRef, Par, Side};
+
+/// Below this many reduced DOFs one sequential factorisation is about as fast.
+pub const MIN_DOF: usize = 20_000;
+/// Largest separator (DOFs) worth its dense Schur complement.
+const MAX_SEPARATOR_DOF: usize = 6000;
+
+pub struct SplitFactor {
+    domains: [Domain; 2],
+    /// Separator DOFs (reduced numbering), in the trailing order of both domains.
+    sep: Vec<u32>,
+    /// Lower entries of the separator block: (row, col) in separator numbering, position in K.
+    c_entries: Vec<(u32, u32, u32)>,
+    /// After `numeric`, its lower triangle holds L_S.
+    schur: Mat<f64>,
+    dense_mem: MemBuffer,
+}
+
+struct Domain {
+    /// Reduced DOFs in this domain's elimination order: `interior` of them, then the separator.
+    dofs: Vec<u32>,
+    interior: usize,
+    col_ptr: Vec<u32>,
+    row_idx: Vec<u32>,
+    /// Position in K's values of each entry of this domain's matrix.
+    src: Vec<u32>,
+    values: Vec<f64>,
+    symbolic: SymbolicCholesky<u32>,
+    l_values: Vec<f64>,
+    mem: MemBuffer,
+    mem_bytes: usize,
+    /// TTᵀ of the trailing separator block (lower triangle).
+    gram: Mat<f64>,
+    trailing: Mat<f64>,
+}
+
+impl SplitFactor {
+    /// Symbolic analysis of both domains of the dissection's top cut; `None` when there is
+    /// none, it is lopsided or its separator is large, or faer's structure is not supernodal.
+    pub fn new(
+        layout: &Layout,
+        dissection: &Dissection,
+    ) -> Result<Option<SplitFactor>, BuiltinError> {
+        let ndof = layout.ndof();
+        let Some([a, b, _]) = dissection.top else {
+            return Ok(None);
+        };
+        let order = &dissection.order;
+        let dofs = |nodes: &[u32]| -> Vec<u32> {
+            nodes.iter().flat_map(|&j| node_dofs(layout, j)).collect()
+        };
+        let (dofs0, dofs1, sep) = (
+            dofs(&order[..a]),
+            dofs(&order[a..a + b]),
+            dofs(&order[a + b..]),
+        );
+        let ns = sep.len();
+        if ns == 0
+            || ns > MAX_SEPARATOR_DOF
+            || 20 * ns > ndof
+            || 4 * dofs0.len().min(dofs1.len()) < ndof
+        {
+            return Ok(None);
+        }
+        let mut sep_index = vec![u32::MAX; ndof];
+        for (i, &g) in sep.iter().enumerate() {
+            sep_index[g as usize] = i as u32;
+        }
+        let mut c_entries = Vec::new();
+        for &g in &sep {
+            let c = g as usize;
+            for p in layout.col_ptr[c] as usize..layout.col_ptr[c + 1] as usize {
+                let r = sep_index[layout.row_idx[p] as usize];
+                if r != u32::MAX {
+                    let (a, b) = (r, sep_index[c]);
+                    c_entries.push((a.max(b), a.min(b), p as u32));
+                }
+            }
+        }
+        tracing::debug!(interior = ?[dofs0.len(), dofs1.len()], separator = ns, "two-domain factorisation");
+        let (d0, d1) = std::thread::scope(|sc| {
+            let h = sc.spawn(|| Domain::new(layout, dofs1, &sep));
+            (
+                Domain::new(layout, dofs0, &sep),
+                h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)),
+            )
+        });
+        let (Some(d0), Some(d1)) = (d0?, d1?) else {
+            return Ok(None);
+        };
+        let dense_mem = MemBuffer::try_new(cholesky_in_place_scratch::<f64>(
+            ns,
+            Par::Seq,
+            Default::default(),
+        ))
+        .map_err(|_| oom("the separator"))?;
+        Ok(Some(SplitFactor {
+            domains: [d0, d1],
+            sep,
+            c_entries,
+            schur: Mat::zeros(ns, ns),
+            dense_mem,
+        }))
+    }
+
+    pub fn l_len(&self) -> usize {
+        self.domains.iter().map(|d| d.l_values.len()).sum::<usize>() + self.sep.len().pow(2) / 2
+    }
+
+    pub fn bytes(&self) -> usize {
+        let s2 = self.sep.len().pow(2);
+        self.domains
+            .iter()
+            .map(|d| {
+                8 * (d.l_values.len() + d.values.len() + 2 * s2)
+                    + 4 * (d.src.len() + d.row_idx.len())
+                    + d.mem_bytes
+            })
+            .sum::<usize>()
+            + 8 * s2
+            + 12 * self.c_entries.len()
+    }
+
+    /// Numeric factorisation of K's scaled `values`; `false` when a pivot is tiny or not
+    /// positive anywhere (the caller then lets the single factorisation locate it).
+    pub fn numeric(&mut self, values: &[f64]) -> bool {
+        let [d0, d1] = &mut self.domains;
+        let (r0, r1) = std::thread::scope(|sc| {
+            let h = sc.spawn(|| d1.numeric(values));
+            (d0.numeric(values), h.join().unwrap_or(false))
+        });
+        if !(r0 && r1) {
+            return false;
+        }
+        let s = self.sep.len();
+        let (g0, g1) = (&self.domains[0].gram, &self.domains[1].gram);
+        for j in 0..s {
+            for i in j..s {
+                self.schur[(i, j)] = g0[(i, j)] + g1[(i, j)];
+            }
+        }
+        for &(i, j, p) in &self.c_entries {
+            self.schur[(i as usize, j as usize)] -= values[p as usize];
+        }
+        let stack = MemStack::new(&mut self.dense_mem);
+        if cholesky_in_place(
+            self.schur.as_mut(),
+            LltRegularization::default(),
+            Par::Seq,
+            stack,
+            Default::default(),
+        )
+        .is_err()
+        {
+            return false;
+        }
+        (0..s).all(|j| self.schur[(j, j)].powi(2) >= PIVOT_TOL)
+    }
+
+    /// Solves in place with the last numeric factorisation.
+    pub fn solve(&mut self, rhs: &mut [f64]) {
+        let s = self.sep.len();
+        let [d0, d1] = &self.domains;
+        let gather = |d: &Domain| -> Vec<f64> {
+            let mut x: Vec<f64> = d.dofs[..d.interior]
+                .iter()
+                .map(|&g| rhs[g as usize])
+                .collect();
+            x.resize(d.dofs.len(), 0.0);
+            d.forward_interior(&mut x);
+            x
+        };
+        let (mut x0, mut x1) = std::thread::scope(|sc| {
+            let h = sc.spawn(|| gather(d1));
+            let x0 = gather(d0);
+            (
+                x0,
+                h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)),
+            )
+        });
+        // separator: the interior sweeps left −BᵢLᵢ⁻¹bᵢ in the trailing entries
+        let mut t: Vec<f64> = (0..s)
+            .map(|j| rhs[self.sep[j] as usize] + x0[d0.interior + j] + x1[d1.interior + j])
+            .collect();
+        let l = self.schur.as_ref();
+        solve_lower_triangular_in_place(
+            l,
+            MatMut::from_column_major_slice_mut(&mut t, s, 1),
+            Par::Seq,
+        );
+        solve_upper_triangular_in_place(
+            l.transpose(),
+            MatMut::from_column_major_slice_mut(&mut t, s, 1),
+            Par::Seq,
+        );
+        x0[d0.interior..].copy_from_slice(&t);
+        x1[d1.interior..].copy_from_slice(&t);
+        std::thread::scope(|sc| {
+            let h = sc.spawn(|| d1.backward_interior(&mut x1));
+            d0.backward_interior(&mut x0);
+            h.join().unwrap_or_else(|e| std::panic::resume_unwind(e));
+        });
+        for (d, x) in [(d0, &x0), (d1, &x1)] {
+            for (&g, &v) in d.dofs[..d.interior].iter().zip(x.iter()) {
+                rhs[g as usize] = v;
+            }
+        }
+        for (&g, &v) in self.sep.iter().zip(&t) {
+            rhs[g as usize] = v;
+        }
+    }
+}
+
+fn node_dofs(layout: &Layout, j: u32) -> std::ops::Range<u32> {
+    layout.node_start[j as usize]..layout.node_start[j as usize + 1]
+}
+
+fn oom(what: &str) -> BuiltinError {
+    BuiltinError::Numeric(format!("out of memory for {what}"))
+}
+
+impl Domain {
+    /// The principal submatrix of K on `dofs` (in elimination order) and then `sep`.
+    fn new(
+        layout: &Layout,
+        mut dofs: Vec<u32>,
+        sep: &[u32],
+    ) -> Result<Option<Domain>, BuiltinError> {
+        let interior = dofs.len();
+        dofs.extend_from_slice(sep);
+        let n = dofs.len();
+        let mut loc = vec![u32::MAX; layout.ndof()];
+        for (i, &g) in dofs.iter().enumerate() {
+            loc[g as usize] = i as u32;
+        }
+        // the principal submatrix of K on these DOFs, lower CSC in the local order
+        let mut counts = vec![0u32; n + 1];
+        let each_entry = |f: &mut dyn FnMut(u32, u32, u32)| {
+            for &g in &dofs {
+                let c = g as usize;
+                for p in layout.col_ptr[c] as usize..layout.col_ptr[c + 1] as usize {
+                    let r = loc[layout.row_idx[p] as usize];
+                    if r != u32::MAX {
+                        let lc = loc[c];
+                        f(r.max(lc), r.min(lc), p as u32);
+                    }
+                }
+            }
+        };
+        each_entry(&mut |_, c, _| counts[c as usize + 1] += 1);
+        for c in 0..n {
+            counts[c + 1] += counts[c];
+        }
+        let col_ptr = counts.clone();
+        let nnz = col_ptr[n] as usize;
+        let mut entries = vec![(0u32, 0u32); nnz];
+        let mut next = counts;
+        each_entry(&mut |r, c, p| {
+            entries[next[c as usize] as usize] = (r, p);
+            next[c as usize] += 1;
+        });
+        for c in 0..n {
+            entries[col_ptr[c] as usize..col_ptr[c + 1] as usize].sort_unstable();
+        }
+        let (row_idx, src): (Vec<u32>, Vec<u32>) = entries.into_iter().unzip();
+        let a = SymbolicSparseColMatRef::new_checked(n, n, &col_ptr, None, &row_idx);
+        let ident: Vec<u32> = (0..n as u32).collect();
+        let perm = faer::perm::PermRef::new_checked(&ident, &ident, n);
+        let params = CholeskySymbolicParams {
+            supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
+            ..Default::default()
+        };
+        let symbolic =
+            factorize_symbolic_cholesky(a, Side::Lower, SymmetricOrdering::Custom(perm), params)
+                .map_err(|e| {
+                    BuiltinError::Numeric(format!("symbolic factorisation failed: {e:?}"))
+                })?;
+        if !matches!(symbolic.raw(), SymbolicCholeskyRaw::Supernodal(_)) {
+            return Ok(None);
+        }
+        let req = symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default());
+        let mem_bytes = req.unaligned_bytes_required();
+        let mem = MemBuffer::try_new(req).map_err(|_| oom("the factorisation workspace"))?;
+        let mut l_values = Vec::new();
+        l_values
+            .try_reserve_exact(symbolic.len_val())
+            .map_err(|_| oom("L"))?;
+        l_values.resize(symbolic.len_val(), 0.0);
+        let s = sep.len();
+        if let SymbolicCholeskyRaw::Supernodal(sn) = symbolic.raw() {
+            let (b, e) = (sn.supernode_begin(), sn.supernode_end());
+            let mut flops = 0.0;
+            for i in 0..sn.n_supernodes() {
+                let nc = (e[i] - b[i]) as f64;
+                let p = (sn.col_ptr_for_row_idx()[i + 1] - sn.col_ptr_for_row_idx()[i]) as f64;
+                flops += nc * nc * nc / 3.0 + nc * nc * p + nc * p * p;
+            }
+            tracing::debug!(gflop = flops / 1e9, "domain factorisation");
+        }
+        Ok(Some(Domain {
+            dofs,
+            interior,
+            col_ptr,
+            row_idx,
+            values: vec![0.0; src.len()],
+            src,
+            symbolic,
+            l_values,
+            mem,
+            mem_bytes,
+            gram: Mat::zeros(s, s),
+            trailing: Mat::zeros(s, s),
+        }))
+    }
+
+    fn supernodal(&self) -> &SymbolicSupernodalCholesky<u32> {
+        match self.symbolic.raw() {
+            SymbolicCholeskyRaw::Supernodal(s) => s,
+            SymbolicCholeskyRaw::Simplicial(_) => unreachable!("checked in Domain::new"),
+        }
+    }
+
+    /// Supernodes as (first column, columns, rows below the diagonal block, values col-major).
+    fn supernodes(&self) -> impl DoubleEndedIterator<Item = (usize, usize, &[u32], &[f64])> {
+        let sym = self.supernodal();
+        let llt = SupernodalLltRef::<u32, f64>::new(sym, &self.l_values);
+        let vptr = sym.col_ptr_for_val();
+        (0..sym.n_supernodes()).map(move |s| {
+            let node = llt.supernode(s);
+            let vals = &self.l_values[vptr[s] as usize..vptr[s + 1] as usize];
+            (node.start(), node.val().ncols(), node.pattern(), vals)
+        })
+    }
+
+    /// Factorises this domain's matrix and forms TTᵀ; `false` on a tiny or pinned pivot.
+    fn numeric(&mut self, k_values: &[f64]) -> bool {
+        for (v, &p) in self.values.iter_mut().zip(&self.src) {
+            *v = k_values[p as usize];
+        }
+        let n = self.dofs.len();
+        let a = SparseColMatRef::new(
+            SymbolicSparseColMatRef::new_checked(n, n, &self.col_ptr, None, &self.row_idx),
+            &self.values,
+        );
+        let reg = LltRegularization {
+            dynamic_regularization_delta: PIN,
+            dynamic_regularization_epsilon: PIVOT_TOL,
+        };
+        let stack = MemStack::new(&mut self.mem);
+        if self
+            .symbolic
+            .factorize_numeric_llt(
+                &mut self.l_values,
+                a,
+                Side::Lower,
+                reg,
+                Par::Seq,
+                stack,
+                Default::default(),
+            )
+            .is_err()
+        {
+            return false;
+        }
+        let k = self.interior;
+        let mut trailing = std::mem::replace(&mut self.trailing, Mat::new());
+        let mut pivots_ok = true;
+        for (start, nc, pattern, vals) in self.supernodes() {
+            let nr = nc + pattern.len();
+            for c in 0..nc {
+                let l = vals[c * nr + c];
+                pivots_ok &= l * l <= 0.5 * PIN && l * l >= PIVOT_TOL;
+            }
+            for c in k.max(start)..start + nc {
+                let col = &vals[(c - start) * nr..(c - start + 1) * nr];
+                let j = c - k;
+                for r in c - start..nc {
+                    trailing[(start + r - k, j)] = col[r];
+                }
+                for (q, &row) in pattern.iter().enumerate() {
+                    trailing[(row as usize - k, j)] = col[nc + q];
+                }
+            }
+        }
+        if !pivots_ok {
+            self.trailing = trailing;
+            return false;
+        }
+        let t = trailing.as_ref();
+        matmul(
+            self.gram.as_mut(),
+            BlockStructure::TriangularLower,
+            Accum::Replace,
+            t,
+            BlockStructure::TriangularLower,
+            t.transpose(),
+            BlockStructure::TriangularUpper,
+            1.0,
+            Par::Seq,
+        );
+        self.trailing = trailing;
+        true
+    }
+
+    /// Forward sweep over the interior columns only; leaves −B·L⁻¹b in the separator entries.
+    fn forward_interior(&self, x: &mut [f64]) {
+        let k = self.interior;
+        let mut below = Vec::new();
+        for (start, nc, pattern, vals) in self.supernodes() {
+            if start >= k {
+                break;
+            }
+            let nr = nc + pattern.len();
+            let kc = (start + nc).min(k) - start;
+            let l = MatRef::from_column_major_slice(vals, nr, nc);
+            let (head, tail) = x.split_at_mut(start + kc);
+            let xb = MatMut::from_column_major_slice_mut(&mut head[start..], kc, 1);
+            solve_lower_triangular_in_place(l.submatrix(0, 0, kc, kc), xb, Par::Seq);
+            below.resize(nr - kc, 0.0);
+            let xb = MatRef::from_column_major_slice(&head[start..], kc, 1);
+            dense_matmul(
+                MatMut::from_column_major_slice_mut(&mut below, nr - kc, 1),
+                Accum::Replace,
+                l.submatrix(kc, 0, nr - kc, kc),
+                xb,
+                1.0,
+                Par::Seq,
+            );
+            // rows kc..nc are the block's own (separator) columns, then the pattern
+            for (i, v) in below[..nc - kc].iter().enumerate() {
+                tail[i] -= v;
+            }
+            for (&row, v) in pattern.iter().zip(&below[nc - kc..]) {
+                x[row as usize] -= v;
+            }
+        }
+    }
+
+    /// Backward sweep over the interior columns, the separator entries already solved.
+    fn backward_interior(&self, x: &mut [f64]) {
+        let k = self.interior;
+        let mut below = Vec::new();
+        for (start, nc, pattern, vals) in self.supernodes().rev() {
+            if start >= k {
+                continue;
+            }
+            let nr = nc + pattern.len();
+            let kc = (start + nc).min(k) - start;
+            let l = MatRef::from_column_major_slice(vals, nr, nc);
+            below.clear();
+            below.extend_from_slice(&x[start + kc..start + nc]);
+            below.extend(pattern.iter().map(|&row| x[row as usize]));
+            let mut xb = MatMut::from_column_major_slice_mut(&mut x[start..start + kc], kc, 1);
+            dense_matmul(
+                xb.as_mut(),
+                Accum::Add,
+                l.submatrix(kc, 0, nr - kc, kc).transpose(),
+                MatRef::from_column_major_slice(&below, nr - kc, 1),
+                -1.0,
+                Par::Seq,
+            );
+            solve_upper_triangular_in_place(l.submatrix(0, 0, kc, kc).transpose(), xb, Par::Seq);
+        }
+    }
+}
