@@ -6,6 +6,7 @@ use anyhow::{anyhow, bail, Context};
 use std::collections::{BTreeMap, HashMap};
 use std::path::PathBuf;
 use twinmorph_builtin::case::{NodeBc, StaticCase};
+use twinmorph_builtin::reactions::internal_forces;
 use twinmorph_builtin::{dat, Engine};
 use twinmorph_deck::syntax::Keyword;
 use twinmorph_deck::{LoadedDeck, ParseOptions};
@@ -29,6 +30,15 @@ struct Print {
     nset: String,
     global: bool,
     vars: Vec<String>,
+    totals: Totals,
+}
+
+/// `TOTALS=` of a `*NODE PRINT`: whether RF is followed by (or replaced with) its sum.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Totals {
+    No,
+    Yes,
+    Only,
 }
 
 /// Accumulated prescribed DOFs and loads of one step (dense node, DOF 0..6 → value).
@@ -294,7 +304,14 @@ fn read_steps(deck: &LoadedDeck) -> anyhow::Result<Steps> {
                         .flat_map(|(l, _)| fields(l))
                         .map(|v| v.to_ascii_uppercase())
                         .collect();
-                    s.prints.push(Print { nset, global, vars });
+                    let totals = match kw.value("TOTALS").map(|v| v.to_ascii_uppercase()) {
+                        None => Totals::No,
+                        Some(v) if v == "NO" => Totals::No,
+                        Some(v) if v == "YES" => Totals::Yes,
+                        Some(v) if v == "ONLY" => Totals::Only,
+                        Some(v) => bail!("{at}: TOTALS={v} (expected YES, ONLY or NO)"),
+                    };
+                    s.prints.push(Print { nset, global, vars, totals });
                 }
             }
             name if cur.is_some() && REFUSED_STEP_KEYWORDS.contains(&name) => {
@@ -392,35 +409,53 @@ pub fn run(args: SolveArgs) -> Result<Outcome, CliError> {
             st.bytes as f64 / 1e6
         );
         let time = (k + 1) as f64; // total time with the default step period 1.0
+        let forces = if s.prints.iter().any(|p| p.vars.iter().any(|v| v == "RF")) {
+            Some(internal_forces(&model, &sol.u).map_err(|e| CliError::Input(anyhow!("{e}")))?)
+        } else {
+            None
+        };
         for p in &s.prints {
-            if p.vars.iter().any(|v| v != "U") {
-                eprintln!("warning: *NODE PRINT {}: only U is written by the built-in solver ({:?} skipped)", p.nset, p.vars);
-            }
-            if !p.vars.iter().any(|v| v == "U") {
-                continue;
-            }
             let ids = sets.get(&p.nset.to_ascii_uppercase()).ok_or_else(|| {
                 CliError::Input(anyhow!("*NODE PRINT: node set {} is not defined", p.nset))
             })?;
             let mut ids: Vec<i64> = ids.to_vec();
             ids.sort_unstable();
             ids.dedup();
-            let rows: Vec<(i64, [f64; 3], bool)> = ids
-                .iter()
-                .filter_map(|id| loaded.flat.node_index.get(id).map(|&i| (*id, i)))
-                .map(|(id, i)| {
-                    let u = sol.u[i];
-                    match (p.global, steps.frames.get(&(i as u32))) {
-                        (false, Some(r)) => (
-                            id,
-                            std::array::from_fn(|a| (0..3).map(|b| r[a][b] * u[b]).sum()),
-                            true,
-                        ),
-                        _ => (id, [u[0], u[1], u[2]], false),
+            let rows = |field: &[[f64; 6]]| -> Vec<(i64, [f64; 3], bool)> {
+                ids.iter()
+                    .filter_map(|id| loaded.flat.node_index.get(id).map(|&i| (*id, i)))
+                    .map(|(id, i)| {
+                        let v = field[i];
+                        match (p.global, steps.frames.get(&(i as u32))) {
+                            (false, Some(r)) => (
+                                id,
+                                std::array::from_fn(|a| (0..3).map(|b| r[a][b] * v[b]).sum()),
+                                true,
+                            ),
+                            _ => (id, [v[0], v[1], v[2]], false),
+                        }
+                    })
+                    .collect()
+            };
+            for var in &p.vars {
+                match (var.as_str(), &forces) {
+                    ("U", _) => dat::displacement_block(&mut out, &p.nset, time, &rows(&sol.u)),
+                    ("RF", Some(f)) => {
+                        let rf = rows(f);
+                        if p.totals != Totals::Only {
+                            dat::force_block(&mut out, &p.nset, time, &rf);
+                        }
+                        if p.totals != Totals::No {
+                            let total = std::array::from_fn(|k| rf.iter().map(|r| r.1[k]).sum());
+                            dat::force_total(&mut out, &p.nset, time, total);
+                        }
                     }
-                })
-                .collect();
-            dat::displacement_block(&mut out, &p.nset, time, &rows);
+                    _ => eprintln!(
+                        "warning: *NODE PRINT {}: {var} is not written by the built-in solver (U and RF are)",
+                        p.nset
+                    ),
+                }
+            }
         }
     }
     let path = args
@@ -469,6 +504,43 @@ mod tests {
             }
         }
         out
+    }
+
+    #[test]
+    fn reaction_forces_are_printed_like_ccx_and_balance() {
+        // ccx 2.20 on this deck prints, in this order: RF of LEFT, its total, U and RF of NALL
+        let deck = "*NODE, NSET=NALL\n1, 0., 0., 0.\n2, 10., 0., 0.\n3, 20., 0., 1.\n4, 0., 10., 0.\n5, 10., 10., 0.\n6, 20., 10., 1.\n*ELEMENT, TYPE=S4, ELSET=EALL\n1, 1, 2, 5, 4\n2, 2, 3, 6, 5\n*NSET, NSET=LEFT\n1, 4\n*MATERIAL, NAME=STEEL\n*ELASTIC\n210000., 0.3\n*SHELL SECTION, ELSET=EALL, MATERIAL=STEEL\n1.\n*STEP\n*STATIC\n*BOUNDARY\nLEFT, 1, 6, 0.\n3, 1, 3, 0.01\n*CLOAD\n6, 3, 5.\n*NODE PRINT, NSET=LEFT, TOTALS=YES\nRF\n*NODE PRINT, NSET=NALL\nU, RF\n*END STEP\n";
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("strip.inp");
+        std::fs::write(&path, deck).unwrap();
+        run(SolveArgs { deck: path, output: None, threads: Some(1) }).unwrap();
+        let dat = std::fs::read_to_string(dir.path().join("strip.dat")).unwrap();
+        let heads: Vec<&str> = dat.lines().filter(|l| l.contains(" for set ")).map(|l| l.split(" for set ").next().unwrap_or("")).collect();
+        assert_eq!(heads, [" forces (fx,fy,fz)", " total force (fx,fy,fz)", " displacements (vx,vy,vz)", " forces (fx,fy,fz)"]);
+        let num = |l: &str| -> Vec<f64> { l.split_whitespace().filter_map(|f| f.parse().ok()).collect() };
+        let mut blocks: Vec<Vec<Vec<f64>>> = Vec::new();
+        for l in dat.lines() {
+            if l.contains(" for set ") {
+                blocks.push(Vec::new());
+            } else if let (Some(b), false) = (blocks.last_mut(), l.trim().is_empty()) {
+                b.push(num(l));
+            }
+        }
+        let total = &blocks[1][0];
+        let rf = &blocks[3];
+        assert_eq!(rf.len(), 6);
+        let left: Vec<f64> = (1..4).map(|k| rf[0][k] + rf[3][k]).collect();
+        for k in 0..3 {
+            assert!((total[k] - left[k]).abs() < 1e-5 * total[k].abs().max(1.0), "total {total:?} vs rows {left:?}");
+            // element forces are self-equilibrated: the reactions at LEFT and node 3 and the
+            // load at node 6 sum to zero
+            let sum: f64 = rf.iter().map(|r| r[k + 1]).sum();
+            assert!(sum.abs() < 1e-4, "Σ RF[{k}] = {sum}");
+        }
+        assert!((rf[5][3] - 5.0).abs() < 1e-6, "the *CLOAD shows at node 6: {:?}", rf[5]);
+        for free in [1, 4] {
+            assert!(rf[free][1..].iter().all(|v| v.abs() < 1e-9), "free node {}: {:?}", rf[free][0], rf[free]);
+        }
     }
 
     #[test]

@@ -75,6 +75,19 @@ pub fn element_matrix(kind: &ElemKind, x: &[[f64; 3]]) -> Result<DMatrix<f64>, E
     }
 }
 
+/// [`element_matrix`] with a geometry error reported against the element id.
+pub fn checked_element_matrix(id: i64, kind: &ElemKind, x: &[[f64; 3]]) -> Result<DMatrix<f64>, BuiltinError> {
+    element_matrix(kind, x).map_err(|e| BuiltinError::Element {
+        id,
+        type_name: match kind {
+            ElemKind::Quad { .. } => "S4".into(),
+            ElemKind::Tri { .. } => "S3".into(),
+            ElemKind::Beam { .. } => "B31".into(),
+        },
+        message: e.to_string(),
+    })
+}
+
 const BATCH: usize = 8192;
 const CHUNK: usize = 64;
 
@@ -97,15 +110,7 @@ pub fn assemble(
                 let mut exp: Vec<(u32, f64)> = Vec::new();
                 let mut ranges: Vec<(usize, usize)> = Vec::new();
                 for (id, kind) in chunk {
-                    let ke = element_matrix(kind, coords).map_err(|e| BuiltinError::Element {
-                        id: *id,
-                        type_name: match kind {
-                            ElemKind::Quad { .. } => "S4".into(),
-                            ElemKind::Tri { .. } => "S3".into(),
-                            ElemKind::Beam { .. } => "B31".into(),
-                        },
-                        message: e.to_string(),
-                    })?;
+                    let ke = checked_element_matrix(*id, kind, coords)?;
                     let nodes = kind.nodes();
                     if nodes.iter().all(|&n| layout.node_ndof(n) == 6) {
                         scatter_plain(layout, frames, nodes, ke, &mut out);

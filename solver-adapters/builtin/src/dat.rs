@@ -1,5 +1,5 @@
-//! CalculiX-compatible `.dat` output (`*NODE PRINT` blocks of U, global axes): the format of
-//! ccx 2.20's `printoutnode.f`, so the built-in results can be compared file by file.
+//! CalculiX-compatible `.dat` output (`*NODE PRINT` blocks of U and RF, with RF totals): the
+//! format of ccx 2.20's `printoutnode.f`, so the built-in results can be compared file by file.
 
 use std::fmt::Write;
 
@@ -29,10 +29,38 @@ pub fn fortran_e(v: f64) -> String {
 /// One displacement block: header, blank line, one `(i10,1p,3(1x,e13.6))` row per node;
 /// rows flagged local (a `*TRANSFORM`ed node printed with GLOBAL=NO) end in ` L`.
 pub fn displacement_block(out: &mut String, set: &str, time: f64, rows: &[(i64, [f64; 3], bool)]) {
+    node_block(out, "displacements (vx,vy,vz)", set, time, rows)
+}
+
+/// One RF block (ccx's "forces"), rows as in [`displacement_block`].
+pub fn force_block(out: &mut String, set: &str, time: f64, rows: &[(i64, [f64; 3], bool)]) {
+    node_block(out, "forces (fx,fy,fz)", set, time, rows)
+}
+
+/// The `TOTALS=YES|ONLY` line of an RF print: the sum over the set, `(7x,1p,3(e13.6,1x))` without the last blank.
+pub fn force_total(out: &mut String, set: &str, time: f64, total: [f64; 3]) {
     let _ = writeln!(out);
     let _ = writeln!(
         out,
-        " displacements (vx,vy,vz) for set {} and time {}",
+        " total force (fx,fy,fz) for set {} and time {}",
+        set.to_ascii_uppercase(),
+        fortran_e14(time)
+    );
+    let _ = writeln!(out);
+    let _ = writeln!(
+        out,
+        "       {} {} {}",
+        fortran_e(total[0]),
+        fortran_e(total[1]),
+        fortran_e(total[2])
+    );
+}
+
+fn node_block(out: &mut String, what: &str, set: &str, time: f64, rows: &[(i64, [f64; 3], bool)]) {
+    let _ = writeln!(out);
+    let _ = writeln!(
+        out,
+        " {what} for set {} and time {}",
         set.to_ascii_uppercase(),
         fortran_e14(time)
     );
@@ -94,6 +122,12 @@ mod tests {
             ],
         );
         let want = "\n displacements (vx,vy,vz) for set NALL and time  0.1000000E+01\n\n         1  0.000000E+00  0.000000E+00  0.000000E+00\n         2 -9.138602E-03 -8.293981E-03  2.509139E-01\n         5  5.000000E-02 -2.417766E-03 -3.228451E-03 L\n";
+        assert_eq!(s, want);
+        // RF with TOTALS=YES, as ccx 2.20 printed it for a clamped two-element S4 strip
+        let mut s = String::new();
+        force_block(&mut s, "LEFT", 1.0, &[(1, [-2.385920e2, 4.031912, -1.399394e1], false), (4, [-1.218653e2, 5.690076e1, -1.264030e1], false)]);
+        force_total(&mut s, "LEFT", 1.0, [-3.604573e2, 6.093267e1, -2.663425e1]);
+        let want = "\n forces (fx,fy,fz) for set LEFT and time  0.1000000E+01\n\n         1 -2.385920E+02  4.031912E+00 -1.399394E+01\n         4 -1.218653E+02  5.690076E+01 -1.264030E+01\n\n total force (fx,fy,fz) for set LEFT and time  0.1000000E+01\n\n       -3.604573E+02  6.093267E+01 -2.663425E+01\n";
         assert_eq!(s, want);
         assert_eq!(fortran_e(1e-100), " 1.000000-100");
         assert_eq!(fortran_e14(2.0), " 0.2000000E+01");

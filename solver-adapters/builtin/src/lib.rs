@@ -29,6 +29,7 @@ pub mod layout;
 pub mod meshgen;
 pub mod ordering;
 pub mod prepare;
+pub mod reactions;
 pub mod split;
 
 pub use adapter::BuiltinSolver;

@@ -166,13 +166,21 @@ fn run_ccx(dir: &Path, name: &str, deck: &str, n: usize) -> Vec<[f64; 3]> {
     u
 }
 
-/// max |u_builtin − u_ccx| / max |u_ccx|
-fn compare(dir: &Path, name: &str, m: &FeModel, lc: &LoadCase) -> (f64, f64) {
+fn max_diff(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(a, b)| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt())
+        .fold(0.0, f64::max)
+}
+
+/// max |u_builtin − u_ccx| / max |u_ccx| against ccx S4 and S4R, and ccx S4 against its S4R.
+fn compare(dir: &Path, name: &str, m: &FeModel, lc: &LoadCase) -> (f64, f64, f64) {
     let ours = Engine::new(1)
         .solve(m, &StaticCase::from_load_case(lc))
         .unwrap()
         .translations();
     let mut res = [0.0; 2];
+    let mut ccx = Vec::new();
     for (k, ty) in ["S4", "S4R"].iter().enumerate() {
         let theirs = run_ccx(
             dir,
@@ -184,17 +192,14 @@ fn compare(dir: &Path, name: &str, m: &FeModel, lc: &LoadCase) -> (f64, f64) {
             .iter()
             .map(|u| (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt())
             .fold(0.0, f64::max);
-        let diff = ours
-            .iter()
-            .zip(&theirs)
-            .map(|(a, b)| {
-                ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
-            })
-            .fold(0.0, f64::max);
+        let diff = max_diff(&ours, &theirs);
         res[k] = diff / umax;
         eprintln!("{name}: builtin vs ccx {ty}: max |Δu| = {diff:.3e} mm = {:.3} % of max |u| {umax:.3e} mm", 100.0 * res[k]);
+        ccx.push((theirs, umax));
     }
-    (res[0], res[1])
+    let own = max_diff(&ccx[0].0, &ccx[1].0) / ccx[0].1;
+    eprintln!("{name}: ccx S4 vs ccx S4R: {:.3} % of max |u|", 100.0 * own);
+    (res[0], res[1], own)
 }
 
 fn bump(x: [f64; 3]) -> f64 {
@@ -251,7 +256,7 @@ fn cylindrical_patch_and_bent_sheet_agree_with_ccx() {
             }
         }
     }
-    let (s4, _) = compare(dir.path(), "cyl", &m, &lc);
+    let (s4, _, _) = compare(dir.path(), "cyl", &m, &lc);
     assert!(
         s4 < 0.02,
         "cylindrical patch: {:.2} % off ccx S4",
@@ -313,17 +318,17 @@ fn cylindrical_patch_and_bent_sheet_agree_with_ccx() {
             }
         }
     }
-    let (s4, _) = compare(dir.path(), "bent", &m, &lc);
+    let (s4, _, _) = compare(dir.path(), "bent", &m, &lc);
     assert!(s4 < 0.02, "bent sheet: {:.2} % off ccx S4", 100.0 * s4);
 }
 
-#[test]
-fn two_sheets_with_b31_welds_agree_with_ccx() {
-    if !ccx_available() {
-        return;
-    }
-    let dir = tempfile::tempdir().unwrap();
-    // two 60×30 flat sheets 4 mm apart, overlapping fully, two seams of 11 welds (B31, RECT 4.4 × 4.4)
+/// Two 60×30 flat sheets 4 mm apart, overlapping fully, two seams of 11 welds (B31, RECT
+/// 4.4 × 4.4); the top sheet's interior gets dense normal BCs (a smooth field: isolated point
+/// BCs make coarse shell answers mesh-dependent in both solvers), the bottom sheet's interior
+/// follows only through the welds. `perimeter`: every edge node of both sheets prescribed (a
+/// morph load case: each part's perimeter is matched); otherwise only the left edge held and
+/// the right edge moved, the long edges free.
+fn welded_sheets(perimeter: bool) -> (FeModel, LoadCase) {
     let spec = GridSpec {
         nx: 12,
         ny: 6,
@@ -363,25 +368,31 @@ fn two_sheets_with_b31_welds_agree_with_ccx() {
             id += 1;
         }
     }
+    let pi = std::f64::consts::PI;
     let mut lc = LoadCase::default();
-    // both sheets: left edge held, right edge moved (as in a morph of an assembly, where every
-    // part has perimeter BCs); the top sheet gets normal BCs, the bottom one's interior follows
-    // only through the welds. With a free top-sheet corner instead, ccx's own S4 and S4R answers
-    // differed by 0.09 mm there (its B31–shell joints), so that case measured ccx, not us.
     for j in 0..=6 {
-        for o in [0, off] {
-            lc.prescribed
-                .push((o + node(&spec, 0, j), Prescribed::Vector([0.0; 3])));
-            lc.prescribed
-                .push((o + node(&spec, 12, j), Prescribed::Vector([0.05, 0.0, 0.5])));
+        for i in 0..=12 {
+            let (x, y) = (5.0 * i as f64, 5.0 * j as f64);
+            let edge = i == 0 || i == 12 || (perimeter && (j == 0 || j == 6));
+            if !edge {
+                continue;
+            }
+            let u = if perimeter {
+                let w = 0.5 * x / 60.0 + 0.1 * (pi * x / 60.0).sin() * (y / 30.0);
+                [0.05 * x / 60.0, 0.01 * y / 30.0, w]
+            } else if i == 12 {
+                [0.05, 0.0, 0.5]
+            } else {
+                [0.0; 3]
+            };
+            for o in [0, off] {
+                lc.prescribed.push((o + node(&spec, i, j), Prescribed::Vector(u)));
+            }
         }
     }
-    // dense normal BCs (a smooth field) on the top sheet's interior: isolated point BCs make
-    // coarse shell answers mesh-dependent in both solvers
     for j in 1..6 {
         for i in 1..12 {
-            let w = 0.5 * i as f64 / 12.0
-                + 0.3 * (std::f64::consts::PI * i as f64 / 12.0).sin() * (j as f64 / 6.0);
+            let w = 0.5 * i as f64 / 12.0 + 0.3 * (pi * i as f64 / 12.0).sin() * (j as f64 / 6.0);
             lc.prescribed.push((
                 off + node(&spec, i, j),
                 Prescribed::Normal {
@@ -391,16 +402,38 @@ fn two_sheets_with_b31_welds_agree_with_ccx() {
             ));
         }
     }
-    let (s4, s4r) = compare(dir.path(), "welds", &m, &lc);
-    // Measured: 13.5 % against ccx S4 and 6.1 % against ccx S4R, which themselves differ by
-    // ~10 %. ccx expands each B31 into C3D20R bricks joined to the expanded shells by knots,
-    // and its S4 answer here carries exact binary fractions in the in-plane components
-    // (0.0703125, -0.009765625): the ccx side is ill-conditioned, so this case only bounds
-    // the difference. Our B31 welds agree with rigid *MPC BEAM links to 2 % (checked while
-    // writing this test, on a variant with a free top-sheet corner: 0.196 vs 0.199 mm there).
+    (m, lc)
+}
+
+#[test]
+fn two_sheets_with_b31_welds_agree_with_ccx() {
+    if !ccx_available() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    // The morph load case: measured 1.75 % against ccx S4 and 3.96 % against ccx S4R, whose
+    // own answers differ by 3.3 %. The differences sit in the in-plane components at the
+    // welds (the rotation a stubby B31 passes between the sheets, which each code's shell —
+    // ours flat, ccx's expanded into bricks joined to the beam by knots — resists differently).
+    let (m, lc) = welded_sheets(true);
+    let (s4, s4r, own) = compare(dir.path(), "welds", &m, &lc);
+    assert!(s4 < 0.02, "welded sheets: {:.2} % off ccx S4", 100.0 * s4);
+    assert!(
+        s4r < own + 0.02,
+        "welded sheets: {:.2} % off ccx S4R (ccx S4 vs S4R {:.2} %)",
+        100.0 * s4r,
+        100.0 * own
+    );
+    // With free long edges ccx's S4 and S4R disagree by ~10 % themselves and its S4 in-plane
+    // answer comes out in exact binary fractions (0.0703125, −0.009765625): ill-conditioned on
+    // ccx's side, so this variant only bounds the difference (measured 13.5 % / 6.1 %). Our B31
+    // welds agree with rigid *MPC BEAM links to 2 % (checked on a variant with a free corner:
+    // 0.196 vs 0.199 mm there).
+    let (m, lc) = welded_sheets(false);
+    let (s4, s4r, _) = compare(dir.path(), "welds_free_edges", &m, &lc);
     assert!(
         s4 < 0.15 && s4r < 0.15,
-        "welded sheets: {:.2} % / {:.2} % off ccx S4 / S4R",
+        "welded sheets, free edges: {:.2} % / {:.2} % off ccx S4 / S4R",
         100.0 * s4,
         100.0 * s4r
     );
