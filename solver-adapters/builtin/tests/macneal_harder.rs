@@ -194,9 +194,13 @@ fn curved_beam() {
 }
 
 fn twisted(t: f64, triangles: bool) -> (FeModel, GridSpec) {
+    twisted_mesh(t, triangles, 12, 2)
+}
+
+fn twisted_mesh(t: f64, triangles: bool, nx: usize, ny: usize) -> (FeModel, GridSpec) {
     let spec = GridSpec {
-        nx: 12,
-        ny: 2,
+        nx,
+        ny,
         triangles,
         young: 29e6,
         poisson: 0.22,
@@ -237,12 +241,30 @@ fn twisted_beam() {
 }
 
 #[test]
+fn twisted_beam_t005_simo() {
+    // t = 0.05, P = 1: 1.390 (in-plane at the tip = along the root normal) / 0.3431, Simo et
+    // al. 1989 as tabulated in the Abaqus Benchmarks Manual §2.3.7 (its S4: 1.391 / 0.3397 at
+    // 12×2). Measured: quads 0.996 / 1.001 at 12×2; triangles 0.847 / 0.861 at 12×2,
+    // 0.976 / 0.979 at 24×4, 0.996 / 0.998 at 48×8.
+    for (triangles, nx, ny, tol) in [(false, 12, 2, 0.01), (true, 24, 4, 0.03)] {
+        let (m, spec) = twisted_mesh(0.05, triangles, nx, ny);
+        let tag = if triangles { "T" } else { "Q" };
+        ratio_ok(&format!("t=0.05 twisted {tag} {nx}x{ny} along root normal"), cantilever(&m, &spec, 2), 1.390, tol);
+        ratio_ok(&format!("t=0.05 twisted {tag} {nx}x{ny} along root width"), cantilever(&m, &spec, 1), 0.3431, tol);
+    }
+}
+
+#[test]
 fn thin_twisted_beam() {
     // t = 0.0032 with P = 1e-6 (Belytschko et al. 1989): 5.256e-3 / 1.294e-3. The values could
-    // not be checked against the paper here; the quads agree with them to 0.2 % at 24×4, which
-    // an error in either would make unlikely. Flat DKT+OPT triangles lock here (0.11 at 12×2,
-    // 0.73 at 48×8, 0.97 at 96×16: facet locking on the doubly curved surface; the Allman
-    // membrane behaved the same), so only the quads are held to the reference.
+    // not be checked against the paper here; the quads agree with them to 0.2 % at 24×4 and
+    // with the independently published t = 0.05 values (test above) to 0.4 %, which an error in
+    // either would make unlikely. Flat DKT+OPT triangles lock here (0.11 at 12×2, 0.21 at 24×4,
+    // 0.73 at 48×8): one facet's bending rotation is its kinked neighbour's drilling rotation,
+    // which OPT ties to the membrane (∝ t, against bending ∝ t³). Measured: with OPT's drilling
+    // parts removed (α_b = 0, higher-order stiffness × 1e-4) the 12×2 triangles give
+    // 0.999 / 0.988 — at the price of a CST membrane's in-plane bending, so not taken. Only the
+    // quads are held to the reference.
     let (m, spec) = twisted(0.0032, false);
     ratio_ok(
         "thin twisted Q 12x2 load along root normal",
