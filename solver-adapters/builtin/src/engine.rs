@@ -88,8 +88,9 @@ fn topology_key(n: usize, prep: &Prepared, deps: &Dependencies) -> u64 {
 const DOF_NAMES: [&str; 6] = ["ux", "uy", "uz", "rx", "ry", "rz"];
 
 impl Engine {
-    /// `threads` bounds the assembly's parallelism; the factorisation uses them from 4 threads
-    /// up and is sequential below (on 2 shared cores faer's `Par::rayon(2)` measured slower).
+    /// `threads` bounds the parallelism: assembly; from 2 threads the factorisation runs as two
+    /// domains, and from 4 each domain's supernode kernels get half of them (on 2 shared cores
+    /// faer's own `Par::rayon(2)` measured slower than one thread).
     pub fn new(threads: usize) -> Engine {
         let threads = threads.max(1);
         let pool = rayon::ThreadPoolBuilder::new()

@@ -47,7 +47,7 @@ impl Factor {
     /// well (`coords` give the cutting direction), else one with the layout's ordering.
     pub fn symbolic(layout: &Layout, coords: &[[f64; 3]], threads: usize) -> Result<Factor, BuiltinError> {
         let split = if threads >= 2 && layout.ndof() >= split::MIN_DOF {
-            SplitFactor::new(layout, &crate::ordering::dissect(layout, coords)?)?
+            SplitFactor::new(layout, &crate::ordering::dissect(layout, coords)?, threads)?
         } else {
             None
         };

@@ -59,6 +59,8 @@ struct Domain {
     l_values: Vec<f64>,
     mem: MemBuffer,
     mem_bytes: usize,
+    /// faer's parallelism inside this domain's supernodes (threads beyond the two domains).
+    par: Par,
     /// TTᵀ of the trailing separator block (lower triangle).
     gram: Mat<f64>,
     trailing: Mat<f64>,
@@ -67,10 +69,13 @@ struct Domain {
 impl SplitFactor {
     /// Symbolic analysis of both domains of the dissection's top cut; `None` when there is
     /// none, it is lopsided or its separator is large, or faer's structure is not supernodal.
+    /// With `threads` ≥ 4 each domain's supernode kernels get half of them.
     pub fn new(
         layout: &Layout,
         dissection: &Dissection,
+        threads: usize,
     ) -> Result<Option<SplitFactor>, BuiltinError> {
+        let par = if threads >= 4 { Par::rayon(threads / 2) } else { Par::Seq };
         let ndof = layout.ndof();
         let Some([a, b, _]) = dissection.top else {
             return Ok(None);
@@ -109,9 +114,9 @@ impl SplitFactor {
         }
         tracing::debug!(interior = ?[dofs0.len(), dofs1.len()], separator = ns, "two-domain factorisation");
         let (d0, d1) = std::thread::scope(|sc| {
-            let h = sc.spawn(|| Domain::new(layout, dofs1, &sep));
+            let h = sc.spawn(|| Domain::new(layout, dofs1, &sep, par));
             (
-                Domain::new(layout, dofs0, &sep),
+                Domain::new(layout, dofs0, &sep, par),
                 h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)),
             )
         });
@@ -255,6 +260,7 @@ impl Domain {
         layout: &Layout,
         mut dofs: Vec<u32>,
         sep: &[u32],
+        par: Par,
     ) -> Result<Option<Domain>, BuiltinError> {
         let interior = dofs.len();
         dofs.extend_from_slice(sep);
@@ -308,7 +314,7 @@ impl Domain {
         if !matches!(symbolic.raw(), SymbolicCholeskyRaw::Supernodal(_)) {
             return Ok(None);
         }
-        let req = symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default());
+        let req = symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default());
         let mem_bytes = req.unaligned_bytes_required();
         let mem = MemBuffer::try_new(req).map_err(|_| oom("the factorisation workspace"))?;
         let mut l_values = Vec::new();
@@ -338,6 +344,7 @@ impl Domain {
             l_values,
             mem,
             mem_bytes,
+            par,
             gram: Mat::zeros(s, s),
             trailing: Mat::zeros(s, s),
         }))
@@ -384,7 +391,7 @@ impl Domain {
                 a,
                 Side::Lower,
                 reg,
-                Par::Seq,
+                self.par,
                 stack,
                 Default::default(),
             )

@@ -89,6 +89,10 @@ fn two_domains_give_the_single_factorisation_s_displacements() {
         d < 1e-9,
         "two-domain and single factorisations differ by {d:.2e}"
     );
+    // four threads: two domains, each with parallel supernode kernels
+    let four = Engine::new(4).solve(&m, &case).unwrap();
+    assert!(four.stats.two_domain);
+    assert!(max_rel_diff(&four.u, &single.u) < 1e-9);
     // the constraints hold in the two-domain solution
     let ua = split.u[a as usize];
     let ub = split.u[b as usize];
