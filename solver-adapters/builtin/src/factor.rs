@@ -98,6 +98,22 @@ impl Factor {
     }
 }
 
+/// faer's symbolic analysis of the lower pattern `a`, supernodal, in the given elimination
+/// order (forward: new → old).
+pub(crate) fn supernodal_symbolic(
+    a: SymbolicSparseColMatRef<'_, u32>,
+    perm_fwd: &[u32],
+    perm_inv: &[u32],
+) -> Result<SymbolicCholesky<u32>, BuiltinError> {
+    let perm = faer::perm::PermRef::new_checked(perm_fwd, perm_inv, a.nrows());
+    let params = CholeskySymbolicParams {
+        supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
+        ..Default::default()
+    };
+    factorize_symbolic_cholesky(a, Side::Lower, SymmetricOrdering::Custom(perm), params)
+        .map_err(|e| BuiltinError::Numeric(format!("symbolic factorisation failed: {e:?}")))
+}
+
 /// Parallel supernode kernels only pay off with several free cores (reference notes §3).
 fn single_par(threads: usize) -> usize {
     if threads >= 4 {
@@ -141,16 +157,7 @@ impl Single {
         let n = layout.ndof();
         let a = SymbolicSparseColMatRef::new_checked(n, n, &layout.col_ptr, None, &layout.row_idx);
         let (perm_fwd, perm_inv) = layout.amd_dof_order()?;
-        let perm = faer::perm::PermRef::new_checked(&perm_fwd, &perm_inv, n);
-        let params = CholeskySymbolicParams {
-            supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
-            ..Default::default()
-        };
-        let symbolic =
-            factorize_symbolic_cholesky(a, Side::Lower, SymmetricOrdering::Custom(perm), params)
-                .map_err(|e| {
-                    BuiltinError::Numeric(format!("symbolic factorisation failed: {e:?}"))
-                })?;
+        let symbolic = supernodal_symbolic(a, &perm_fwd, &perm_inv)?;
         let par = if threads > 1 {
             Par::rayon(threads)
         } else {

@@ -58,15 +58,7 @@ impl Layout {
         if i == j {
             return base + (r - c) as usize;
         }
-        let li = r - self.node_start[i as usize];
-        let (a, b) = (
-            self.nb_ptr[j as usize] as usize,
-            self.nb_ptr[j as usize + 1] as usize,
-        );
-        let k = a + self.nb[a..b]
-            .binary_search(&i)
-            .expect("entry outside the sparsity pattern");
-        base + (self.node_ndof(j) - lj) as usize + self.nb_off[k] as usize + li as usize
+        self.block_pos(i, j, lj) + (r - self.node_start[i as usize]) as usize
     }
 
     /// Position of the entry (first DOF of node I, DOF `lj` of node J) for coupled nodes I > J;

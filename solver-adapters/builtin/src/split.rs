@@ -9,7 +9,7 @@
 //! parallelism works only inside supernodes and measured slower on two cores.
 
 use crate::error::BuiltinError;
-use crate::factor::{PIN, PIVOT_TOL};
+use crate::factor::{supernodal_symbolic, PIN, PIVOT_TOL};
 use crate::layout::Layout;
 use crate::ordering::Dissection;
 use faer::dyn_stack::{MemBuffer, MemStack};
@@ -22,11 +22,7 @@ use faer::linalg::triangular_solve::{
     solve_lower_triangular_in_place, solve_upper_triangular_in_place,
 };
 use faer::sparse::linalg::cholesky::supernodal::{SupernodalLltRef, SymbolicSupernodalCholesky};
-use faer::sparse::linalg::cholesky::{
-    factorize_symbolic_cholesky, CholeskySymbolicParams, SymbolicCholesky, SymbolicCholeskyRaw,
-    SymmetricOrdering,
-};
-use faer::sparse::linalg::SupernodalThreshold;
+use faer::sparse::linalg::cholesky::{SymbolicCholesky, SymbolicCholeskyRaw};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Accum, Mat, MatMut, MatRef, Par, Side};
 
@@ -301,16 +297,7 @@ impl Domain {
         let (row_idx, src): (Vec<u32>, Vec<u32>) = entries.into_iter().unzip();
         let a = SymbolicSparseColMatRef::new_checked(n, n, &col_ptr, None, &row_idx);
         let ident: Vec<u32> = (0..n as u32).collect();
-        let perm = faer::perm::PermRef::new_checked(&ident, &ident, n);
-        let params = CholeskySymbolicParams {
-            supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
-            ..Default::default()
-        };
-        let symbolic =
-            factorize_symbolic_cholesky(a, Side::Lower, SymmetricOrdering::Custom(perm), params)
-                .map_err(|e| {
-                    BuiltinError::Numeric(format!("symbolic factorisation failed: {e:?}"))
-                })?;
+        let symbolic = supernodal_symbolic(a, &ident, &ident)?;
         if !matches!(symbolic.raw(), SymbolicCholeskyRaw::Supernodal(_)) {
             return Ok(None);
         }
