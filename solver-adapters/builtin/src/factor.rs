@@ -114,6 +114,34 @@ pub(crate) fn supernodal_symbolic(
         .map_err(|e| BuiltinError::Numeric(format!("symbolic factorisation failed: {e:?}")))
 }
 
+/// Numeric LLᵀ of the lower CSC matrix (col_ptr, row_idx, values) into `l_values`, with tiny
+/// pivots pinned to [`PIN`] so that mechanisms can be located afterwards.
+pub(crate) fn numeric_llt(
+    symbolic: &SymbolicCholesky<u32>,
+    l_values: &mut [f64],
+    (col_ptr, row_idx, values): (&[u32], &[u32], &[f64]),
+    par: Par,
+    mem: &mut MemBuffer,
+) -> Result<(), faer::linalg::cholesky::llt::factor::LltError> {
+    let n = col_ptr.len() - 1;
+    let a = SparseColMatRef::new(
+        SymbolicSparseColMatRef::new_checked(n, n, col_ptr, None, row_idx),
+        values,
+    );
+    let reg = LltRegularization {
+        dynamic_regularization_delta: PIN,
+        dynamic_regularization_epsilon: PIVOT_TOL,
+    };
+    symbolic
+        .factorize_numeric_llt(l_values, a, Side::Lower, reg, par, MemStack::new(mem), Default::default())
+        .map(|_| ())
+}
+
+/// Whether a diagonal entry of L is a pinned or tiny pivot (the DOF is free).
+pub(crate) fn pinned_pivot(l: f64) -> bool {
+    l * l > 0.5 * PIN || l * l < PIVOT_TOL
+}
+
 /// Parallel supernode kernels only pay off with several free cores (reference notes §3).
 fn single_par(threads: usize) -> usize {
     if threads >= 4 {
@@ -197,24 +225,12 @@ impl Single {
 
     /// Numeric LLᵀ of the scaled matrix (unit diagonal expected) into the reused buffer.
     fn numeric(&mut self, layout: &Layout, values: &[f64]) -> Result<Numeric, BuiltinError> {
-        let n = layout.ndof();
-        let a = SparseColMatRef::new(
-            SymbolicSparseColMatRef::new_checked(n, n, &layout.col_ptr, None, &layout.row_idx),
-            values,
-        );
-        let reg = LltRegularization {
-            dynamic_regularization_delta: PIN,
-            dynamic_regularization_epsilon: PIVOT_TOL,
-        };
-        let stack = MemStack::new(&mut self.mem);
-        let res = self.symbolic.factorize_numeric_llt(
+        let res = numeric_llt(
+            &self.symbolic,
             &mut self.l_values,
-            a,
-            Side::Lower,
-            reg,
+            (&layout.col_ptr, &layout.row_idx, values),
             self.par,
-            stack,
-            Default::default(),
+            &mut self.mem,
         );
         match res {
             Ok(_) => {}
@@ -244,7 +260,7 @@ impl Single {
             for j in 0..val.ncols() {
                 let l = val[(j, j)];
                 min_piv = min_piv.min(l * l);
-                if l * l > 0.5 * PIN || l * l < PIVOT_TOL {
+                if pinned_pivot(l) {
                     pinned.push(fwd[start + j]);
                 }
             }

@@ -9,7 +9,7 @@
 //! parallelism works only inside supernodes and measured slower on two cores.
 
 use crate::error::BuiltinError;
-use crate::factor::{supernodal_symbolic, PIN, PIVOT_TOL};
+use crate::factor::{numeric_llt, pinned_pivot, supernodal_symbolic, PIVOT_TOL};
 use crate::layout::Layout;
 use crate::ordering::Dissection;
 use faer::dyn_stack::{MemBuffer, MemStack};
@@ -23,8 +23,8 @@ use faer::linalg::triangular_solve::{
 };
 use faer::sparse::linalg::cholesky::supernodal::{SupernodalLltRef, SymbolicSupernodalCholesky};
 use faer::sparse::linalg::cholesky::{SymbolicCholesky, SymbolicCholeskyRaw};
-use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
-use faer::{Accum, Mat, MatMut, MatRef, Par, Side};
+use faer::sparse::SymbolicSparseColMatRef;
+use faer::{Accum, Mat, MatMut, MatRef, Par};
 
 /// Below this many reduced DOFs one sequential factorisation is about as fast.
 pub const MIN_DOF: usize = 20_000;
@@ -71,7 +71,11 @@ impl SplitFactor {
         dissection: &Dissection,
         threads: usize,
     ) -> Result<Option<SplitFactor>, BuiltinError> {
-        let par = if threads >= 4 { Par::rayon(threads / 2) } else { Par::Seq };
+        let par = if threads >= 4 {
+            Par::rayon(threads / 2)
+        } else {
+            Par::Seq
+        };
         let ndof = layout.ndof();
         let Some([a, b, _]) = dissection.top else {
             return Ok(None);
@@ -361,28 +365,19 @@ impl Domain {
         for (v, &p) in self.values.iter_mut().zip(&self.src) {
             *v = k_values[p as usize];
         }
-        let n = self.dofs.len();
-        let a = SparseColMatRef::new(
-            SymbolicSparseColMatRef::new_checked(n, n, &self.col_ptr, None, &self.row_idx),
-            &self.values,
+        let pattern = (
+            self.col_ptr.as_slice(),
+            self.row_idx.as_slice(),
+            self.values.as_slice(),
         );
-        let reg = LltRegularization {
-            dynamic_regularization_delta: PIN,
-            dynamic_regularization_epsilon: PIVOT_TOL,
-        };
-        let stack = MemStack::new(&mut self.mem);
-        if self
-            .symbolic
-            .factorize_numeric_llt(
-                &mut self.l_values,
-                a,
-                Side::Lower,
-                reg,
-                self.par,
-                stack,
-                Default::default(),
-            )
-            .is_err()
+        if numeric_llt(
+            &self.symbolic,
+            &mut self.l_values,
+            pattern,
+            self.par,
+            &mut self.mem,
+        )
+        .is_err()
         {
             return false;
         }
@@ -393,7 +388,7 @@ impl Domain {
             let nr = nc + pattern.len();
             for c in 0..nc {
                 let l = vals[c * nr + c];
-                pivots_ok &= l * l <= 0.5 * PIN && l * l >= PIVOT_TOL;
+                pivots_ok &= !pinned_pivot(l) && l.is_finite();
             }
             for c in k.max(start)..start + nc {
                 let col = &vals[(c - start) * nr..(c - start + 1) * nr];
