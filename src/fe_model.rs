@@ -199,3 +199,52 @@ mod tests {
         assert_eq!(m.components().len(), 1);
     }
 }
+
+/// What the built-in solver will refuse, found before a morph or solve starts: sections,
+/// materials, element types (its `prepare`) and every element's geometry, reported as an input
+/// error at the element's deck line rather than as a failed first iteration.
+pub fn check_builtin_solvable(deck: &LoadedDeck, fe: &FeModel) -> anyhow::Result<()> {
+    use rayon::prelude::*;
+    use twinmorph_builtin::BuiltinError;
+    let located = |id: i64, what: &str| -> anyhow::Error {
+        match deck.flat.elements.iter().find(|e| e.id == id) {
+            Some(e) => anyhow::anyhow!("{}: element {id} ({}): {what}", deck.deck.location(e.src.file, e.src.line), e.type_name),
+            None => anyhow::anyhow!("element {id}: {what}"),
+        }
+    };
+    let root = deck.deck.location(0, 0).file;
+    let flat = &deck.flat;
+    let mut section_of: HashMap<i64, usize> = HashMap::new();
+    for (si, sec) in flat.sections.iter().enumerate() {
+        let at = deck.deck.location(sec.src.file, sec.src.line);
+        if let Some(m) = &sec.material {
+            if !flat.materials.iter().any(|d| d.name.eq_ignore_ascii_case(m)) {
+                anyhow::bail!("{at}: section on element set {} names material {m}, which no *MATERIAL defines", sec.elset);
+            }
+        }
+        let Some((_, ids)) = flat.elsets.iter().find(|(k, _)| k.eq_ignore_ascii_case(&sec.elset)) else { continue };
+        for &id in ids {
+            if let Some(prev) = section_of.insert(id, si) {
+                if prev != si {
+                    let p = &flat.sections[prev];
+                    anyhow::bail!(
+                        "{at}: element {id} already has a section (element set {}, {}); an element takes one section",
+                        p.elset,
+                        deck.deck.location(p.src.file, p.src.line)
+                    );
+                }
+            }
+        }
+    }
+    let prep = twinmorph_builtin::prepare::prepare(fe).map_err(|e| match e {
+        BuiltinError::Element { id, message, .. } => located(id, &message),
+        other => anyhow::anyhow!("{}: {other}", root.display()),
+    })?;
+    let bad = prep.elements.par_iter().find_map_first(|(id, kind)| {
+        twinmorph_builtin::assemble::element_matrix(kind, &fe.coords).err().map(|e| (*id, e))
+    });
+    match bad {
+        Some((id, e)) => Err(located(id, &e.to_string())),
+        None => Ok(()),
+    }
+}

@@ -31,7 +31,7 @@ impl IterationWriter {
 
     pub fn write(&mut self, v: &IterationView<'_>) -> std::io::Result<()> {
         let iter_dir = self.dir.join("iterations");
-        std::fs::create_dir_all(&iter_dir)?;
+        std::fs::create_dir_all(&iter_dir).map_err(|e| std::io::Error::new(e.kind(), format!("{}: {e}", iter_dir.display())))?;
         let roles: Vec<u8> = v.roles.iter().map(|r| r.code()).collect();
         let covered: Vec<u8> = v.signed_distance.iter().map(|d| u8::from(d.is_finite())).collect();
         let normals: Vec<f64> = v.normals.iter().flatten().copied().collect();
@@ -51,14 +51,19 @@ impl IterationWriter {
         let mut bytes = Vec::new();
         write_vtu(&mut bytes, v.coords, &self.faces, &point_data, &cell_data)?;
         let name = format!("iterations/{:02}.vtu", v.iteration);
-        write_atomic(&self.dir.join(&name), &bytes)?;
+        write_atomic_named(&self.dir.join(&name), &bytes)?;
         self.entries.retain(|e| e.1 != name);
         self.entries.push((v.iteration as f64, name));
         let mut pvd = Vec::new();
         let refs: Vec<(f64, &str)> = self.entries.iter().map(|(t, n)| (*t, n.as_str())).collect();
         write_pvd(&mut pvd, &refs)?;
-        write_atomic(&self.dir.join("morph.pvd"), &pvd)
+        write_atomic_named(&self.dir.join("morph.pvd"), &pvd)
     }
+}
+
+/// [`write_atomic`] with the file's path in the error (the caller only knows the directory).
+fn write_atomic_named(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    write_atomic(path, bytes).map_err(|e| std::io::Error::new(e.kind(), format!("{}: {e}", path.display())))
 }
 
 /// Write the morphed deck files (root at `root_out`, includes beside it as in the input).

@@ -127,6 +127,21 @@ fn bad_input_gives_clear_errors_and_writes_nothing() {
     assert_eq!(code, Some(3), "{err}");
     assert!(err.contains("no shell elements"), "{err}");
     assert!(!out.exists());
+
+    // A deck the built-in solver would refuse is an input error before any iteration, at its
+    // line: zero thickness (element line), an undefined material (section line).
+    let nominal = std::fs::read_to_string(sample("model.inp")).unwrap();
+    let zero_t = dir.path().join("zero_t.inp");
+    std::fs::write(&zero_t, nominal.replace("MATERIAL=STEEL\n1.", "MATERIAL=STEEL\n0.")).unwrap();
+    let (code, err) = morph_exit(&[], &zero_t, &sample("scan.stl"), &out);
+    assert_eq!(code, Some(3), "{err}");
+    assert!(err.contains("zero_t.inp:") && err.contains("thickness 0"), "{err}");
+    let no_mat = dir.path().join("no_mat.inp");
+    std::fs::write(&no_mat, nominal.replace("MATERIAL=STEEL\n1.", "MATERIAL=ALU\n1.")).unwrap();
+    let (code, err) = morph_exit(&[], &no_mat, &sample("scan.stl"), &out);
+    assert_eq!(code, Some(3), "{err}");
+    assert!(err.contains("no_mat.inp:2621") && err.contains("ALU"), "{err}");
+    assert!(!out.exists());
 }
 
 /// A ccx wrapper that fails on its `fail_on`-th call (counted in a file), like a killed job.

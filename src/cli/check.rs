@@ -145,9 +145,9 @@ pub fn run_check(args: CheckArgs) -> Result<Outcome, CliError> {
     let d = LoadedDeck::load(&args.model, &opts).map_err(|e| CliError::Input(e.into()))?;
     let v = summary(&d);
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&v).map_err(|e| CliError::Output(e.into()))?);
+        super::exit::print_stdout(&(serde_json::to_string_pretty(&v).map_err(|e| CliError::Output(e.into()))? + "\n"))?;
     } else {
-        print!("{}", text_summary(&v));
+        super::exit::print_stdout(&text_summary(&v))?;
     }
     Ok(Outcome::Ok)
 }

@@ -5,7 +5,6 @@ use super::{CliError, Outcome};
 use anyhow::anyhow;
 use serde::Serialize;
 use std::collections::{BTreeMap, HashSet};
-use std::io::Write;
 use std::path::PathBuf;
 use twinmorph_geom::quality::fail;
 use twinmorph_geom::vtu::{write_vtu_file, DataArray, Values};
@@ -87,6 +86,8 @@ pub struct ScanInfo {
     pub vertices: usize,
     pub triangles: usize,
     pub degenerate: usize,
+    /// Input triangles dropped because corners coincided after welding.
+    pub collapsed: usize,
     pub non_manifold_edges: usize,
     pub components: usize,
     pub scale: f64,
@@ -235,6 +236,7 @@ pub fn compare(model: &FeModel, scan: &Scan, cover: f64) -> anyhow::Result<(Comp
             vertices: r.vertices,
             triangles: r.triangles,
             degenerate: r.degenerate.len(),
+            collapsed: r.collapsed,
             non_manifold_edges: r.non_manifold_edges.len(),
             components: r.components,
             scale: 1.0,
@@ -292,20 +294,22 @@ pub fn run(args: CompareArgs) -> Result<Outcome, CliError> {
     } else {
         text(&report)
     };
-    match std::io::stdout().lock().write_all(out.as_bytes()) {
-        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(CliError::Output(anyhow!("cannot write the report: {e}"))),
-        _ => Ok(Outcome::Ok),
-    }
+    super::exit::print_stdout(&out)?;
+    Ok(Outcome::Ok)
 }
 
 /// The human-readable report.
 pub fn text(r: &CompareReport) -> String {
     let d = &r.distance;
     let mut s = format!(
-        "model {}: {} shell elements, {} nodes\nscan  {}: {} triangles, {} vertices, {} components, {} degenerate, {} non-manifold edges\n",
+        "model {}: {} shell elements, {} nodes\nscan  {}: {} triangles, {} vertices, {} components, {} degenerate, {} non-manifold edges{}\n",
         r.model, r.shell_elements, d.nodes, r.scan, r.scan_info.triangles, r.scan_info.vertices, r.scan_info.components, r.scan_info.degenerate,
-        r.scan_info.non_manifold_edges
+        r.scan_info.non_manifold_edges,
+        if r.scan_info.collapsed > 0 { format!(" ({} input triangles with coincident corners dropped)", r.scan_info.collapsed) } else { String::new() }
     );
+    if d.covered == 0 {
+        s += "warning: no node is covered by the scan (wrong scan, units or alignment?); the distance figures below are empty\n";
+    }
     s += &format!(
         "distance (covered nodes, within {} mm, not beside the scan outline): {} of {}\n  max {:.4} mm  RMS {:.4} mm  p99 {:.4} mm  signed mean {:+.4} mm  over {} mm: {}\n",
         d.cover_mm, d.covered, d.nodes, d.max, d.rms, d.p99, d.signed_mean, d.tolerance_mm, d.over_tolerance

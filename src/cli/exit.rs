@@ -56,3 +56,16 @@ impl CliError {
         }
     }
 }
+
+/// Writes a command's report to standard output; a full disk or closed descriptor is an output
+/// error (exit 6), a reader that went away (broken pipe, e.g. `| head`) is not.
+pub fn print_stdout(text: &str) -> Result<(), CliError> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
+            Err(CliError::Output(anyhow::anyhow!("cannot write to standard output: {e}")))
+        }
+        _ => Ok(()),
+    }
+}

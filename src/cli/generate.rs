@@ -38,7 +38,7 @@ pub struct GenerateArgs {
 pub fn run(args: GenerateArgs) -> Result<Outcome, CliError> {
     if !(args.element_size > 0.05 && args.element_size < 100.0) {
         return Err(CliError::Usage(anyhow::anyhow!(
-            "--element-size must be between 0.05 and 100 mm, got {}",
+            "--element-size must be above 0.05 and below 100 mm, got {}",
             args.element_size
         )));
     }
@@ -47,6 +47,9 @@ pub fn run(args: GenerateArgs) -> Result<Outcome, CliError> {
     }
     let variant = ScanVariant { noise_sigma: args.noise, holes: args.holes, crop: args.crop, shift_x: args.shift_x, dent: args.dent, seed: args.seed };
     let case = generate(args.case, args.element_size, variant);
+    if case.scan_tris.is_empty() {
+        return Err(CliError::Usage(anyhow::anyhow!("--crop {} mm removes the whole scan", args.crop)));
+    }
     std::fs::create_dir_all(&args.output)
         .with_context(|| format!("cannot create {}", args.output.display()))
         .map_err(CliError::Output)?;
@@ -60,14 +63,14 @@ pub fn run(args: GenerateArgs) -> Result<Outcome, CliError> {
     write("scan.stl", &case.scan_stl())?;
     let nodes: usize = case.parts.iter().map(|p| p.mesh.coords.len()).sum();
     let elems: usize = case.parts.iter().map(|p| p.mesh.faces.len()).sum();
-    println!(
-        "{:?}: {} nodes, {} shell elements, {} welds, scan {} triangles -> {}",
+    super::exit::print_stdout(&format!(
+        "{:?}: {} nodes, {} shell elements, {} welds, scan {} triangles -> {}\n",
         args.case,
         nodes,
         elems,
         case.welds.len(),
         case.scan_tris.len(),
         args.output.display()
-    );
+    ))?;
     Ok(Outcome::Ok)
 }

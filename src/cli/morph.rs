@@ -119,6 +119,9 @@ pub fn run(args: MorphArgs) -> Result<Outcome, CliError> {
     if !model.elements.iter().any(|e| e.family.is_shell()) {
         return Err(CliError::Input(anyhow!("{}: the model has no shell elements (S3, S3R, S4, S4R, STRI3) to morph", args.model.display())));
     }
+    if args.solver == SolverChoice::Builtin {
+        crate::fe_model::check_builtin_solvable(&deck, &model).map_err(CliError::Input)?;
+    }
     // Measured sets → element mask.
     let mut measured_elements = vec![params.measured_sets.is_empty(); model.elements.len()];
     if !params.measured_sets.is_empty() {
@@ -188,9 +191,9 @@ pub fn run(args: MorphArgs) -> Result<Outcome, CliError> {
         .with_context(|| format!("cannot write {}", args.output.join("report.json").display()))
         .map_err(CliError::Output)?;
     if args.json {
-        println!("{}", String::from_utf8_lossy(&report));
+        super::exit::print_stdout(&(String::from_utf8_lossy(&report).into_owned() + "\n"))?;
     } else {
-        print_summary(&outcome.report, &args.output);
+        super::exit::print_stdout(&summary(&outcome.report, &args.output))?;
     }
     Ok(match outcome.report.stop {
         morph::report::StopReason::Converged => Outcome::Ok,
@@ -268,19 +271,24 @@ fn morph_error(e: MorphError) -> CliError {
     }
 }
 
-fn print_summary(r: &morph::MorphReport, out: &Path) {
-    println!(
+fn summary(r: &morph::MorphReport, out: &Path) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
         "twinmorph morph: {} nodes, {} shells ({} measured nodes), element size {:.3} mm, solver {}",
         r.nodes, r.shell_elements, r.measured_nodes, r.element_size, r.solver
     );
-    println!(
+    let _ = writeln!(
+        s,
         "perimeters: {} FE, {} scan, {} matched, {} nodes with vector BCs",
         r.perimeters.fe_perimeters, r.perimeters.scan_perimeters, r.perimeters.matched, r.perimeters.nodes_with_vectors
     );
-    println!("  it  stage      RMS mm      max mm      p99 mm  covered  normal BCs  vector BCs  Table-4  solver s");
-    println!("   0      -  {:10.5}  {:10.5}  {:10.5}  {:7}", r.initial.rms, r.initial.max, r.initial.p99, r.initial.covered);
+    let _ = writeln!(s, "  it  stage      RMS mm      max mm      p99 mm  covered  normal BCs  vector BCs  Table-4  solver s");
+    let _ = writeln!(s, "   0      -  {:10.5}  {:10.5}  {:10.5}  {:7}", r.initial.rms, r.initial.max, r.initial.p99, r.initial.covered);
     for it in &r.iterations {
-        println!(
+        let _ = writeln!(
+            s,
             "  {:2}  {:5}  {:10.5}  {:10.5}  {:10.5}  {:7}  {:10}  {:10}  {:7}  {:8.2}{}",
             it.iteration,
             it.stage,
@@ -295,7 +303,8 @@ fn print_summary(r: &morph::MorphReport, out: &Path) {
             if it.damped_retries > 0 { format!("  (damped ×{:.3})", it.damping_factor) } else { String::new() }
         );
     }
-    println!(
+    let _ = writeln!(
+        s,
         "stop: {:?} after {} iterations; best iteration {} written to {}/morphed.inp ({:.2} s in all)",
         r.stop,
         r.iterations.len(),
@@ -303,4 +312,5 @@ fn print_summary(r: &morph::MorphReport, out: &Path) {
         out.display(),
         r.total_seconds
     );
+    s
 }

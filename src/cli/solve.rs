@@ -364,6 +364,7 @@ pub fn run(args: SolveArgs) -> Result<Outcome, CliError> {
     let (loaded, model) =
         crate::fe_model::load_deck_and_model(&args.deck, &ParseOptions::default())
             .map_err(CliError::Input)?;
+    crate::fe_model::check_builtin_solvable(&loaded, &model).map_err(CliError::Input)?;
     let steps = read_steps(&loaded).map_err(CliError::Input)?;
     if steps.steps.is_empty() {
         return Err(CliError::Input(anyhow!(

@@ -45,6 +45,8 @@ pub fn parse_source(
 ) -> Result<(SourceFile, Vec<Warning>), DeckError> {
     let loc = |i: usize| Location { file: path.to_path_buf(), line: i + 1 };
     let mut warnings = Vec::new();
+    let bom = bytes.starts_with(crate::syntax::UTF8_BOM);
+    let bytes = if bom { &bytes[crate::syntax::UTF8_BOM.len()..] } else { bytes };
     let raw = lex::split_lines(bytes);
     let mut lines = Vec::with_capacity(raw.len());
     let mut blocks: Vec<Block> = Vec::new();
@@ -98,7 +100,7 @@ pub fn parse_source(
     for &i in &orphan_data {
         warnings.push(Warning { location: Some(loc(i)), message: "data line before the first keyword is ignored".into() });
     }
-    Ok((SourceFile { path: path.to_path_buf(), lines, blocks, orphan_data }, warnings))
+    Ok((SourceFile { path: path.to_path_buf(), lines, blocks, orphan_data, bom }, warnings))
 }
 
 fn classify(text: &[u8], continuing: bool) -> LineKind {
@@ -189,5 +191,14 @@ mod tests {
         assert_eq!(e.location.unwrap().line, 2);
         assert!(matches!(e.kind, ErrorKind::NonAscii { byte: 0xC2, column: 17 }));
         assert!(parse("** Hüeber\n*HEADING\nMüller\n", Dialect::Calculix).is_ok());
+    }
+
+    #[test]
+    fn byte_order_mark_is_skipped_and_written_back() {
+        let text = b"\xEF\xBB\xBF*NODE\r\n1, 0.0, 1.0, 2.0\r\n";
+        let (f, w) = parse_source(Path::new("t.inp"), text, &ParseOptions::default()).unwrap();
+        assert!(w.is_empty() && f.bom);
+        assert_eq!(f.blocks[0].keyword.name, "NODE");
+        assert_eq!(f.to_bytes(), text.to_vec());
     }
 }

@@ -108,13 +108,21 @@ pub struct SourceFile {
     pub blocks: Vec<Block>,
     /// Data lines before the first keyword (ccx ignores them with a warning).
     pub orphan_data: Vec<usize>,
+    /// The file began with a UTF-8 byte-order mark (kept out of line 1, written back).
+    pub bom: bool,
 }
+
+/// The UTF-8 byte-order mark some Windows editors put at the start of a file.
+pub const UTF8_BOM: &[u8] = b"\xEF\xBB\xBF";
 
 impl SourceFile {
     /// The file's bytes: exactly the input unless lines were edited.
     pub fn to_bytes(&self) -> Vec<u8> {
         let len: usize = self.lines.iter().map(|l| l.text.len() + 2).sum();
-        let mut out = Vec::with_capacity(len);
+        let mut out = Vec::with_capacity(len + 3);
+        if self.bom {
+            out.extend_from_slice(UTF8_BOM);
+        }
         for l in &self.lines {
             out.extend_from_slice(&l.text);
             out.extend_from_slice(l.ending.as_bytes());
