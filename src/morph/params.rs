@@ -232,9 +232,10 @@ impl Default for QualityGuard {
     }
 }
 
-/// All parameters of a morph.
+/// All parameters of a morph. A parameter file may give only some top-level fields; the
+/// others take the default's values (decks/params/default.json).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct MorphParams {
     /// ε (mm): stop when the RMS (Eq. 1) over covered measured nodes is below it.
     pub epsilon: f64,
@@ -244,14 +245,10 @@ pub struct MorphParams {
     pub min_improvement: f64,
     pub patience: usize,
     /// Element sets facing the scan (empty = every shell element).
-    #[serde(default)]
     pub measured_sets: Vec<String>,
     pub initial: StageValues,
-    #[serde(default)]
     pub relax: Vec<Stage>,
-    #[serde(default)]
     pub perimeters: PerimeterParams,
-    #[serde(default)]
     pub quality_guard: QualityGuard,
 }
 
@@ -401,6 +398,13 @@ fn validate_stage(path: &str, v: &StageValues) -> Result<(), ParamError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn partial_parameter_file_overlays_the_default() {
+        let p = MorphParams::from_json(r#"{"epsilon": 0.01, "max_iterations": 4}"#).unwrap();
+        assert_eq!(p, MorphParams { epsilon: 0.01, max_iterations: 4, ..MorphParams::default() });
+        assert!(MorphParams::from_json(r#"{"epsilonn": 0.01}"#).unwrap_err().contains("epsilonn"));
+    }
 
     #[test]
     fn paper_weight_shape() {
