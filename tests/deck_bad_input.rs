@@ -65,14 +65,15 @@ fn blank_inside_a_number() {
 }
 
 #[test]
-fn duplicate_node_cites_both_lines() {
-    let e = load_err("*NODE\n1, 0., 0., 0.\n2, 1., 0., 0.\n** again\n*NODE\n2, 5., 0., 0.\n");
-    assert_eq!(line_of(&e), 6);
-    match &e.kind {
-        ErrorKind::DuplicateNode { id: 2, first } => assert_eq!(first.line, 3),
-        k => panic!("{k:?}"),
-    }
-    assert!(e.to_string().contains("duplicate node id 2 (first defined at "), "{e}");
+fn duplicate_node_warns_citing_both_lines_and_the_last_wins() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = write(dir.path(), "m.inp", "*NODE\n1, 0., 0., 0.\n2, 1., 0., 0.\n** again\n*NODE\n2, 5., 0., 0.\n");
+    let d = LoadedDeck::load(&p, &ParseOptions::default()).unwrap();
+    let w = d.model.warnings.iter().find(|w| w.message.contains("node 2 is defined again")).expect("a duplicate warning");
+    assert_eq!(w.location.as_ref().unwrap().line, 6);
+    assert!(w.message.contains("m.inp:3)"), "{}", w.message);
+    let node2 = d.flat.nodes.iter().find(|n| n.id == 2).unwrap();
+    assert_eq!(node2.xyz, [5.0, 0.0, 0.0]);
 }
 
 #[test]
@@ -221,7 +222,7 @@ fn unknown_element_type_is_kept_and_reported() {
 #[test]
 fn cli_writes_nothing_and_exits_3_on_bad_input() {
     let dir = tempfile::tempdir().unwrap();
-    let p = write(dir.path(), "m.inp", "*NODE\n1, 0., 0., 0.\n1, 1., 0., 0.\n");
+    let p = write(dir.path(), "m.inp", "*NODE\n1, 0., 0., 0.\n2, 1., 0.\u{b5}, 0.\n");
     let out = dir.path().join("out.inp");
     let o = std::process::Command::new(env!("CARGO_BIN_EXE_twinmorph"))
         .args(["deck", "roundtrip"])
@@ -232,7 +233,7 @@ fn cli_writes_nothing_and_exits_3_on_bad_input() {
         .unwrap();
     assert_eq!(o.status.code(), Some(3));
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("m.inp:3: duplicate node id 1 (first defined at ") && err.contains("m.inp:2)"), "{err}");
+    assert!(err.contains("m.inp:3:") && err.contains("non-ASCII"), "{err}");
     assert!(!out.exists());
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "no temp files left");
 }

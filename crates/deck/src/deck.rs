@@ -25,6 +25,29 @@ pub struct Stmt {
     pub block: usize,
 }
 
+/// One data line: file index in [`Deck::files`] and 0-based line index in that file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct DataLine {
+    pub file: usize,
+    pub line: usize,
+}
+
+/// A keyword block with the data lines read for it, in order: its own, and those of
+/// `*INCLUDE`s placed where its data continue (ccx and Abaqus splice included lines in).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LogicalBlock {
+    pub stmt: Stmt,
+    pub data: Vec<DataLine>,
+}
+
+/// The deck as a reader sees it: keyword blocks in document order with their spliced data,
+/// and the data lines no keyword block reads.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ReadOrder {
+    pub blocks: Vec<LogicalBlock>,
+    pub outside: Vec<DataLine>,
+}
+
 /// The parsed deck. `files[0]` is the root.
 #[derive(Debug, Clone)]
 pub struct Deck {
@@ -56,6 +79,7 @@ impl Deck {
         let mut deck = Deck::empty(opts, Some(root_dir));
         let mut stack = vec![canonical.clone()];
         deck.add_file(path, Some(canonical), &bytes, &mut stack)?;
+        deck.warn_outside();
         Ok(deck)
     }
 
@@ -74,7 +98,21 @@ impl Deck {
     pub fn parse_bytes(name: &Path, bytes: &[u8], opts: &ParseOptions) -> Result<Deck, DeckError> {
         let mut deck = Deck::empty(opts, None);
         deck.add_file(name, None, bytes, &mut Vec::new())?;
+        deck.warn_outside();
         Ok(deck)
+    }
+
+    /// One warning for the data lines no keyword block reads (ccx ignores them).
+    fn warn_outside(&mut self) {
+        let outside = self.read_order().outside;
+        let Some(first) = outside.first() else { return };
+        let n = outside.len();
+        let message = if n == 1 {
+            "data line outside any keyword block is ignored".to_string()
+        } else {
+            format!("{n} data lines outside any keyword block are ignored (this is the first)")
+        };
+        self.warnings.push(Warning { location: Some(self.location(first.file, first.line)), message });
     }
 
     fn add_file(
@@ -105,7 +143,8 @@ impl Deck {
                 Some(r) => r.clone(),
                 None => return Err(DeckError::at(site, ErrorKind::IncludeInMemory { spec })),
             };
-            let r = include::resolve(&spec, named, &root, self.options.allow_include_outside, &site)?;
+            let dir = self.canonical[index].as_deref().and_then(Path::parent).unwrap_or(&root).to_path_buf();
+            let r = include::resolve_in(&spec, named, &dir, &root, self.options.allow_include_outside, &site)?;
             if let Some(pos) = stack.iter().position(|p| *p == r.canonical) {
                 let mut chain: Vec<PathBuf> = stack[pos..].to_vec();
                 chain.push(r.canonical.clone());
@@ -151,6 +190,40 @@ impl Deck {
         }
     }
 
+    /// Every keyword block in document order with the data lines read for it: included
+    /// files are spliced in at their `*INCLUDE`, so an included file's leading data lines
+    /// (and data after an `*INCLUDE` line) continue the block open there.
+    pub fn read_order(&self) -> ReadOrder {
+        let map: HashMap<(usize, usize), usize> =
+            self.includes.iter().map(|i| ((i.from, i.block), i.to)).collect();
+        let mut out = ReadOrder::default();
+        self.splice(0, &map, &mut out, 0);
+        out
+    }
+
+    fn splice(&self, file: usize, map: &HashMap<(usize, usize), usize>, out: &mut ReadOrder, depth: usize) {
+        if file >= self.files.len() || depth > self.options.max_include_depth + 1 {
+            return;
+        }
+        let f = &self.files[file];
+        let push = |out: &mut ReadOrder, line: usize| match out.blocks.last_mut() {
+            Some(b) => b.data.push(DataLine { file, line }),
+            None => out.outside.push(DataLine { file, line }),
+        };
+        for &li in &f.orphan_data {
+            push(out, li);
+        }
+        for (block, b) in f.blocks.iter().enumerate() {
+            match map.get(&(file, block)) {
+                Some(&to) => self.splice(to, map, out, depth + 1),
+                None => out.blocks.push(LogicalBlock { stmt: Stmt { file, block }, data: Vec::new() }),
+            }
+            for &li in &b.data {
+                push(out, li);
+            }
+        }
+    }
+
     pub fn block(&self, s: Stmt) -> &Block {
         &self.files[s.file].blocks[s.block]
     }
@@ -170,5 +243,27 @@ impl Deck {
     /// The bytes of every file, root first: `(path as named, bytes)`.
     pub fn write_files(&self) -> Vec<(PathBuf, Vec<u8>)> {
         self.files.iter().map(|f| (f.path.clone(), f.to_bytes())).collect()
+    }
+
+    /// Where each file goes when the deck is written as `root_out`: the root file to
+    /// `root_out`, each include to the same place relative to `root_out`'s directory as it
+    /// had relative to the root file's. Includes outside the root's directory (only with
+    /// `allow_include_outside`) are not placed and are returned second, so that writing
+    /// never touches files outside the output directory. A text operation: no model checks.
+    pub fn files_for_output(&self, root_out: &Path) -> (Vec<(PathBuf, Vec<u8>)>, Vec<PathBuf>) {
+        let out_dir = root_out.parent().unwrap_or(Path::new(""));
+        let mut placed = Vec::new();
+        let mut skipped = Vec::new();
+        for (i, (path, bytes)) in self.write_files().into_iter().enumerate() {
+            if i == 0 {
+                placed.push((root_out.to_path_buf(), bytes));
+            } else {
+                match self.relative_path(i) {
+                    Some(rel) => placed.push((out_dir.join(rel), bytes)),
+                    None => skipped.push(path),
+                }
+            }
+        }
+        (placed, skipped)
     }
 }

@@ -173,7 +173,7 @@ mod tests {
 
     #[test]
     fn rounding_to_significant_digits_keeps_fields_short() {
-        let v = -10.012969635899999332 + 10.0;
+        let v = -10.012_969_635_9 + 10.0;
         let r = round_significant(v, 12);
         assert!(format!("{r:?}").len() <= 20, "{r:?}");
         assert!((r - v).abs() <= 1e-12 * v.abs());

@@ -80,7 +80,37 @@ pub enum ErrorKind {
     UnknownNode(i64),
     #[error("coordinate of node {id} is not finite ({value})")]
     NonFinite { id: i64, value: f64 },
+    #[error("`{field}` is not a finite number{}", context_suffix(.context))]
+    NumberNotFinite { field: String, context: String },
+    #[error("*NODE, SYSTEM={system} ({}) is not supported: the coordinates would be read as Cartesian; write them in Cartesian axes (SYSTEM=R)", system_name(.system))]
+    NodeSystem { system: String },
+    #[error("*SYSTEM (a local coordinate system for the *NODE data that follow, here the block at {node_block}) is not supported: the coordinates would be read in global axes; write them in global axes")]
+    LocalSystem { node_block: Location },
+    #[error("{what} {id} is defined again (earlier at {first}); with no *Assembly every part is read as instanced once, so labels must not repeat across parts (or between a part and the top level)")]
+    UninstancedPartLabel { what: &'static str, id: i64, first: Location },
+    #[error("data line outside any keyword block in an *INCLUDE file (is it a deck?): `{line}`")]
+    NotDeckText { line: String },
 }
+
+fn system_name(s: &str) -> &'static str {
+    match s {
+        "C" => "cylindrical",
+        "S" => "spherical",
+        _ => "unknown system",
+    }
+}
+
+/// At most `max` characters of `s` (an ellipsis marks the cut): messages quote lines of
+/// files that may not be decks at all, and must not echo them whole.
+pub fn clip(s: &str, max: usize) -> String {
+    match s.char_indices().nth(max) {
+        Some((i, _)) => format!("{}…", &s[..i]),
+        None => s.to_string(),
+    }
+}
+
+/// How much of a line or field an error message quotes.
+pub const QUOTE_MAX: usize = 60;
 
 fn context_suffix(c: &str) -> String {
     if c.is_empty() {

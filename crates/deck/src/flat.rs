@@ -4,7 +4,8 @@
 //! Numbering: without `*Part`/`*Instance`, global ids are the deck ids. With instances, the
 //! k-th instance's ids are shifted by the sum of the largest local ids of the instances
 //! before it (so a single instance keeps its deck ids); assembly-level nodes/elements come
-//! after all instances.
+//! after all instances. Parts of a deck without `*Assembly` and `*Instance` (Neper, deal.II
+//! exports) are read as instanced once at identity: their labels are the global ids.
 
 use crate::error::{DeckError, ErrorKind, Warning};
 use crate::model::{elements, MaterialDef, Mesh, Model, NodeRef, SectionKind, SetDef, SetItem, Src};
@@ -114,8 +115,14 @@ pub fn flatten(deck: &Deck, model: &Model) -> Result<FlatModel, DeckError> {
         noff += max_n;
         eoff += max_e;
     }
+    let implicit = model.instances.is_empty() && model.assembly.is_none();
+    if implicit {
+        for (pi, p) in model.parts.iter().enumerate() {
+            scopes.push(Scope { mesh: &p.mesh, prefix: String::new(), node_off: 0, elem_off: 0, transform: Transform::default(), instance: None, part: Some(pi) });
+        }
+    }
     for (pi, p) in model.parts.iter().enumerate() {
-        if !model.instances.iter().any(|i| i.part == p.name) && !p.mesh.nodes.is_empty() {
+        if !implicit && !model.instances.iter().any(|i| i.part == p.name) && !p.mesh.nodes.is_empty() {
             flat.warnings.push(Warning {
                 location: Some(deck.location(p.src.file, p.src.line)),
                 message: format!("part {} is not instanced; its {} nodes are not in the model", p.name, model.parts[pi].mesh.nodes.len()),
@@ -132,10 +139,21 @@ pub fn flatten(deck: &Deck, model: &Model) -> Result<FlatModel, DeckError> {
         for n in &sc.mesh.nodes {
             let id = n.id + sc.node_off;
             let origin = NodeOrigin { instance: sc.instance, part: sc.part, local_id: n.id, src: n.src, coord_fields: n.coord_fields };
-            flat.node_index.insert(id, flat.nodes.len());
-            flat.nodes.push(FlatNode { id, xyz: sc.transform.apply(n.xyz), origin });
+            let node = FlatNode { id, xyz: sc.transform.apply(n.xyz), origin };
+            match flat.node_index.get(&id).copied() {
+                Some(i) => {
+                    let first = flat.nodes[i].origin;
+                    redefined(deck, &mut flat.warnings, "node", n.id, (first.instance, first.src), (sc.instance, n.src))?;
+                    flat.nodes[i] = node;
+                }
+                None => {
+                    flat.node_index.insert(id, flat.nodes.len());
+                    flat.nodes.push(node);
+                }
+            }
         }
     }
+    let mut elem_seen: HashMap<i64, usize> = HashMap::new();
     for sc in &scopes {
         for e in &sc.mesh.elements {
             let zero_ok = elements::allows_node_zero(&e.type_name);
@@ -151,7 +169,20 @@ pub fn flatten(deck: &Deck, model: &Model) -> Result<FlatModel, DeckError> {
                 }
                 nodes.push(g);
             }
-            flat.elements.push(FlatElement { id: e.id + sc.elem_off, type_name: e.type_name.clone(), nodes, src: e.src });
+            let id = e.id + sc.elem_off;
+            let element = FlatElement { id, type_name: e.type_name.clone(), nodes, src: e.src };
+            match elem_seen.get(&id).copied() {
+                Some(i) => {
+                    // Elements keep no instance; the scope's offset tells instances apart.
+                    let first = flat.elements[i].src;
+                    redefined(deck, &mut flat.warnings, "element", e.id, (sc.instance, first), (sc.instance, e.src))?;
+                    flat.elements[i] = element;
+                }
+                None => {
+                    elem_seen.insert(id, flat.elements.len());
+                    flat.elements.push(element);
+                }
+            }
         }
     }
     // Pass 2: sets, in scope order (a set may name sets defined before it).
@@ -242,6 +273,27 @@ pub fn flatten(deck: &Deck, model: &Model) -> Result<FlatModel, DeckError> {
         }
     }
     Ok(flat)
+}
+
+/// A label defined in two scopes that share ids: an instance repeating its part's
+/// definition (a warning; the instance's, read last, is used, as Abaqus takes the last
+/// definition) or two un-instanced parts (an error: they would be one model).
+fn redefined(
+    deck: &Deck,
+    warnings: &mut Vec<Warning>,
+    what: &'static str,
+    id: i64,
+    first: (Option<usize>, Src),
+    again: (Option<usize>, Src),
+) -> Result<(), DeckError> {
+    let at = deck.location(again.1.file, again.1.line);
+    let first_at = deck.location(first.1.file, first.1.line);
+    if first.0.is_some() && first.0 == again.0 {
+        let message = format!("{what} {id} is defined again (earlier at {first_at}); the last definition is used, as Abaqus does");
+        warnings.push(Warning { location: Some(at), message });
+        return Ok(());
+    }
+    Err(DeckError::at(at, ErrorKind::UninstancedPartLabel { what, id, first: first_at }))
 }
 
 fn unresolved(deck: &Deck, src: Src, what: &str) -> Warning {

@@ -4,7 +4,7 @@
 use crate::edit::format_like;
 use crate::flat::FlatModel;
 use crate::syntax::{Block, SourceFile};
-use crate::Deck;
+use crate::{DataLine, Deck};
 use std::collections::HashMap;
 use std::fmt::Write as _;
 
@@ -26,59 +26,55 @@ pub fn inline_without_steps(deck: &Deck) -> String {
     let map: HashMap<(usize, usize), usize> = deck.includes.iter().map(|i| ((i.from, i.block), i.to)).collect();
     let mut out = String::new();
     let mut in_step = false;
-    emit_file(deck, 0, &map, &mut in_step, &mut out, 0);
+    emit_file(deck, 0, &map, &mut in_step, &mut out, 0, false);
     out
 }
 
-/// The `*STEP … *END STEP` blocks of the deck, includes inside them inlined, in order.
+/// The `*STEP … *END STEP` blocks of the deck, includes inside them inlined (data lines an
+/// included file adds to a step block too), in order.
 pub fn steps_text(deck: &Deck) -> String {
+    let map: HashMap<(usize, usize), usize> = deck.includes.iter().map(|i| ((i.from, i.block), i.to)).collect();
     let mut out = String::new();
     let mut in_step = false;
-    for s in deck.statements() {
-        let f = &deck.files[s.file];
-        let b = &f.blocks[s.block];
-        match b.keyword.name.as_str() {
-            "STEP" => in_step = true,
-            "ENDSTEP" if in_step => {
-                for l in &f.lines[b.line..b.line + b.keyword_lines] {
-                    push_line(&mut out, &l.text);
-                }
-                in_step = false;
-                continue;
-            }
-            _ => {}
-        }
-        if in_step {
-            for l in &f.lines[block_range(f, s.block)] {
-                push_line(&mut out, &l.text);
-            }
-        }
-    }
+    emit_file(deck, 0, &map, &mut in_step, &mut out, 0, true);
     out
 }
 
-fn emit_file(deck: &Deck, fi: usize, map: &HashMap<(usize, usize), usize>, in_step: &mut bool, out: &mut String, depth: usize) {
+fn emit_lines(out: &mut String, f: &SourceFile, r: std::ops::Range<usize>) {
+    for l in &f.lines[r] {
+        push_line(out, &l.text);
+    }
+}
+
+/// Write the lines of file `fi` that lie inside steps (`steps`) or outside them, includes
+/// inlined in place of their `*INCLUDE` line.
+fn emit_file(
+    deck: &Deck,
+    fi: usize,
+    map: &HashMap<(usize, usize), usize>,
+    in_step: &mut bool,
+    out: &mut String,
+    depth: usize,
+    steps: bool,
+) {
     let f = &deck.files[fi];
     if depth > deck.options.max_include_depth + 1 {
         return;
     }
     let first = f.blocks.first().map_or(f.lines.len(), |b| b.line);
-    if !*in_step {
-        for l in &f.lines[..first] {
-            push_line(out, &l.text);
-        }
+    if *in_step == steps {
+        emit_lines(out, f, 0..first);
     }
     for (bi, b) in f.blocks.iter().enumerate() {
         let r = block_range(f, bi);
+        let body = r.start + b.keyword_lines..r.end;
         if let Some(&to) = map.get(&(fi, bi)) {
-            if !*in_step {
+            if !steps && !*in_step {
                 let _ = writeln!(out, "** (included from {})", deck.files[to].path.display());
             }
-            emit_file(deck, to, map, in_step, out, depth + 1);
-            if !*in_step {
-                for l in &f.lines[r.start + b.keyword_lines..r.end] {
-                    push_line(out, &l.text);
-                }
+            emit_file(deck, to, map, in_step, out, depth + 1, steps);
+            if *in_step == steps {
+                emit_lines(out, f, body);
             }
             continue;
         }
@@ -87,17 +83,13 @@ fn emit_file(deck: &Deck, fi: usize, map: &HashMap<(usize, usize), usize>, in_st
             "ENDSTEP" if *in_step => {
                 *in_step = false;
                 // Comments after `*END STEP` belong to what follows.
-                for l in &f.lines[r.start + b.keyword_lines..r.end] {
-                    push_line(out, &l.text);
-                }
+                emit_lines(out, f, if steps { r.start..body.start } else { body });
                 continue;
             }
             _ => {}
         }
-        if !*in_step {
-            for l in &f.lines[r] {
-                push_line(out, &l.text);
-            }
+        if *in_step == steps {
+            emit_lines(out, f, r);
         }
     }
 }
@@ -161,12 +153,15 @@ pub fn generate_flat(deck: &Deck, flat: &FlatModel) -> (String, Vec<String>) {
         let _ = writeln!(out, "*ELSET, ELSET={name}");
         write_ids(&mut out, ids.iter().copied());
     }
+    let order = deck.read_order();
+    let data_of: HashMap<(usize, usize), &[DataLine]> =
+        order.blocks.iter().map(|lb| ((lb.stmt.file, deck.block(lb.stmt).line), lb.data.as_slice())).collect();
     for s in &flat.sections {
         let Some(b) = find_block(deck, s.src.file, s.src.line) else { continue };
         out.push_str(&keyword_with(b, "ELSET", &s.elset));
         out.push('\n');
-        for &li in &b.data {
-            push_line(&mut out, &deck.files[s.src.file].lines[li].text);
+        for d in data_of.get(&(s.src.file, s.src.line)).copied().unwrap_or_default() {
+            push_line(&mut out, &deck.files[d.file].lines[d.line].text);
         }
     }
     for eq in &flat.equations {

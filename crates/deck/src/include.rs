@@ -73,6 +73,24 @@ pub fn resolve(
     allow_outside: bool,
     site: &Location,
 ) -> Result<Resolved, DeckError> {
+    let dir = including.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let canonical_dir = fs::canonicalize(dir).unwrap_or_else(|_| dir.to_path_buf());
+    resolve_in(spec, including, &canonical_dir, root, allow_outside, site)
+}
+
+/// [`resolve`] with the canonical directory of the including file given. Without
+/// `allow_outside`, confinement is decided before anything about the target is looked up:
+/// first lexically (`..` folded without touching the file system), then through the real
+/// location of the deepest existing ancestor (symlinks), so that a path outside the root
+/// gets the same answer whether it exists or not.
+pub fn resolve_in(
+    spec: &str,
+    including: &Path,
+    including_dir: &Path,
+    root: &Path,
+    allow_outside: bool,
+    site: &Location,
+) -> Result<Resolved, DeckError> {
     let err = |k| DeckError::at(site.clone(), k);
     let p = Path::new(spec);
     if p.is_absolute() && !allow_outside {
@@ -80,18 +98,78 @@ pub fn resolve(
     }
     let dir = including.parent().unwrap_or(Path::new(""));
     let named = if p.is_absolute() { p.to_path_buf() } else { dir.join(p) };
-    let canonical = check_regular_file(spec, &named).map_err(err)?;
-    if !allow_outside && !canonical.starts_with(root) {
-        return Err(err(ErrorKind::IncludeOutsideRoot {
-            spec: spec.to_string(),
-            resolved: canonical,
-            root: root.to_path_buf(),
-        }));
+    let target = including_dir.join(p);
+    if allow_outside {
+        let canonical = check_regular_file(spec, &target).map_err(err)?;
+        return Ok(Resolved { named, canonical });
+    }
+    let lexical = normalize(&target);
+    let outside = || {
+        err(ErrorKind::IncludeOutsideRoot { spec: spec.to_string(), resolved: lexical.clone(), root: root.to_path_buf() })
+    };
+    if !lexical.starts_with(root) || !real_location_inside(&target, root) {
+        return Err(outside());
+    }
+    let canonical = check_regular_file(spec, &target).map_err(err)?;
+    if !canonical.starts_with(root) {
+        return Err(outside());
     }
     Ok(Resolved { named, canonical })
+}
+
+/// `path` with `.` dropped and `..` folded into its parent, lexically (`/..` stays `/`).
+pub fn normalize(path: &Path) -> PathBuf {
+    use std::path::Component;
+    let mut out = PathBuf::new();
+    for c in path.components() {
+        match c {
+            Component::CurDir => {}
+            Component::ParentDir => {
+                if matches!(out.components().next_back(), Some(Component::Normal(_))) {
+                    out.pop();
+                } else if !out.has_root() {
+                    out.push("..");
+                }
+            }
+            c => out.push(c.as_os_str()),
+        }
+    }
+    out
+}
+
+/// Whether the deepest ancestor of `path` (itself included) that exists lies inside `root`
+/// once symlinks are resolved; a dangling symlink counts where it points.
+fn real_location_inside(path: &Path, root: &Path) -> bool {
+    real_inside(path, root, 0)
+}
+
+fn real_inside(path: &Path, root: &Path, hops: usize) -> bool {
+    for a in path.ancestors() {
+        if let Ok(real) = fs::canonicalize(a) {
+            return real.starts_with(root);
+        }
+        if let Ok(target) = fs::read_link(a) {
+            let Some(dir) = a.parent().and_then(|d| fs::canonicalize(d).ok()) else { return false };
+            let t = dir.join(target);
+            return hops < 40 && normalize(&t).starts_with(root) && real_inside(&t, root, hops + 1);
+        }
+    }
+    false
 }
 
 /// Read a checked regular file.
 pub fn read(path: &Path) -> Result<Vec<u8>, ErrorKind> {
     fs::read(path).map_err(|e| ErrorKind::Io(format!("{}: {e}", path.display())))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn normalize_folds_dots_without_the_file_system() {
+        assert_eq!(normalize(Path::new("/m/a/./b/../c.inp")), Path::new("/m/a/c.inp"));
+        assert_eq!(normalize(Path::new("/m/../../../etc/passwd")), Path::new("/etc/passwd"));
+        assert_eq!(normalize(Path::new("a/../../b")), Path::new("../b"));
+    }
 }

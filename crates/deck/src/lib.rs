@@ -14,8 +14,10 @@
 //! * [`deck`] + [`include`]: the root file and its `*INCLUDE`s (relative to the including
 //!   file's directory as Abaqus does — ccx uses its working directory instead), with cycle
 //!   detection, a depth limit, refusal of absolute paths / files outside the root directory
-//!   (unless [`ParseOptions::allow_include_outside`]) and of directories, FIFOs and devices
-//!   (checked with `metadata` before opening, so nothing blocks).
+//!   (unless [`ParseOptions::allow_include_outside`]; decided lexically and through symlinks
+//!   before existence) and of directories, FIFOs and devices (checked with `metadata` before
+//!   opening, so nothing blocks). [`Deck::read_order`] splices included lines in: a
+//!   data-only include continues the block open at its `*INCLUDE`, as in ccx.
 //! * [`model`]: the typed view per scope (top level, `*Part`, `*Instance`, `*Assembly`);
 //!   [`flat`]: the flattened view; [`edit`]: coordinate edits; [`flatdeck`]: the flat
 //!   model-definition deck; [`loaded::LoadedDeck`]: all of it behind one type.
@@ -58,7 +60,7 @@ pub mod parse;
 pub mod syntax;
 pub mod transform;
 
-pub use deck::{Deck, Include, Stmt};
+pub use deck::{DataLine, Deck, Include, LogicalBlock, ReadOrder, Stmt};
 pub use error::{DeckError, ErrorKind, Location, Warning};
 pub use loaded::LoadedDeck;
 pub use parse::{Dialect, ParseOptions};

@@ -97,26 +97,9 @@ impl LoadedDeck {
         self.deck.write_files()
     }
 
-    /// Where each file goes when the deck is written as `root_out`: the root file to
-    /// `root_out`, each include to the same place relative to `root_out`'s directory as it
-    /// had relative to the root file's. Includes outside the root's directory (only with
-    /// `allow_include_outside`) are not placed and are returned second, so that writing
-    /// never touches files outside the output directory.
+    /// [`Deck::files_for_output`] of the deck as edited.
     pub fn files_for_output(&self, root_out: &Path) -> (Vec<(PathBuf, Vec<u8>)>, Vec<PathBuf>) {
-        let out_dir = root_out.parent().unwrap_or(Path::new(""));
-        let mut placed = Vec::new();
-        let mut skipped = Vec::new();
-        for (i, (path, bytes)) in self.write_files().into_iter().enumerate() {
-            if i == 0 {
-                placed.push((root_out.to_path_buf(), bytes));
-            } else {
-                match self.deck.relative_path(i) {
-                    Some(rel) => placed.push((out_dir.join(rel), bytes)),
-                    None => skipped.push(path),
-                }
-            }
-        }
-        (placed, skipped)
+        self.deck.files_for_output(root_out)
     }
 
     /// Whether the deck uses `*Part`/`*Instance`.

@@ -70,7 +70,7 @@ pub fn parse_source(
         }
         match kind {
             LineKind::Keyword => {
-                let s = std::str::from_utf8(text).unwrap_or("");
+                let s = std::str::from_utf8(text).unwrap_or("").trim_start_matches([' ', '\t']);
                 let keyword = parse_keyword(&s[1..]);
                 in_heading = keyword.name == "HEADING";
                 blocks.push(Block { keyword, line: i, keyword_lines: 1, data: Vec::new() });
@@ -97,16 +97,17 @@ pub fn parse_source(
     if continuing {
         return Err(DeckError::at(loc(lines.len().saturating_sub(1)), ErrorKind::EofInContinuation));
     }
-    for &i in &orphan_data {
-        warnings.push(Warning { location: Some(loc(i)), message: "data line before the first keyword is ignored".into() });
-    }
+    // Data before the first keyword is reported by the deck: in an included file it may
+    // continue the block open at the *INCLUDE.
     Ok((SourceFile { path: path.to_path_buf(), lines, blocks, orphan_data, bom }, warnings))
 }
 
 fn classify(text: &[u8], continuing: bool) -> LineKind {
-    if text.starts_with(b"**") {
+    // ccx 2.20 and Abaqus accept keyword (and comment) lines indented with blanks or TABs.
+    let t = &text[text.iter().take_while(|&&b| lex::is_blank(b)).count()..];
+    if t.starts_with(b"**") {
         LineKind::Comment
-    } else if text.first() == Some(&b'*') {
+    } else if t.first() == Some(&b'*') {
         LineKind::Keyword
     } else if text.iter().all(|&b| lex::is_blank(b)) {
         LineKind::Blank
@@ -191,6 +192,18 @@ mod tests {
         assert_eq!(e.location.unwrap().line, 2);
         assert!(matches!(e.kind, ErrorKind::NonAscii { byte: 0xC2, column: 17 }));
         assert!(parse("** Hüeber\n*HEADING\nMüller\n", Dialect::Calculix).is_ok());
+    }
+
+    #[test]
+    fn indented_keyword_lines_are_keywords_and_indented_double_stars_comments() {
+        let text = "*NSET, NSET=A\n1, 2\n *BOUNDARY\nA, 1\n\t*End  Step\n  ** note\n";
+        let f = parse(text, Dialect::Calculix).unwrap();
+        let names: Vec<&str> = f.blocks.iter().map(|b| b.keyword.name.as_str()).collect();
+        assert_eq!(names, ["NSET", "BOUNDARY", "ENDSTEP"]);
+        assert_eq!(f.blocks[0].data, vec![1]);
+        assert_eq!(f.blocks[1].keyword.raw_name, "BOUNDARY");
+        assert_eq!(f.lines[5].kind, LineKind::Comment);
+        assert_eq!(f.to_bytes(), text.as_bytes());
     }
 
     #[test]

@@ -25,9 +25,9 @@ impl LineEnding {
 pub enum LineKind {
     /// Only blanks/TABs (or nothing).
     Blank,
-    /// Starts with `**`.
+    /// Starts with `**` (after optional blanks/TABs).
     Comment,
-    /// Starts with a single `*`.
+    /// Starts with a single `*` (after optional blanks/TABs, as ccx and Abaqus accept).
     Keyword,
     /// A keyword line continued from the previous line (Abaqus dialect: previous ended in `,`).
     KeywordContinuation,
@@ -85,6 +85,11 @@ impl Keyword {
     pub fn has(&self, name: &str) -> bool {
         self.param(name).is_some()
     }
+    /// The name for people: as written, upper-cased, blank runs collapsed to one space
+    /// (`* Solid  section` → `SOLID SECTION`), where [`Self::name`] drops them.
+    pub fn display_name(&self) -> String {
+        self.raw_name.split([' ', '\t']).filter(|w| !w.is_empty()).collect::<Vec<_>>().join(" ").to_ascii_uppercase()
+    }
 }
 
 /// A keyword and the data lines that follow it up to the next keyword.
@@ -95,7 +100,8 @@ pub struct Block {
     pub line: usize,
     /// Number of physical keyword lines (more than 1 with Abaqus continuation).
     pub keyword_lines: usize,
-    /// Indices of the data lines (comments and blank lines in between are skipped).
+    /// Indices of the data lines in this file (comments and blank lines in between are
+    /// skipped); [`crate::Deck::read_order`] adds those spliced in by `*INCLUDE`s.
     pub data: Vec<usize>,
 }
 
@@ -106,7 +112,8 @@ pub struct SourceFile {
     pub path: PathBuf,
     pub lines: Vec<Line>,
     pub blocks: Vec<Block>,
-    /// Data lines before the first keyword (ccx ignores them with a warning).
+    /// Data lines before the first keyword: in an included file they continue the block open
+    /// at the `*INCLUDE`; elsewhere ccx ignores them (a warning).
     pub orphan_data: Vec<usize>,
     /// The file began with a UTF-8 byte-order mark (kept out of line 1, written back).
     pub bom: bool,

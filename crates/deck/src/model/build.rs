@@ -4,10 +4,10 @@
 use super::elements::{allows_node_zero, expected_nodes};
 use super::records::{self, element_records, err, id, int, line_records, real, set_items, Rec};
 use super::*;
-use crate::deck::Stmt;
-use crate::error::{DeckError, ErrorKind, Warning};
-use crate::parse::Dialect;
+use crate::deck::{DataLine, LogicalBlock};
+use crate::error::{clip, DeckError, ErrorKind, Warning, QUOTE_MAX};
 use crate::lex;
+use crate::parse::Dialect;
 use crate::syntax::Keyword;
 use crate::Deck;
 use std::collections::HashMap;
@@ -32,15 +32,23 @@ const MODELLED: &[&str] = &[
     "INSTANCE", "ENDINSTANCE", "ASSEMBLY", "ENDASSEMBLY", "HEADING", "NODALTHICKNESS", "INCLUDE",
 ];
 
+/// Keywords without data lines: data spliced into them from an `*INCLUDE` is read by nothing.
+const NO_DATA: &[&str] = &["MATERIAL", "PART", "ENDPART", "ENDINSTANCE", "ASSEMBLY", "ENDASSEMBLY", "STEP", "ENDSTEP"];
+
 struct Builder<'d> {
     deck: &'d Deck,
     model: Model,
     scope: Scope,
     material: Option<usize>,
     step: Option<usize>,
-    seen_nodes: HashMap<(usize, i64), Src>,
-    seen_elements: HashMap<(usize, i64), Src>,
-    extra_node_warnings: Vec<Warning>,
+    /// (scope, label) → where it was defined and its index in the scope's list.
+    seen_nodes: HashMap<(usize, i64), (Src, usize)>,
+    seen_elements: HashMap<(usize, i64), (Src, usize)>,
+    warnings: Vec<Warning>,
+    /// `*USER ELEMENT, TYPE=…, NODES=…`: node count by upper-cased type.
+    user_elements: HashMap<String, usize>,
+    /// The `*SYSTEM` block in effect for following `*NODE` data.
+    system: Option<Src>,
 }
 
 fn scope_key(s: Scope) -> usize {
@@ -61,13 +69,25 @@ pub fn build_model(deck: &Deck) -> Result<Model, DeckError> {
         step: None,
         seen_nodes: HashMap::new(),
         seen_elements: HashMap::new(),
-        extra_node_warnings: Vec::new(),
+        warnings: Vec::new(),
+        user_elements: HashMap::new(),
+        system: None,
     };
-    for s in deck.statements() {
-        b.statement(s)?;
+    let order = deck.read_order();
+    if let Some(d) = order.outside.iter().find(|d| d.file != 0) {
+        return Err(not_deck_text(deck, d));
     }
-    b.model.warnings = b.extra_node_warnings;
+    let n = order.blocks.len();
+    for (k, lb) in order.blocks.iter().enumerate() {
+        b.statement(lb, k + 1 == n)?;
+    }
+    b.model.warnings = b.warnings;
     Ok(b.model)
+}
+
+fn not_deck_text(deck: &Deck, d: &DataLine) -> DeckError {
+    let line = clip(deck.files[d.file].lines[d.line].as_str().trim(), QUOTE_MAX);
+    DeckError::at(deck.location(d.file, d.line), ErrorKind::NotDeckText { line })
 }
 
 impl<'d> Builder<'d> {
@@ -79,14 +99,20 @@ impl<'d> Builder<'d> {
         }
     }
 
-    fn statement(&mut self, s: Stmt) -> Result<(), DeckError> {
+    fn statement(&mut self, lb: &LogicalBlock, at_end: bool) -> Result<(), DeckError> {
         let deck = self.deck;
-        let file = &deck.files[s.file];
-        let block = &file.blocks[s.block];
+        let s = lb.stmt;
+        let block = deck.block(s);
         let kw = &block.keyword;
         let src = Src { file: s.file, line: block.line };
         let name = kw.name.as_str();
         *self.model.keyword_counts.entry(name.to_string()).or_default() += 1;
+        self.model.keyword_names.entry(name.to_string()).or_insert_with(|| kw.display_name());
+        if NO_DATA.contains(&name) {
+            if let Some(d) = lb.data.iter().find(|d| d.file != s.file) {
+                return Err(not_deck_text(deck, d));
+            }
+        }
         if let Some(st) = self.step {
             if name == "ENDSTEP" {
                 self.step = None;
@@ -104,14 +130,23 @@ impl<'d> Builder<'d> {
         if matches!(name, "NODE" | "ELEMENT" | "NSET" | "ELSET" | "EQUATION") && kw.has("INPUT") {
             return Err(err(deck, src, ErrorKind::InputParamUnsupported { keyword: kw.raw_name.trim().to_string() }));
         }
-        let recs = || line_records(file, s.file, &block.data);
+        let recs = || line_records(deck, &lb.data);
         match name {
             "NODE" => self.nodes(kw, recs(), src)?,
             "ELEMENT" => {
                 let t = kw.value("TYPE").unwrap_or("").to_ascii_uppercase();
-                let need = expected_nodes(&t).map(|n| n + 1);
-                let recs = element_records(deck, file, s.file, s.block, &block.data, need)?;
+                let need = expected_nodes(&t).or_else(|| self.user_elements.get(&t).copied()).map(|n| n + 1);
+                let recs = element_records(deck, &lb.data, need, at_end)?;
                 self.elements(kw, &t, need, recs, src)?;
+            }
+            "USERELEMENT" => {
+                self.user_element(kw, src)?;
+                self.unmodelled(name, src);
+            }
+            "SYSTEM" => {
+                let defines = recs().iter().any(|r| r.fields.iter().any(|f| !f.is_empty()));
+                self.system = defines.then_some(src);
+                self.unmodelled(name, src);
             }
             "NSET" | "ELSET" => {
                 let set_name = kw.value(name).unwrap_or("").to_ascii_uppercase();
@@ -214,16 +249,47 @@ impl<'d> Builder<'d> {
             }
             "ENDPART" | "ENDINSTANCE" | "ENDASSEMBLY" => self.scope = Scope::Top,
             "HEADING" | "ENDSTEP" => {}
-            other => {
-                *self.model.unmodelled.entry(other.to_string()).or_default() += 1;
-                self.model.unmodelled_sites.entry(other.to_string()).or_insert(src);
-            }
+            other => self.unmodelled(other, src),
+        }
+        Ok(())
+    }
+
+    fn unmodelled(&mut self, name: &str, src: Src) {
+        *self.model.unmodelled.entry(name.to_string()).or_default() += 1;
+        self.model.unmodelled_sites.entry(name.to_string()).or_insert(src);
+    }
+
+    /// Record the node count of a user element type, so its `*ELEMENT` lines are read whole.
+    fn user_element(&mut self, kw: &Keyword, src: Src) -> Result<(), DeckError> {
+        let deck = self.deck;
+        let t = kw.value("TYPE").unwrap_or("").to_ascii_uppercase();
+        let Some(n) = kw.value("NODES") else {
+            return Err(err(deck, src, ErrorKind::Invalid("*USER ELEMENT without NODES=".into())));
+        };
+        let n = int(deck, src, n, "NODES of *USER ELEMENT")?;
+        if t.is_empty() || !(1..=10_000).contains(&n) {
+            return Err(err(deck, src, ErrorKind::Invalid(format!("*USER ELEMENT needs TYPE= and NODES= in 1..=10000 (got NODES={n})"))));
+        }
+        self.user_elements.insert(t, n as usize);
+        Ok(())
+    }
+
+    /// Refuse node data in axes other than global Cartesian (read as Cartesian, the geometry
+    /// would be silently wrong).
+    fn check_node_axes(&self, kw: &Keyword, src: Src) -> Result<(), DeckError> {
+        let deck = self.deck;
+        if let Some(sys) = kw.value("SYSTEM").map(str::to_ascii_uppercase).filter(|v| v != "R") {
+            return Err(err(deck, src, ErrorKind::NodeSystem { system: clip(&sys, QUOTE_MAX) }));
+        }
+        if let Some(sys) = self.system {
+            return Err(err(deck, sys, ErrorKind::LocalSystem { node_block: deck.location(src.file, src.line) }));
         }
         Ok(())
     }
 
     fn nodes(&mut self, kw: &Keyword, recs: Vec<Rec<'_>>, src: Src) -> Result<(), DeckError> {
         let deck = self.deck;
+        self.check_node_axes(kw, src)?;
         let key = scope_key(self.scope);
         let mut ids = Vec::with_capacity(recs.len());
         for r in recs {
@@ -238,11 +304,21 @@ impl<'d> Builder<'d> {
                     *c = real(deck, r.src, f, "node coordinate")?;
                 }
             }
-            if let Some(first) = self.seen_nodes.insert((key, nid), r.src) {
-                return Err(err(deck, r.src, ErrorKind::DuplicateNode { id: nid, first: deck.location(first.file, first.line) }));
-            }
             let coord_fields = (r.fields.len() - 1).min(3);
-            self.mesh().nodes.push(NodeDef { id: nid, xyz, src: r.src, coord_fields });
+            let def = NodeDef { id: nid, xyz, src: r.src, coord_fields };
+            match self.seen_nodes.get(&(key, nid)).copied() {
+                // Abaqus and ccx take the last definition of a label.
+                Some((first, i)) => {
+                    self.warn_redefined("node", nid, r.src, first);
+                    self.seen_nodes.insert((key, nid), (r.src, i));
+                    self.mesh().nodes[i] = def;
+                }
+                None => {
+                    let i = self.mesh().nodes.len();
+                    self.seen_nodes.insert((key, nid), (r.src, i));
+                    self.mesh().nodes.push(def);
+                }
+            }
             ids.push(SetItem::Id(nid));
         }
         if let Some(set) = kw.value("NSET") {
@@ -271,9 +347,10 @@ impl<'d> Builder<'d> {
             }
             if let Some(need) = need {
                 // ccx reads the first `need - 1` nodes and ignores extra entries (suite decks
-                // beampsensfreq, dloadlinI give C3D8 ten nodes); Abaqus rejects them.
+                // beampsensfreq, dloadlinI give C3D8 ten nodes); Abaqus rejects them. Either
+                // way it is said, never silent.
                 if nodes.len() > need - 1 && deck.options.dialect == Dialect::Calculix {
-                    self.extra_node_warnings.push(Warning {
+                    self.warnings.push(Warning {
                         location: Some(deck.location(r.src.file, r.src.line)),
                         message: format!("element {eid} of type {t} lists {} nodes; ccx uses the first {}", nodes.len(), need - 1),
                     });
@@ -286,16 +363,33 @@ impl<'d> Builder<'d> {
             } else {
                 *self.model.unknown_element_types.entry(t.to_string()).or_default() += 1;
             }
-            if let Some(first) = self.seen_elements.insert((key, eid), r.src) {
-                return Err(err(deck, r.src, ErrorKind::DuplicateElement { id: eid, first: deck.location(first.file, first.line) }));
+            let def = ElementDef { id: eid, type_name: t.to_string(), nodes, src: r.src };
+            match self.seen_elements.get(&(key, eid)).copied() {
+                Some((first, i)) => {
+                    self.warn_redefined("element", eid, r.src, first);
+                    self.seen_elements.insert((key, eid), (r.src, i));
+                    self.mesh().elements[i] = def;
+                }
+                None => {
+                    let i = self.mesh().elements.len();
+                    self.seen_elements.insert((key, eid), (r.src, i));
+                    self.mesh().elements.push(def);
+                }
             }
-            self.mesh().elements.push(ElementDef { id: eid, type_name: t.to_string(), nodes, src: r.src });
             ids.push(SetItem::Id(eid));
         }
         if let Some(set) = kw.value("ELSET") {
             self.mesh().elsets.push(SetDef { name: set.to_ascii_uppercase(), instance: None, items: ids, src });
         }
         Ok(())
+    }
+
+    fn warn_redefined(&mut self, what: &str, id: i64, at: Src, first: Src) {
+        let deck = self.deck;
+        self.warnings.push(Warning {
+            location: Some(deck.location(at.file, at.line)),
+            message: format!("{what} {id} is defined again (earlier at {}); the last definition is used, as Abaqus does", deck.location(first.file, first.line)),
+        });
     }
 
     fn section(&mut self, kw: &Keyword, name: &str, recs: Vec<Rec<'_>>, src: Src) -> Result<(), DeckError> {
@@ -305,8 +399,8 @@ impl<'d> Builder<'d> {
         let first = recs.first();
         let kind = if name == "SHELLSECTION" {
             let composite = kw.has("COMPOSITE");
-            let thickness = match first.and_then(|r| r.fields.first()) {
-                Some(f) if !composite => Some(real(deck, src, f, "shell thickness")?),
+            let thickness = match first.and_then(|r| Some((r.src, *r.fields.first()?))) {
+                Some((at, f)) if !composite => Some(real(deck, at, f, "shell thickness")?),
                 _ => None,
             };
             let offset = match kw.value("OFFSET").map(str::to_ascii_uppercase).as_deref() {

@@ -199,12 +199,22 @@ pub struct Model {
     pub unknown_element_types: BTreeMap<String, usize>,
     /// First `file:line` of each unmodelled model-definition keyword (outside steps).
     pub unmodelled_sites: BTreeMap<String, Src>,
-    /// Non-fatal findings while building (extra element nodes under ccx …).
+    /// Non-fatal findings while building (redefined node or element labels …).
     pub warnings: Vec<crate::error::Warning>,
+    /// Human name of every keyword (`SOLIDSECTION` → `SOLID SECTION`), as first written.
+    pub keyword_names: BTreeMap<String, String>,
 }
 
 impl Model {
     pub fn part(&self, name: &str) -> Option<&PartDef> {
         self.parts.iter().find(|p| p.name == name)
+    }
+
+    /// The human name of keyword `name` (upper-cased, blanks removed, as in
+    /// [`Self::keyword_counts`], [`Self::unmodelled`] and [`SectionKind::Other`]): the name
+    /// as first written, upper-cased with blank runs collapsed (`SOLID SECTION`); `name`
+    /// itself for a keyword the deck does not have.
+    pub fn keyword_name(&self, name: &str) -> String {
+        self.keyword_names.get(name).cloned().unwrap_or_else(|| name.to_string())
     }
 }

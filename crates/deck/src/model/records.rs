@@ -2,9 +2,9 @@
 //! id lists with set names, and `GENERATE` ranges checked before anything is allocated.
 
 use super::{SetItem, Src};
-use crate::error::{DeckError, ErrorKind};
+use crate::error::{clip, DeckError, ErrorKind, QUOTE_MAX};
 use crate::lex;
-use crate::syntax::SourceFile;
+use crate::deck::DataLine;
 use crate::Deck;
 
 /// The most members a single `GENERATE` line may produce.
@@ -31,49 +31,51 @@ fn ends_with_comma(text: &str) -> bool {
 }
 
 /// One record per data line.
-pub fn line_records<'a>(file: &'a SourceFile, fi: usize, data: &[usize]) -> Vec<Rec<'a>> {
-    data.iter().map(|&li| Rec { fields: fields_of(file.lines[li].as_str()), src: Src { file: fi, line: li } }).collect()
+pub fn line_records<'a>(deck: &'a Deck, data: &[DataLine]) -> Vec<Rec<'a>> {
+    data.iter().map(|d| Rec { fields: fields_of(text(deck, d)), src: Src { file: d.file, line: d.line } }).collect()
+}
+
+fn text<'a>(deck: &'a Deck, d: &DataLine) -> &'a str {
+    deck.files[d.file].lines[d.line].as_str()
 }
 
 /// Element records: a record continues on the next data line while it ends in `,` and has
 /// fewer than `need` fields (`need` = 1 + node count; `None` for unknown types: continue
-/// while lines end in `,`).
+/// while lines end in `,`). A trailing `,` before the next keyword (or the end) only ends
+/// the record (ccx reads such decks) unless the record still lacks nodes: then it is an
+/// error, `at_end` telling which (no keyword follows the block).
 pub fn element_records<'a>(
-    deck: &Deck,
-    file: &'a SourceFile,
-    fi: usize,
-    block: usize,
-    data: &[usize],
+    deck: &'a Deck,
+    data: &[DataLine],
     need: Option<usize>,
+    at_end: bool,
 ) -> Result<Vec<Rec<'a>>, DeckError> {
     let mut out = Vec::new();
     let mut cur: Option<Rec<'a>> = None;
-    let mut last_line = 0;
-    for &li in data {
-        let text = file.lines[li].as_str();
-        last_line = li;
-        let f = fields_of(text);
+    for d in data {
+        let line = text(deck, d);
+        let f = fields_of(line);
         let rec = match cur.take() {
             Some(mut r) => {
                 r.fields.extend(f);
                 r
             }
-            None => Rec { fields: f, src: Src { file: fi, line: li } },
+            None => Rec { fields: f, src: Src { file: d.file, line: d.line } },
         };
-        let more = ends_with_comma(text) && need.is_none_or(|n| rec.fields.len() < n);
+        let more = ends_with_comma(line) && need.is_none_or(|n| rec.fields.len() < n);
         if more {
             cur = Some(rec);
         } else {
             out.push(rec);
         }
     }
-    if cur.is_some() {
-        let kind = if block + 1 == file.blocks.len() {
-            ErrorKind::EofInContinuation
-        } else {
-            ErrorKind::KeywordInContinuation
-        };
-        return Err(DeckError::at(deck.location(fi, last_line), kind));
+    if let Some(rec) = cur {
+        if need.is_none() {
+            out.push(rec);
+        } else if let Some(last) = data.last() {
+            let kind = if at_end { ErrorKind::EofInContinuation } else { ErrorKind::KeywordInContinuation };
+            return Err(DeckError::at(deck.location(last.file, last.line), kind));
+        }
     }
     Ok(out)
 }
@@ -82,14 +84,20 @@ pub fn err(deck: &Deck, src: Src, kind: ErrorKind) -> DeckError {
     DeckError::at(deck.location(src.file, src.line), kind)
 }
 
+/// A real of the model view: finite (an overflowing `1e400` is refused like a non-number).
 pub fn real(deck: &Deck, src: Src, field: &str, what: &str) -> Result<f64, DeckError> {
-    lex::parse_real(field).map_err(|k| {
+    let v = lex::parse_real(field).map_err(|k| {
         let k = match k {
             ErrorKind::BadNumber { field, .. } => ErrorKind::BadNumber { field, context: what.to_string() },
             k => k,
         };
-        err(deck, src, k)
-    })
+        err(deck, src, clipped(k))
+    })?;
+    if !v.is_finite() {
+        let k = ErrorKind::NumberNotFinite { field: clip(field, QUOTE_MAX), context: what.to_string() };
+        return Err(err(deck, src, k));
+    }
+    Ok(v)
 }
 
 pub fn int(deck: &Deck, src: Src, field: &str, what: &str) -> Result<i64, DeckError> {
@@ -100,8 +108,19 @@ pub fn int(deck: &Deck, src: Src, field: &str, what: &str) -> Result<i64, DeckEr
             }
             k => k,
         };
-        err(deck, src, k)
+        err(deck, src, clipped(k))
     })
+}
+
+/// The quoted field of a number error cut to [`QUOTE_MAX`] characters: the line may come
+/// from a file that is not a deck.
+fn clipped(k: ErrorKind) -> ErrorKind {
+    match k {
+        ErrorKind::BadNumber { field, context } => ErrorKind::BadNumber { field: clip(&field, QUOTE_MAX), context },
+        ErrorKind::BadInteger { field, context } => ErrorKind::BadInteger { field: clip(&field, QUOTE_MAX), context },
+        ErrorKind::BlankInNumber { field } => ErrorKind::BlankInNumber { field: clip(&field, QUOTE_MAX) },
+        k => k,
+    }
 }
 
 /// An id that must be in 1..=i32::MAX.
@@ -144,11 +163,21 @@ pub fn set_items(deck: &Deck, recs: &[Rec<'_>], generate: bool, what: &'static s
             for f in r.fields.iter().filter(|f| !f.is_empty()) {
                 if lex::looks_integer(f) {
                     items.push(SetItem::Id(id(deck, r.src, f, what)?));
-                } else {
+                } else if could_be_label(f) {
                     items.push(SetItem::Name(lex::squeeze(f).to_ascii_uppercase()));
+                } else {
+                    let k = ErrorKind::BadInteger { field: clip(f, QUOTE_MAX), context: format!("{what} id or set name") };
+                    return Err(err(deck, r.src, k));
                 }
             }
         }
     }
     Ok(items)
+}
+
+/// Whether a set member that is not an id may be a set name: quoted, or free of characters
+/// no Abaqus or ccx label has (so that an included text file is not read as set names).
+pub fn could_be_label(f: &str) -> bool {
+    (f.len() >= 2 && f.starts_with('"') && f.ends_with('"'))
+        || !f.chars().any(|c| matches!(c, ':' | '/' | '\\' | '=' | '*' | '!' | '?' | '<' | '>' | '|' | ';' | '%' | '~' | '`' | '{' | '}' | '\'' | '"'))
 }

@@ -1,0 +1,159 @@
+//! The model view's rules: element records, un-instanced parts, redefined labels, keyword
+//! names, node coordinate systems, non-finite reals and element node counts.
+
+use std::path::Path;
+use twinmorph_deck::{Deck, DeckError, Dialect, ErrorKind, LoadedDeck, ParseOptions};
+
+fn load(text: &str) -> Result<LoadedDeck, DeckError> {
+    LoadedDeck::from_bytes(Path::new("t.inp"), text.as_bytes(), &ParseOptions::default())
+}
+
+fn line_of(e: &DeckError) -> usize {
+    e.location.as_ref().expect("error has a location").line
+}
+
+const NODES: &str = "*NODE\n1, 0., 0., 0.\n2, 1., 0., 0.\n3, 1., 1., 0.\n4, 0., 1., 0.\n";
+
+#[test]
+fn user_elements_take_their_node_count_from_user_element() {
+    let text = format!(
+        "{NODES}*USER ELEMENT, NODES=2, TYPE=U1, PROPERTIES=2, COORDINATES=3\n1, 2, 3\n\
+         *ELEMENT, TYPE=U1, ELSET=BEAMS\n1, 1, 2,\n2, 2, 3,\n3, 3, 4,\n*UEL PROPERTY, ELSET=BEAMS\n1., 2.\n"
+    );
+    let d = load(&text).unwrap();
+    let conn: Vec<Vec<i64>> = d.flat.elements.iter().map(|e| e.nodes.clone()).collect();
+    assert_eq!(conn, vec![vec![1, 2], vec![2, 3], vec![3, 4]]);
+    assert!(d.model.unmodelled.contains_key("USERELEMENT"), "still reported as not modelled");
+}
+
+#[test]
+fn a_trailing_comma_before_a_keyword_or_the_end_ends_the_record() {
+    for tail in ["*STEP\n*STATIC\n*END STEP\n", ""] {
+        let d = load(&format!("{NODES}*ELEMENT, TYPE=U2\n1, 1, 2,\n{tail}")).unwrap();
+        assert_eq!(d.flat.elements[0].nodes, vec![1, 2], "{tail:?}");
+        let d = load(&format!("{NODES}*ELEMENT, TYPE=S4R\n1, 1, 2, 3, 4,\n{tail}")).unwrap();
+        assert_eq!(d.flat.elements[0].nodes, vec![1, 2, 3, 4], "{tail:?}");
+    }
+    // A known type that still lacks nodes stays an error.
+    let e = load(&format!("{NODES}*ELEMENT, TYPE=S4R\n1, 1, 2,\n*STEP\n*END STEP\n")).unwrap_err();
+    assert_eq!(e.kind, ErrorKind::KeywordInContinuation);
+}
+
+const NEPER: &str = "*Part, name=tess\n*Node\n1, 0., 0., 0.\n2, 1., 0., 0.\n3, 0., 1., 0.\n4, 0., 0., 1.\n\
+*Element, type=C3D4, elset=poly1\n1, 1, 2, 3, 4\n*Nset, nset=base\n1, 2, 3\n*End Part\n";
+
+#[test]
+fn parts_without_an_assembly_are_read_as_instanced_once() {
+    let mut d = load(NEPER).unwrap();
+    assert_eq!(d.node_ids(), vec![1, 2, 3, 4]);
+    assert_eq!(d.coords()[3], [0.0, 0.0, 1.0]);
+    assert_eq!(d.flat.elements[0].nodes, vec![1, 2, 3, 4]);
+    assert_eq!(d.flat.elsets["POLY1"], vec![1]);
+    assert_eq!(d.flat.nsets["BASE"], vec![1, 2, 3]);
+    assert!(d.warnings().is_empty(), "{:?}", d.warnings());
+    assert_eq!(d.set_coordinates(&[(4, [0.0, 0.0, 1.5])]).unwrap(), 1);
+    let text = String::from_utf8(d.write_files()[0].1.clone()).unwrap();
+    assert_eq!(text, NEPER.replace("4, 0., 0., 1.", "4, 0., 0., 1.5"), "the edit lands in the part's *Node line");
+    let (flat, _) = d.flat_model_deck();
+    assert_eq!(load(&flat).unwrap().coords(), d.coords());
+    // Two parts with their own labels make one model; reused labels are an error at the line.
+    let two = format!("{NEPER}*Part, name=b\n*Node\n5, 2., 0., 0.\n*End Part\n");
+    assert_eq!(load(&two).unwrap().node_ids(), vec![1, 2, 3, 4, 5]);
+    let clash = format!("{NEPER}*Part, name=b\n*Node\n5, 2., 0., 0.\n2, 3., 0., 0.\n*End Part\n");
+    let e = load(&clash).unwrap_err();
+    assert_eq!(line_of(&e), 15);
+    assert!(matches!(e.kind, ErrorKind::UninstancedPartLabel { what: "node", id: 2, ref first } if first.line == 4), "{e}");
+}
+
+#[test]
+fn redefined_labels_warn_naming_both_lines_and_the_last_wins() {
+    let text = format!("{NODES}** again\n*NODE\n2, 5., 0., 0.\n*ELEMENT, TYPE=S3\n1, 1, 2, 3\n*ELEMENT, TYPE=S3\n1, 1, 3, 4\n");
+    let mut d = load(&text).unwrap();
+    assert_eq!(d.node_ids(), vec![1, 2, 3, 4]);
+    assert_eq!(d.coords()[1], [5.0, 0.0, 0.0]);
+    assert_eq!(d.flat.elements.len(), 1);
+    assert_eq!(d.flat.elements[0].nodes, vec![1, 3, 4]);
+    let w: Vec<String> = d.warnings().iter().map(|w| w.to_string()).collect();
+    assert!(w.iter().any(|w| w.starts_with("t.inp:8: node 2 is defined again (earlier at t.inp:3)")), "{w:?}");
+    assert!(w.iter().any(|w| w.starts_with("t.inp:12: element 1 is defined again (earlier at t.inp:10)")), "{w:?}");
+    // An edit goes to the line that is read.
+    d.set_coordinates(&[(2, [6.0, 0.0, 0.0])]).unwrap();
+    let out = String::from_utf8(d.write_files()[0].1.clone()).unwrap();
+    assert!(out.contains("\n2, 1., 0., 0.\n") && out.contains("\n2, 6., 0., 0.\n"), "{out}");
+}
+
+#[test]
+fn an_instance_repeating_its_parts_nodes_warns_and_keeps_one_node() {
+    let text = "*Part, name=P\n*Node\n1, 0., 0., 0.\n2, 1., 0., 0.\n*End Part\n*Assembly, name=A\n\
+                *Instance, name=I, part=P\n*Node\n2, 1., 0.5, 0.\n*End Instance\n*End Assembly\n";
+    let d = LoadedDeck::from_bytes(Path::new("t.inp"), text.as_bytes(), &ParseOptions { dialect: Dialect::Abaqus, ..Default::default() }).unwrap();
+    assert_eq!(d.node_ids(), vec![1, 2]);
+    assert_eq!(d.coords()[1], [1.0, 0.5, 0.0]);
+    let w: Vec<String> = d.warnings().iter().map(|w| w.to_string()).collect();
+    assert!(w.iter().any(|w| w.starts_with("t.inp:9: node 2 is defined again (earlier at t.inp:4)")), "{w:?}");
+}
+
+#[test]
+fn keywords_have_a_human_name() {
+    let text = format!("{NODES}*ELEMENT, TYPE=C3D4, ELSET=S\n1, 1, 2, 3, 4\n*Solid  Section, elset=S, material=M\n*MATERIAL, NAME=M\n");
+    let d = load(&text).unwrap();
+    assert_eq!(d.model.keyword_name("SOLIDSECTION"), "SOLID SECTION");
+    assert_eq!(d.model.keyword_name("ELEMENT"), "ELEMENT");
+    assert_eq!(d.model.keyword_name("NOTINDECK"), "NOTINDECK");
+    let deck = Deck::parse_bytes(Path::new("t.inp"), b"*\tnode  print , nset=A\n", &ParseOptions::default()).unwrap();
+    assert_eq!(deck.files[0].blocks[0].keyword.display_name(), "NODE PRINT");
+}
+
+#[test]
+fn nodes_in_cylindrical_or_spherical_axes_are_refused_at_the_line() {
+    for sys in ["C", "s"] {
+        let e = load(&format!("*NODE, NSET=N\n1, 0., 0., 0.\n*NODE, SYSTEM={sys}\n2, 1., 90., 0.\n")).unwrap_err();
+        assert_eq!(line_of(&e), 3);
+        assert!(matches!(e.kind, ErrorKind::NodeSystem { .. }), "{e}");
+        assert!(e.to_string().contains("not supported"), "{e}");
+    }
+    assert!(load("*NODE, SYSTEM=R\n1, 0., 0., 0.\n").is_ok());
+    let e = load("*SYSTEM\n0., 0., 0., 0., 1., 0.\n*NODE\n1, 1., 0., 0.\n").unwrap_err();
+    assert_eq!(line_of(&e), 1);
+    assert!(matches!(e.kind, ErrorKind::LocalSystem { ref node_block } if node_block.line == 3), "{e}");
+    // *SYSTEM without data lines returns to global axes.
+    assert!(load("*SYSTEM\n0., 0., 0., 0., 1., 0.\n*SYSTEM\n*NODE\n1, 1., 0., 0.\n").is_ok());
+}
+
+#[test]
+fn non_finite_reals_are_refused_in_the_model_view_only() {
+    let cases = [
+        ("*NODE\n1, 0., 1e400, 0.\n", 2),
+        (&format!("{NODES}*ELEMENT, TYPE=S4R, ELSET=P\n1, 1, 2, 3, 4\n*SHELL SECTION, ELSET=P, MATERIAL=M\n-1.5e999\n"), 9),
+        (&format!("{NODES}*MATERIAL, NAME=M\n*ELASTIC\n2.1e5, 0.3\n*DENSITY\n7.8D+400\n"), 10),
+        ("*NODE\n1, 0., nan, 0.\n", 2),
+    ];
+    for (text, line) in cases {
+        let e = load(text).unwrap_err();
+        assert_eq!(line_of(&e), line, "{e}");
+        assert!(e.to_string().contains("not a finite number") || e.to_string().contains("not a number"), "{e}");
+        assert_eq!(Deck::parse_bytes(Path::new("t.inp"), text.as_bytes(), &ParseOptions::default()).unwrap().write_files()[0].1, text.as_bytes());
+    }
+}
+
+#[test]
+fn elements_with_more_or_fewer_nodes_than_their_type_are_refused_or_said() {
+    for dialect in [Dialect::Calculix, Dialect::Abaqus] {
+        let opts = ParseOptions { dialect, ..Default::default() };
+        let five = format!("{NODES}5, 2., 0., 0.\n*ELEMENT, TYPE=S4R\n7, 1, 2, 3, 4, 5\n");
+        let read = LoadedDeck::from_bytes(Path::new("t.inp"), five.as_bytes(), &opts);
+        if dialect == Dialect::Abaqus {
+            let e = read.unwrap_err();
+            assert_eq!(e.kind, ErrorKind::WrongNodeCount { element: 7, type_name: "S4R".into(), expected: 4, got: 5 });
+            assert_eq!(line_of(&e), 8);
+        } else {
+            // ccx reads the first four nodes: accepted, never silently.
+            let d = read.unwrap();
+            let w = d.warnings().iter().map(|w| w.to_string()).collect::<Vec<_>>().join("\n");
+            assert!(w.contains("t.inp:8") && w.contains("ccx uses the first 4"), "{w}");
+        }
+        let three = format!("{NODES}*ELEMENT, TYPE=S4R\n7, 1, 2, 3\n");
+        let e = LoadedDeck::from_bytes(Path::new("t.inp"), three.as_bytes(), &opts).unwrap_err();
+        assert!(matches!(e.kind, ErrorKind::WrongNodeCount { got: 3, expected: 4, .. }), "{e}");
+    }
+}
