@@ -155,51 +155,6 @@ pub fn to_fe_model(d: &LoadedDeck) -> FeModel {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use std::path::Path;
-
-    const DECK: &str = "*NODE, NSET=NALL\n1, 0., 0.\n2, 1., 0.\n3, 1., 1.\n4, 0., 1., 0.5\n5, 2., 0.\n\
-*ELEMENT, TYPE=S4R, ELSET=PLATE\n10, 1, 2, 3, 4\n*ELEMENT, TYPE=B31, ELSET=BAR\n11, 2, 5\n\
-*MATERIAL, NAME=Steel\n*ELASTIC\n210000., 0.3\n*PLASTIC\n250., 0.\n\
-*SHELL SECTION, ELSET=PLATE, MATERIAL=STEEL, OFFSET=SPOS\n1.5\n\
-*BEAM SECTION, ELSET=BAR, MATERIAL=STEEL, SECTION=RECT\n2., 3.\n0., 0., 1.\n\
-*EQUATION\n2\n5, 3, 1., 4, 3, -1.\n*MPC\nBEAM, 3, 5\n*STEP\n*STATIC\n*END STEP\n";
-
-    #[test]
-    fn plain_arrays_from_a_small_deck() {
-        let d = LoadedDeck::from_bytes(Path::new("m.inp"), DECK.as_bytes(), &ParseOptions::default()).unwrap();
-        let m = to_fe_model(&d);
-        assert_eq!(m.node_ids, vec![1, 2, 3, 4, 5]);
-        assert_eq!(m.coords[0], [0.0, 0.0, 0.0]);
-        assert_eq!(m.coords[3], [0.0, 1.0, 0.5]);
-        assert_eq!(m.elements.len(), 2);
-        assert_eq!(m.elements[0].family, ElementFamily::Shell4);
-        assert_eq!(m.elements[0].nodes, vec![0, 1, 2, 3]);
-        assert_eq!(m.elements[1].nodes, vec![1, 4]);
-        assert_eq!(m.materials[0].young, Some(210000.0));
-        assert_eq!(m.materials[0].poisson, Some(0.3));
-        assert_eq!(m.materials[0].other_behaviours, vec!["PLASTIC".to_string()]);
-        match &m.properties[m.elements[0].property.unwrap() as usize] {
-            Property::Shell { thickness, material, offset, opaque, elset } => {
-                assert_eq!((*thickness, *material, *offset, *opaque, elset.as_str()), (1.5, Some(0), 0.5, false, "PLATE"));
-            }
-            p => panic!("{p:?}"),
-        }
-        match &m.properties[m.elements[1].property.unwrap() as usize] {
-            Property::Beam { profile, orientation, .. } => {
-                assert_eq!(*profile, BeamProfile::Rect { a: 2.0, b: 3.0 });
-                assert_eq!(*orientation, Some([0.0, 0.0, 1.0]));
-            }
-            p => panic!("{p:?}"),
-        }
-        assert_eq!(m.equations, vec![LinearConstraint { terms: vec![(4, 3, 1.0), (3, 3, -1.0)] }]);
-        assert_eq!(m.mpcs, vec![Mpc::Beam { nodes: [2, 4] }]);
-        assert_eq!(m.components().len(), 1);
-    }
-}
-
 /// What the built-in solver will refuse, found before a morph or solve starts: sections,
 /// materials, element types (its `prepare`) and every element's geometry, reported as an input
 /// error at the element's deck line rather than as a failed first iteration.
@@ -246,5 +201,88 @@ pub fn check_builtin_solvable(deck: &LoadedDeck, fe: &FeModel) -> anyhow::Result
     match bad {
         Some((id, e)) => Err(located(id, &e.to_string())),
         None => Ok(()),
+    }
+}
+
+/// A node far outside its elements' scale (a typo such as `1e15`): found by the element edge
+/// that exceeds 10⁴ × the median edge, naming its farther node. Every solver needs this.
+pub fn check_node_placement(deck: &LoadedDeck, fe: &FeModel) -> anyhow::Result<()> {
+    let dist = |a: u32, b: u32| twinmorph_geom::vec::norm(twinmorph_geom::vec::sub(fe.coords[a as usize], fe.coords[b as usize]));
+    let longest = |e: &twinmorph_solver_api::Element| -> Option<(f64, u32, u32)> {
+        let n = &e.nodes;
+        (0..n.len()).map(|k| (dist(n[k], n[(k + 1) % n.len()]), n[k], n[(k + 1) % n.len()])).max_by(|a, b| a.0.total_cmp(&b.0))
+    };
+    let mut edges: Vec<f64> = fe.elements.iter().filter(|e| e.nodes.len() > 1).filter_map(|e| longest(e).map(|l| l.0)).collect();
+    if edges.is_empty() {
+        return Ok(());
+    }
+    let mid = edges.len() / 2;
+    let median = *edges.select_nth_unstable_by(mid, f64::total_cmp).1;
+    let centre = |i: u32| twinmorph_geom::vec::norm(fe.coords[i as usize]);
+    for e in fe.elements.iter().filter(|e| e.nodes.len() > 1) {
+        let Some((len, a, b)) = longest(e) else { continue };
+        if len.is_nan() || len > 1e4 * median.max(f64::MIN_POSITIVE) {
+            let far = if centre(a) >= centre(b) { a } else { b };
+            let c = fe.coords[far as usize];
+            let id = fe.node_ids[far as usize];
+            let located = |src: Option<twinmorph_deck::model::Src>| {
+                src.map(|s| deck.deck.location(s.file, s.line).to_string()).unwrap_or_else(|| deck.deck.location(0, 0).file.display().to_string())
+            };
+            let node_at = located(deck.flat.node_index.get(&id).map(|&k| deck.flat.nodes[k].origin.src));
+            let element_at = located(deck.flat.elements.iter().find(|x| x.id == e.id).map(|x| x.src));
+            anyhow::bail!(
+                "{node_at}: node {id} at ({:e}, {:e}, {:e}) is misplaced: element {} ({element_at}) has an edge of {len:.3e} against a median element edge of {median:.3e}",
+                c[0],
+                c[1],
+                c[2],
+                e.id
+            );
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::Path;
+
+    const DECK: &str = "*NODE, NSET=NALL\n1, 0., 0.\n2, 1., 0.\n3, 1., 1.\n4, 0., 1., 0.5\n5, 2., 0.\n\
+*ELEMENT, TYPE=S4R, ELSET=PLATE\n10, 1, 2, 3, 4\n*ELEMENT, TYPE=B31, ELSET=BAR\n11, 2, 5\n\
+*MATERIAL, NAME=Steel\n*ELASTIC\n210000., 0.3\n*PLASTIC\n250., 0.\n\
+*SHELL SECTION, ELSET=PLATE, MATERIAL=STEEL, OFFSET=SPOS\n1.5\n\
+*BEAM SECTION, ELSET=BAR, MATERIAL=STEEL, SECTION=RECT\n2., 3.\n0., 0., 1.\n\
+*EQUATION\n2\n5, 3, 1., 4, 3, -1.\n*MPC\nBEAM, 3, 5\n*STEP\n*STATIC\n*END STEP\n";
+
+    #[test]
+    fn plain_arrays_from_a_small_deck() {
+        let d = LoadedDeck::from_bytes(Path::new("m.inp"), DECK.as_bytes(), &ParseOptions::default()).unwrap();
+        let m = to_fe_model(&d);
+        assert_eq!(m.node_ids, vec![1, 2, 3, 4, 5]);
+        assert_eq!(m.coords[0], [0.0, 0.0, 0.0]);
+        assert_eq!(m.coords[3], [0.0, 1.0, 0.5]);
+        assert_eq!(m.elements.len(), 2);
+        assert_eq!(m.elements[0].family, ElementFamily::Shell4);
+        assert_eq!(m.elements[0].nodes, vec![0, 1, 2, 3]);
+        assert_eq!(m.elements[1].nodes, vec![1, 4]);
+        assert_eq!(m.materials[0].young, Some(210000.0));
+        assert_eq!(m.materials[0].poisson, Some(0.3));
+        assert_eq!(m.materials[0].other_behaviours, vec!["PLASTIC".to_string()]);
+        match &m.properties[m.elements[0].property.unwrap() as usize] {
+            Property::Shell { thickness, material, offset, opaque, elset } => {
+                assert_eq!((*thickness, *material, *offset, *opaque, elset.as_str()), (1.5, Some(0), 0.5, false, "PLATE"));
+            }
+            p => panic!("{p:?}"),
+        }
+        match &m.properties[m.elements[1].property.unwrap() as usize] {
+            Property::Beam { profile, orientation, .. } => {
+                assert_eq!(*profile, BeamProfile::Rect { a: 2.0, b: 3.0 });
+                assert_eq!(*orientation, Some([0.0, 0.0, 1.0]));
+            }
+            p => panic!("{p:?}"),
+        }
+        assert_eq!(m.equations, vec![LinearConstraint { terms: vec![(4, 3, 1.0), (3, 3, -1.0)] }]);
+        assert_eq!(m.mpcs, vec![Mpc::Beam { nodes: [2, 4] }]);
+        assert_eq!(m.components().len(), 1);
     }
 }

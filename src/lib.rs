@@ -14,4 +14,5 @@ pub mod cases;
 pub mod cli;
 pub mod fe_model;
 pub mod morph;
+pub mod outdir;
 pub mod outputs;

@@ -102,6 +102,14 @@ fn skin(h: f64) -> ShellMesh {
 }
 
 /// The inner rail of the assembly: the hat rail turned over, flanges 1.5 mm under the skin.
+/// FE elements plus scan triangles that [`generate`] makes at element size `h`, estimated
+/// from the size-5 mesh (counts scale with 1/h²), so that a tiny `h` is refused, not allocated.
+pub fn estimated_cells(kind: CaseKind, h: f64) -> f64 {
+    let base = part_mesh(kind, 5.0).faces.len() + if kind == CaseKind::Assembly { inner_rail(5.0).faces.len() } else { 0 };
+    // the scan: half the element size, quads split in two → 8 triangles per element
+    base as f64 * (5.0 / h).powi(2) * 9.0
+}
+
 fn inner_rail(h: f64) -> ShellMesh {
     let mut m = shapes::hat_rail(h);
     m.map_coords(|[x, y, z]| [x, y, -z - y * y / (2.0 * 1500.0)]);

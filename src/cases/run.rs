@@ -29,7 +29,7 @@ pub async fn morph_case<S: Solver>(
                 k += 1;
             }
         }
-        deck_out::model_definition("morph step model", &parts, &welds)
+        Ok(deck_out::model_definition("morph step model", &parts, &welds))
     };
     let mut on_iteration = |_: &morph::driver::IterationView<'_>| Ok(());
     let mut opts = RunOptions {
@@ -37,6 +37,7 @@ pub async fn morph_case<S: Solver>(
         resume: false,
         input_hash: "generated".into(),
         model_deck: &deck,
+        in_process: solver.probe().is_ok_and(|c| c.in_process),
         on_iteration: &mut on_iteration,
         limits: Limits { threads: 2, ..Limits::default() },
         progress: false,

@@ -76,7 +76,7 @@ pub fn summary(d: &LoadedDeck) -> serde_json::Value {
             SectionKind::Shell { .. } => "SHELL SECTION".to_string(),
             SectionKind::Beam { general: true, .. } => "BEAM GENERAL SECTION".to_string(),
             SectionKind::Beam { .. } => "BEAM SECTION".to_string(),
-            SectionKind::Other(k) => k.clone(),
+            SectionKind::Other(k) => d.model.keyword_name(k),
         };
         *sections.entry(k).or_default() += 1;
     }
@@ -100,7 +100,7 @@ pub fn summary(d: &LoadedDeck) -> serde_json::Value {
         "mpcs": d.flat.mpcs.len(),
         "ties": d.flat.ties.len(),
         "normals": d.flat.normals.len(),
-        "unknown_keywords": d.model.unmodelled,
+        "unknown_keywords": d.model.unmodelled.iter().map(|(k, n)| (d.model.keyword_name(k), *n)).collect::<BTreeMap<String, _>>(),
         "warnings": d.warnings().iter().map(|w| w.to_string()).collect::<Vec<_>>(),
     })
 }
@@ -164,26 +164,31 @@ fn roundtrip(input: &Path, output: &Path, opts: &ParseOptions, flatten: bool) ->
     if output.is_dir() {
         return Err(CliError::Usage(anyhow::anyhow!("-o {}: is a directory, give a file name", output.display())));
     }
-    let d = LoadedDeck::load(input, opts).map_err(|e| CliError::Input(e.into()))?;
-    if flatten {
-        let (text, omitted) = d.flattened_deck();
-        for o in &omitted {
-            eprintln!("note: not carried over to the flat deck: {o}");
-        }
-        if let Some(dir) = output.parent().filter(|p| !p.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display())).map_err(CliError::Output)?;
-        }
-        crate::atomic::write_atomic(output, text.as_bytes())
-            .with_context(|| format!("writing {}", output.display()))
-            .map_err(CliError::Output)?;
-        return Ok(Outcome::Ok);
+    let refuse = |outputs: &[PathBuf], inputs: Vec<PathBuf>| {
+        crate::outdir::refuse_replacing_inputs(outputs, &inputs).map_err(|e| CliError::Usage(anyhow::anyhow!("{e}")))
+    };
+    if !flatten {
+        // A text operation: any tokenisable deck, whatever its model checks would say.
+        let deck = crate::deck::Deck::load(input, opts).map_err(|e| CliError::Input(e.into()))?;
+        let (targets, skipped) = deck.files_for_output(output);
+        refuse(&targets.iter().map(|t| t.0.clone()).collect::<Vec<_>>(), deck.write_files().into_iter().map(|f| f.0).collect())?;
+        return write_planned(&targets, &skipped);
     }
-    // Plan every target before writing anything.
-    let (targets, skipped) = d.files_for_output(output);
+    let d = LoadedDeck::load(input, opts).map_err(|e| CliError::Input(e.into()))?;
+    refuse(std::slice::from_ref(&output.to_path_buf()), d.write_files().into_iter().map(|f| f.0).collect())?;
+    let (text, omitted) = d.flattened_deck();
+    for o in &omitted {
+        eprintln!("note: not carried over to the flat deck: {o}");
+    }
+    write_planned(&[(output.to_path_buf(), text.into_bytes())], &[])
+}
+
+/// Writes the planned files (every target known before the first is written).
+fn write_planned(targets: &[(PathBuf, Vec<u8>)], skipped: &[PathBuf]) -> Result<Outcome, CliError> {
     for path in skipped {
         eprintln!("note: include {} lies outside the deck's directory; not written", path.display());
     }
-    for (path, bytes) in &targets {
+    for (path, bytes) in targets {
         if let Some(dir) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display())).map_err(CliError::Output)?;
         }

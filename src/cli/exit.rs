@@ -24,7 +24,7 @@ impl From<Outcome> for ExitCode {
 /// Errors at the CLI edge: a category that picks the exit code, and an `anyhow` chain.
 #[derive(Debug, thiserror::Error)]
 pub enum CliError {
-    /// 2: bad arguments or parameters.
+    /// 2: bad arguments, parameters or configuration (e.g. the chosen solver is missing).
     #[error("{0:#}")]
     Usage(anyhow::Error),
     /// 3: an input file is unreadable or invalid.
@@ -39,9 +39,9 @@ pub enum CliError {
     /// 6: writing an output failed.
     #[error("{0:#}")]
     Output(anyhow::Error),
-    /// 130: interrupted by SIGINT/SIGTERM (state kept, resumable).
-    #[error("interrupted")]
-    Interrupted,
+    /// 130: interrupted by SIGINT/SIGTERM (state kept, resumable); the message says where.
+    #[error("{0}")]
+    Interrupted(String),
 }
 
 impl CliError {
@@ -52,7 +52,7 @@ impl CliError {
             CliError::Solver(_) => 4,
             CliError::Timeout(_) => 5,
             CliError::Output(_) => 6,
-            CliError::Interrupted => 130,
+            CliError::Interrupted(_) => 130,
         }
     }
 }

@@ -17,7 +17,7 @@ pub struct GenerateArgs {
     #[arg(long, default_value_t = 5.0)]
     pub element_size: f64,
     /// Gaussian noise along the scan normals, σ in mm.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub noise: f64,
     /// Cut two unmeasured spots out of the scan.
     #[arg(long)]
@@ -26,7 +26,7 @@ pub struct GenerateArgs {
     #[arg(long, default_value_t = 0.0)]
     pub crop: f64,
     /// Shift the scan by this many mm along x (large lateral shift).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub shift_x: f64,
     /// Press a dent smaller than the element size into the scan.
     #[arg(long)]
@@ -35,6 +35,9 @@ pub struct GenerateArgs {
     pub seed: u64,
 }
 
+/// Largest generated case (elements + scan triangles): a few GB of memory.
+const MAX_CELLS: f64 = 3e7;
+
 pub fn run(args: GenerateArgs) -> Result<Outcome, CliError> {
     if !(args.element_size > 0.05 && args.element_size < 100.0) {
         return Err(CliError::Usage(anyhow::anyhow!(
@@ -42,8 +45,21 @@ pub fn run(args: GenerateArgs) -> Result<Outcome, CliError> {
             args.element_size
         )));
     }
-    if args.noise < 0.0 || args.crop < 0.0 {
-        return Err(CliError::Usage(anyhow::anyhow!("--noise and --crop must not be negative")));
+    for (name, v, max) in [("--noise", args.noise, 100.0), ("--crop", args.crop, 1e4)] {
+        if !(0.0..=max).contains(&v) {
+            return Err(CliError::Usage(anyhow::anyhow!("{name} must be a number from 0 to {max} mm, got {v}")));
+        }
+    }
+    if args.shift_x.is_nan() || args.shift_x.abs() > 1e4 {
+        return Err(CliError::Usage(anyhow::anyhow!("--shift-x must be a number of at most 10000 mm in size, got {}", args.shift_x)));
+    }
+    let cells = crate::cases::estimated_cells(args.case, args.element_size);
+    if cells > MAX_CELLS {
+        return Err(CliError::Usage(anyhow::anyhow!(
+            "--element-size {} would make about {:.1e} elements and scan triangles (at most {MAX_CELLS:.0e}); give a larger size",
+            args.element_size,
+            cells
+        )));
     }
     let variant = ScanVariant { noise_sigma: args.noise, holes: args.holes, crop: args.crop, shift_x: args.shift_x, dent: args.dent, seed: args.seed };
     let case = generate(args.case, args.element_size, variant);

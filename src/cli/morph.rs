@@ -4,11 +4,11 @@
 use super::{CliError, Outcome};
 use crate::fe_model::load_deck_and_model;
 use crate::morph::{self, setup, MorphError, MorphParams, RunOptions};
+use crate::outdir::{refuse_replacing_inputs, OutputLock, LOCK_FILE};
 use crate::outputs::{write_deck_files, IterationWriter};
 use anyhow::{anyhow, Context};
 use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
-use std::time::Duration;
 use twinmorph_deck::ParseOptions;
 use twinmorph_geom::{BvhIndex, ReadOptions};
 use twinmorph_solver_api::{Limits, Solver};
@@ -17,9 +17,9 @@ use twinmorph_solver_api::{Limits, Solver};
 pub enum SolverChoice {
     /// The built-in Rust shell solver (no licence; the default).
     Builtin,
-    /// CalculiX `ccx` (`$TWINMORPH_CCX`, `solver-adapters/calculix/run` or PATH).
+    /// CalculiX `ccx` (`$TWINMORPH_CCX`, `$TWINMORPH_WRAPPER_DIR/calculix/run` or PATH).
     Calculix,
-    /// Abaqus (`$TWINMORPH_ABAQUS`, `solver-adapters/abaqus/run` or PATH).
+    /// Abaqus (`$TWINMORPH_ABAQUS`, `$TWINMORPH_WRAPPER_DIR/abaqus/run` or PATH).
     Abaqus,
 }
 
@@ -57,10 +57,12 @@ pub struct MorphArgs {
     /// Write a part/instance deck flattened when a part is used by several instances.
     #[arg(long)]
     pub flatten: bool,
-    /// Wall-clock limit of one solver run, seconds.
-    #[arg(long, default_value_t = 3600.0)]
-    pub timeout: f64,
-    /// Threads for the solver (default: all cores).
+    /// Wall-clock limit of one solver run, seconds (default: from the model size, 5 min to
+    /// 6 h; README "Timeouts").
+    #[arg(long, allow_hyphen_values = true)]
+    pub timeout: Option<f64>,
+    /// Threads for the solver, closest points and registration (default: the cores this
+    /// process may use; at most 4× them).
     #[arg(long)]
     pub threads: Option<usize>,
 }
@@ -75,7 +77,7 @@ fn load_params(args: &MorphArgs) -> Result<MorphParams, CliError> {
             let text = std::fs::read_to_string(path)
                 .with_context(|| format!("cannot read parameters {}", path.display()))
                 .map_err(CliError::Input)?;
-            MorphParams::from_json(&text).map_err(|e| usage(format!("{}: {e}", path.display())))?
+            MorphParams::parse_json(&text).map_err(|e| usage(format!("{}: {e}", path.display())))?
         }
         None => MorphParams::default(),
     };
@@ -85,10 +87,10 @@ fn load_params(args: &MorphArgs) -> Result<MorphParams, CliError> {
     if !args.measured.is_empty() {
         p.measured_sets = args.measured.clone();
     }
-    p.validate().map_err(usage)?;
-    if !(args.timeout > 0.0 && args.timeout.is_finite()) {
-        return Err(usage(format!("--timeout must be > 0 s, got {}", args.timeout)));
-    }
+    p.validate().map_err(|e| match &args.params {
+        Some(path) => usage(format!("{}: {e}", path.display())),
+        None => usage(e),
+    })?;
     if let Some(s) = args.scan_scale {
         if !(s > 0.0 && s.is_finite()) {
             return Err(usage(format!("--scan-scale must be > 0, got {s}")));
@@ -97,10 +99,18 @@ fn load_params(args: &MorphArgs) -> Result<MorphParams, CliError> {
     Ok(p)
 }
 
+/// Fingerprint of the inputs by content: include paths relative to the root deck's
+/// directory, so that the same files named another way (absolute, `./`) resume.
 fn input_hash(deck_files: &[(PathBuf, Vec<u8>)], scan: &Path, params: &MorphParams, solver: SolverChoice) -> Result<String, CliError> {
     let mut h = Sha256::new();
-    for (path, bytes) in deck_files {
-        h.update(path.to_string_lossy().as_bytes());
+    let root_dir = deck_files.first().and_then(|(p, _)| std::fs::canonicalize(p).ok()?.parent().map(Path::to_path_buf));
+    for (k, (path, bytes)) in deck_files.iter().enumerate() {
+        if k > 0 {
+            let canonical = std::fs::canonicalize(path).unwrap_or_else(|_| path.clone());
+            let rel = root_dir.as_deref().and_then(|d| canonical.strip_prefix(d).ok()).unwrap_or(&canonical);
+            h.update(rel.to_string_lossy().as_bytes());
+        }
+        h.update((bytes.len() as u64).to_le_bytes());
         h.update(bytes);
     }
     let scan_bytes = std::fs::read(scan).with_context(|| format!("cannot read {}", scan.display())).map_err(CliError::Input)?;
@@ -114,11 +124,16 @@ fn input_hash(deck_files: &[(PathBuf, Vec<u8>)], scan: &Path, params: &MorphPara
 
 pub fn run(args: MorphArgs) -> Result<Outcome, CliError> {
     let params = load_params(&args)?;
+    let threads = super::limits::thread_count(args.threads)?;
     let opts = ParseOptions { allow_include_outside: args.allow_include_outside, ..ParseOptions::default() };
     let (mut deck, model) = load_deck_and_model(&args.model, &opts).map_err(CliError::Input)?;
+    for w in deck.warnings() {
+        eprintln!("warning: {w}");
+    }
     if !model.elements.iter().any(|e| e.family.is_shell()) {
         return Err(CliError::Input(anyhow!("{}: the model has no shell elements (S3, S3R, S4, S4R, STRI3) to morph", args.model.display())));
     }
+    crate::fe_model::check_node_placement(&deck, &model).map_err(CliError::Input)?;
     if args.solver == SolverChoice::Builtin {
         crate::fe_model::check_builtin_solvable(&deck, &model).map_err(CliError::Input)?;
     }
@@ -148,15 +163,12 @@ pub fn run(args: MorphArgs) -> Result<Outcome, CliError> {
     if args.scan_scale.is_none() {
         if let (Some(mb), Some(sb)) = (twinmorph_geom::vec::bbox(&model.coords), scan.mesh.bbox()) {
             twinmorph_geom::check_units(mb, sb)
-                .map_err(|e| CliError::Input(anyhow!("{}: {e} (give --scan-scale to proceed)", args.scan.display())))?;
+                .map_err(|e| CliError::Input(anyhow!("{}: {e}", args.scan.display())))?;
         }
     }
     let hash = input_hash(&deck.write_files(), &args.scan, &params, args.solver)?;
-    let limits = Limits {
-        timeout: Duration::from_secs_f64(args.timeout),
-        threads: args.threads.unwrap_or(Limits::default().threads).max(1),
-        ..Limits::default()
-    };
+    let limits = Limits { timeout: super::limits::solve_timeout(args.timeout, model.coords.len())?, threads, ..Limits::default() };
+    let _lock = claim_output(&args, &deck)?;
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
@@ -201,6 +213,44 @@ pub fn run(args: MorphArgs) -> Result<Outcome, CliError> {
     })
 }
 
+/// Every input file of the run: the deck's files, the scan and the parameter file.
+fn input_files(args: &MorphArgs, deck: &twinmorph_deck::LoadedDeck) -> Vec<PathBuf> {
+    let mut inputs: Vec<PathBuf> = deck.write_files().into_iter().map(|(p, _)| p).collect();
+    inputs.push(args.scan.clone());
+    inputs.extend(args.params.clone());
+    inputs
+}
+
+/// Before anything is written: refuse outputs that would replace an input, then lock the
+/// output directory for this run (released when the returned guard drops).
+fn claim_output(args: &MorphArgs, deck: &twinmorph_deck::LoadedDeck) -> Result<OutputLock, CliError> {
+    let out = &args.output;
+    let root_out = out.join("morphed.inp");
+    let mut outputs: Vec<PathBuf> = if deck.has_parts() && args.flatten {
+        vec![root_out]
+    } else {
+        deck.files_for_output(&root_out).0.into_iter().map(|(p, _)| p).collect()
+    };
+    outputs.extend(["report.json", "morph.pvd", LOCK_FILE].map(|f| out.join(f)));
+    outputs.extend((0..=args.max_iterations.unwrap_or(1000).min(1000)).map(|i| out.join(format!("iterations/{i:02}.vtu"))));
+    let inputs = input_files(args, deck);
+    refuse_replacing_inputs(&outputs, &inputs).map_err(|e| CliError::Usage(anyhow!("{e}")))?;
+    for sub in ["checkpoint", "solver", "iterations"] {
+        let dir = out.join(sub);
+        if let Some(inside) = inputs.iter().find(|i| is_inside(i, &dir)) {
+            return Err(CliError::Usage(anyhow!("refusing to use {}: it holds the input {} (choose another -o)", dir.display(), inside.display())));
+        }
+    }
+    OutputLock::acquire(out).map_err(|e| CliError::Output(anyhow!("{e}")))
+}
+
+fn is_inside(file: &Path, dir: &Path) -> bool {
+    match (std::fs::canonicalize(file), std::fs::canonicalize(dir)) {
+        (Ok(f), Ok(d)) => f.starts_with(d),
+        _ => false,
+    }
+}
+
 fn node_coords(model: &twinmorph_solver_api::FeModel, coords: &[[f64; 3]]) -> Vec<(i64, [f64; 3])> {
     model.node_ids.iter().copied().zip(coords.iter().map(|&c| deck_precision(c))).collect()
 }
@@ -228,14 +278,14 @@ struct Job<'a> {
 
 impl Job<'_> {
     async fn run<S: Solver>(self, mut solver: S) -> Result<morph::MorphOutcome, CliError> {
-        solver.probe().map_err(|e| CliError::Solver(anyhow!("{} solver unavailable: {e}", solver.id())))?;
+        let caps = solver.probe().map_err(|e| CliError::Usage(anyhow!("{} solver unavailable: {e}", solver.id())))?;
         let bvh = BvhIndex::build(self.scan);
         let problem = setup::problem(self.model, self.measured_elements, &bvh, &self.params.perimeters);
         let deck = self.deck;
         let ids = &self.model.node_ids;
         let model_deck = move |coords: &[[f64; 3]]| {
             let pairs: Vec<(i64, [f64; 3])> = ids.iter().copied().zip(coords.iter().map(|&c| deck_precision(c))).collect();
-            deck.flat_model_deck_with(&pairs).map(|d| d.0).unwrap_or_default()
+            deck.flat_model_deck_with(&pairs).map(|d| d.0).map_err(|e| e.to_string())
         };
         let mut writer = IterationWriter::new(&self.args.output, problem.faces.clone());
         if self.args.resume {
@@ -247,6 +297,7 @@ impl Job<'_> {
             resume: self.args.resume,
             input_hash: self.hash.clone(),
             model_deck: &model_deck,
+            in_process: caps.in_process,
             on_iteration: &mut on_iteration,
             limits: self.limits,
             progress: !self.args.json,
@@ -257,14 +308,14 @@ impl Job<'_> {
 
 fn morph_error(e: MorphError) -> CliError {
     if e.is_interrupted() {
-        eprintln!("error: {e}");
-        return CliError::Interrupted;
+        return CliError::Interrupted(e.to_string());
     }
     if e.is_timeout() {
         return CliError::Timeout(anyhow!("{e}"));
     }
     match e {
-        MorphError::NoCoverage { .. } => CliError::Input(anyhow!("{e}")),
+        MorphError::NoCoverage { .. } | MorphError::LowCoverage { .. } => CliError::Input(anyhow!("{e}")),
+        MorphError::Checkpoint(morph::checkpoint::CheckpointError::Corrupt { .. }) => CliError::Input(anyhow!("{e}")),
         MorphError::Solver { .. } => CliError::Solver(anyhow!("{e}")),
         MorphError::Checkpoint(morph::checkpoint::CheckpointError::InputsChanged { .. }) => CliError::Usage(anyhow!("{e}")),
         other => CliError::Output(anyhow!("{other}")),

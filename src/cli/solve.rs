@@ -364,6 +364,11 @@ pub fn run(args: SolveArgs) -> Result<Outcome, CliError> {
     let (loaded, model) =
         crate::fe_model::load_deck_and_model(&args.deck, &ParseOptions::default())
             .map_err(CliError::Input)?;
+    let path = args.output.clone().unwrap_or_else(|| args.deck.with_extension("dat"));
+    let inputs: Vec<PathBuf> = loaded.write_files().into_iter().map(|(p, _)| p).collect();
+    crate::outdir::refuse_replacing_inputs(std::slice::from_ref(&path), &inputs)
+        .map_err(|e| CliError::Usage(anyhow!("{e}")))?;
+    crate::fe_model::check_node_placement(&loaded, &model).map_err(CliError::Input)?;
     crate::fe_model::check_builtin_solvable(&loaded, &model).map_err(CliError::Input)?;
     let steps = read_steps(&loaded).map_err(CliError::Input)?;
     if steps.steps.is_empty() {
@@ -372,11 +377,7 @@ pub fn run(args: SolveArgs) -> Result<Outcome, CliError> {
             args.deck.display()
         )));
     }
-    let threads = args.threads.unwrap_or_else(|| {
-        std::thread::available_parallelism()
-            .map(|n| n.get())
-            .unwrap_or(1)
-    });
+    let threads = super::limits::thread_count(args.threads)?;
     let mut engine = Engine::new(threads);
     let sets: HashMap<String, &Vec<i64>> = loaded
         .flat
@@ -459,9 +460,6 @@ pub fn run(args: SolveArgs) -> Result<Outcome, CliError> {
             }
         }
     }
-    let path = args
-        .output
-        .unwrap_or_else(|| args.deck.with_extension("dat"));
     crate::atomic::write_atomic(&path, out.as_bytes())
         .map_err(|e| CliError::Output(anyhow!("{}: {e}", path.display())))?;
     eprintln!("wrote {}", path.display());

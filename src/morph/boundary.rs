@@ -32,6 +32,8 @@ pub enum NodeRole {
     NormalClassA,
     NormalClassB,
     NormalClassC,
+    /// The nominal state (iteration 0): covered and measured, no boundary condition yet.
+    Unassigned,
 }
 
 impl NodeRole {

@@ -12,6 +12,10 @@ use std::time::Instant;
 use twinmorph_geom::{BvhIndex, ClosestPoint, QueryOptions, QueryOrder};
 use twinmorph_solver_api::{FeModel, Limits, LoadCase, Prescribed, SolveError, SolveJob, Solver};
 
+/// Below this fraction of covered measured nodes a morph is refused as an input problem: the
+/// scan is of something else, or in another frame or unit, or of a small part of the model.
+pub const MIN_COVERED_FRACTION: f64 = 0.2;
+
 /// Everything fixed for the whole morph.
 pub struct Problem<'a> {
     /// The nominal model (its coordinates are the start unless resuming).
@@ -33,14 +37,19 @@ pub struct Problem<'a> {
     pub warnings: Vec<String>,
 }
 
+/// Writes the model-definition deck text for the given coordinates, or says why it cannot.
+pub type ModelDeckFn<'a> = dyn Fn(&[[f64; 3]]) -> Result<String, String> + Sync + 'a;
+
 /// I/O the loop needs from its caller.
 pub struct RunOptions<'a> {
     pub out_dir: &'a Path,
     pub resume: bool,
     /// Hash of all inputs (model files, scan, parameters, solver); a resume must match it.
     pub input_hash: String,
-    /// Model-definition deck text for the given coordinates (external solvers).
-    pub model_deck: &'a (dyn Fn(&[[f64; 3]]) -> String + Sync),
+    /// Model-definition deck text for the given coordinates (external solvers only).
+    pub model_deck: &'a ModelDeckFn<'a>,
+    /// The solver runs in this process: no job directories, no deck text.
+    pub in_process: bool,
     /// Per-iteration hook (VTU output), called after each finished iteration.
     pub on_iteration: &'a mut (dyn FnMut(&IterationView<'_>) -> std::io::Result<()> + Send),
     pub limits: Limits,
@@ -51,6 +60,8 @@ pub struct RunOptions<'a> {
 pub enum MorphError {
     #[error("the scan covers none of the measured nodes (closest points are all farther than {search} mm or on the scan's outline): wrong scan, units or alignment?")]
     NoCoverage { search: f64 },
+    #[error("the scan covers only {covered} of {measured} measured nodes (within {search} mm, off its outline): the rest would move by the FE solution alone. Wrong scan, units or alignment? If only part of the model was scanned, name its element sets with --measured")]
+    LowCoverage { covered: usize, measured: usize, search: f64 },
     #[error("solver failed in iteration {iteration} (iteration {} is kept; rerun with --resume): {source}", iteration - 1)]
     Solver { iteration: usize, #[source] source: SolveError },
     #[error("cannot write {path}: {source}")]
@@ -59,6 +70,8 @@ pub enum MorphError {
     Checkpoint(#[from] CheckpointError),
     #[error("interrupted after iteration {after} (state kept; rerun with --resume)")]
     Interrupted { after: usize },
+    #[error("cannot write the model deck for the solver: {0}")]
+    ModelDeck(String),
 }
 
 impl MorphError {
@@ -204,9 +217,14 @@ pub async fn run<S: Solver>(
     }
     let normals0 = mesh_info::node_normals(&model.coords, faces);
     let (_, mean0) = mesh_info::edge_lengths(&model.coords, faces);
-    let initial = problem.match_scan(&model.coords, &order, &normals0, &mean0, cover).stats;
+    let nominal = problem.match_scan(&model.coords, &order, &normals0, &mean0, cover);
+    let initial = nominal.stats;
     if initial.covered == 0 {
         return Err(MorphError::NoCoverage { search: cover });
+    }
+    let measured = problem.measured.iter().filter(|m| **m).count();
+    if (initial.covered as f64) < MIN_COVERED_FRACTION * measured as f64 {
+        return Err(MorphError::LowCoverage { covered: initial.covered, measured, search: cover });
     }
     if records.is_empty() {
         best = (0, initial.rms, model.coords.clone());
@@ -223,6 +241,11 @@ pub async fn run<S: Solver>(
             stop = StopReason::Converged;
         }
     }
+    if records.is_empty() {
+        let view = nominal_view(problem, &model.coords, &normals0, &mean0, &nominal, cover);
+        (opts.on_iteration)(&view.as_view()).map_err(|e| MorphError::Io { path: opts.out_dir.join("iterations"), source: e })?;
+    }
+    let mut solve_model = model.clone();
     let mut stagnant = count_stagnant(&records, params.min_improvement);
     while records.len() < params.max_iterations && stop != StopReason::Converged && stagnant < params.patience.max(1) {
         let iteration = records.len() + 1;
@@ -284,14 +307,15 @@ pub async fn run<S: Solver>(
         let mut damping = 1.0;
         let mut retries = 0;
         let mut solver_seconds = 0.0;
+        let job_name = format!("iter_{iteration:03}");
+        let workdir = opts.out_dir.join("solver").join(&job_name);
+        let deck = if opts.in_process { String::new() } else { (opts.model_deck)(&coords).map_err(MorphError::ModelDeck)? };
+        solve_model.coords.clone_from(&coords);
         let (new_coords, failures, inverted) = loop {
             let load = scaled(&bc.load, damping);
-            let job_name = format!("iter_{iteration:03}");
-            let workdir = opts.out_dir.join("solver").join(&job_name);
-            std::fs::create_dir_all(&workdir).map_err(|e| MorphError::Io { path: workdir.clone(), source: e })?;
-            let deck = (opts.model_deck)(&coords);
-            let mut solve_model = model.clone();
-            solve_model.coords = coords.clone();
+            if !opts.in_process {
+                std::fs::create_dir_all(&workdir).map_err(|e| MorphError::Io { path: workdir.clone(), source: e })?;
+            }
             let job = SolveJob {
                 name: &job_name,
                 workdir: &workdir,
@@ -374,14 +398,7 @@ pub async fn run<S: Solver>(
                     Condition::PerimetersReached => perimeters_reached,
                 };
         }
-        let signed: Vec<f64> = (0..n)
-            .map(|i| match &current.matches[i] {
-                Some(m) if m.distance <= cover && !boundary::is_uncovered(m, coords[i], mean_edge[i]) => {
-                    boundary::dot(boundary::sub(m.point, coords[i]), normals[i])
-                }
-                _ => f64::NAN,
-            })
-            .collect();
+        let signed = signed_distances(&current.matches, &coords, &normals, &mean_edge, cover);
         let view = IterationView {
             iteration,
             coords: &coords,
@@ -441,6 +458,45 @@ pub async fn run<S: Solver>(
         total_seconds: started.elapsed().as_secs_f64(),
     };
     Ok(MorphOutcome { report, coords: best.2 })
+}
+
+/// The iteration-0 view: the nominal model, no boundary conditions yet.
+struct NominalView<'a> {
+    coords: &'a [[f64; 3]],
+    normals: &'a [[f64; 3]],
+    signed: Vec<f64>,
+    roles: Vec<NodeRole>,
+    values: Vec<f64>,
+}
+
+impl NominalView<'_> {
+    fn as_view(&self) -> IterationView<'_> {
+        IterationView { iteration: 0, coords: self.coords, normals: self.normals, signed_distance: &self.signed, roles: &self.roles, values: &self.values }
+    }
+}
+
+fn nominal_view<'a>(problem: &Problem<'_>, coords: &'a [[f64; 3]], normals: &'a [[f64; 3]], mean_edge: &[f64], m: &Matches, cover: f64) -> NominalView<'a> {
+    let signed = signed_distances(&m.matches, coords, normals, mean_edge, cover);
+    let roles = (0..coords.len())
+        .map(|i| match (problem.measured[i], signed[i].is_finite()) {
+            (false, _) => NodeRole::NotMeasured,
+            (true, false) => NodeRole::Uncovered,
+            (true, true) => NodeRole::Unassigned,
+        })
+        .collect();
+    NominalView { coords, normals, signed, roles, values: vec![0.0; coords.len()] }
+}
+
+/// Signed node-to-scan distance along the node normal; NaN where not measured or not covered.
+fn signed_distances(matches: &[Option<ScanMatch>], coords: &[[f64; 3]], normals: &[[f64; 3]], mean_edge: &[f64], cover: f64) -> Vec<f64> {
+    (0..coords.len())
+        .map(|i| match &matches[i] {
+            Some(m) if m.distance <= cover && !boundary::is_uncovered(m, coords[i], mean_edge[i]) => {
+                boundary::dot(boundary::sub(m.point, coords[i]), normals[i])
+            }
+            _ => f64::NAN,
+        })
+        .collect()
 }
 
 /// Distances of the scan vertices within `cover` to the FE surface (quads split in two).

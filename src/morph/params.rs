@@ -323,9 +323,19 @@ pub struct ParamError {
 impl MorphParams {
     /// Parse JSON (unknown fields are an error) and validate ranges.
     pub fn from_json(text: &str) -> Result<MorphParams, String> {
-        let p: MorphParams = serde_json::from_str(text).map_err(|e| e.to_string())?;
+        let p = MorphParams::parse_json(text)?;
         p.validate().map_err(|e| e.to_string())?;
         Ok(p)
+    }
+
+    /// Parse a JSON object without validating ranges, so that command-line flags can still
+    /// replace a value before [`MorphParams::validate`] runs.
+    pub fn parse_json(text: &str) -> Result<MorphParams, String> {
+        let value: serde_json::Value = serde_json::from_str(text).map_err(|e| e.to_string())?;
+        if !value.is_object() {
+            return Err(format!("a parameter file is a JSON object ({{\"epsilon\": 0.01, …}}), not {}", json_kind(&value)));
+        }
+        serde_json::from_value(value).map_err(|e| e.to_string())
     }
 
     pub fn validate(&self) -> Result<(), ParamError> {
@@ -335,6 +345,19 @@ impl MorphParams {
         }
         if self.max_iterations == 0 || self.max_iterations > 1000 {
             return err("max_iterations", format!("must be 1..=1000, got {}", self.max_iterations));
+        }
+        if !(0.0..1.0).contains(&self.min_improvement) {
+            return err("min_improvement", format!("must be in [0, 1), got {}", self.min_improvement));
+        }
+        if self.patience == 0 {
+            return err("patience", "must be ≥ 1".into());
+        }
+        for (i, s) in self.relax.iter().enumerate() {
+            if let Condition::MaxDistanceBelow(x) | Condition::RmsBelow(x) = s.when {
+                if !(x.is_finite() && x > 0.0) {
+                    return err(&format!("relax[{i}].when"), format!("distance must be > 0 mm, got {x}"));
+                }
+            }
         }
         validate_stage("initial", &self.initial)?;
         let mut v = self.initial.clone();
@@ -346,17 +369,38 @@ impl MorphParams {
         if !(0.0..1.0).contains(&p.cpd_w) {
             return err("perimeters.cpd_w", format!("must be in [0, 1), got {}", p.cpd_w));
         }
-        if !(p.cpd_beta > 0.0 && p.cpd_lambda > 0.0) {
-            return err("perimeters.cpd_beta", "β and λ must be > 0".into());
+        if !(positive(p.cpd_beta) && positive(p.cpd_lambda)) {
+            return err("perimeters.cpd_beta", "β and λ must be finite and > 0".into());
         }
-        if !(p.length_tolerance > 0.0 && p.centroid_tolerance > 0.0 && (0.0..=1.0).contains(&p.min_coverage)) {
-            return err("perimeters.length_tolerance", "tolerances must be > 0".into());
+        if !(positive(p.length_tolerance) && positive(p.centroid_tolerance) && (0.0..=1.0).contains(&p.min_coverage)) {
+            return err("perimeters.length_tolerance", "tolerances must be finite and > 0, min_coverage in [0, 1]".into());
+        }
+        if p.cpd_max_iterations == 0 || p.cpd_max_iterations > 100_000 {
+            return err("perimeters.cpd_max_iterations", format!("must be 1..=100000, got {}", p.cpd_max_iterations));
         }
         let q = &self.quality_guard;
         if !(q.damping > 0.0 && q.damping < 1.0) {
             return err("quality_guard.damping", format!("must be in (0, 1), got {}", q.damping));
         }
+        if q.max_retries > 20 {
+            return err("quality_guard.max_retries", format!("must be at most 20, got {}", q.max_retries));
+        }
         Ok(())
+    }
+}
+
+fn positive(x: f64) -> bool {
+    x.is_finite() && x > 0.0
+}
+
+fn json_kind(v: &serde_json::Value) -> &'static str {
+    match v {
+        serde_json::Value::Null => "null",
+        serde_json::Value::Bool(_) => "a boolean",
+        serde_json::Value::Number(_) => "a number",
+        serde_json::Value::String(_) => "a string",
+        serde_json::Value::Array(_) => "an array",
+        serde_json::Value::Object(_) => "an object",
     }
 }
 
@@ -383,8 +427,14 @@ fn validate_stage(path: &str, v: &StageValues) -> Result<(), ParamError> {
         return err("class_b", format!("upper ({b}) must not be below class_a's ({a})"));
     }
     if let WeightFunction::Table { points } = &v.weight {
-        if points.windows(2).any(|w| w[1][0] <= w[0][0]) || points.iter().any(|p| p[1] <= 0.0) {
-            return err("weight", "table distances must increase and weights be > 0".into());
+        let finite = points.iter().all(|p| p[0].is_finite() && positive(p[1]));
+        if points.windows(2).any(|w| w[1][0] <= w[0][0]) || !finite {
+            return err("weight", "table distances must increase and weights be finite and > 0".into());
+        }
+    }
+    if let WeightFunction::Paper { scale: Some(s) } = v.weight {
+        if !positive(s) {
+            return err("weight.scale", format!("must be > 0 mm (or null for the element size), got {s}"));
         }
     }
     if let WeightFunction::Constant { factor } = v.weight {
@@ -438,5 +488,26 @@ mod tests {
         let mut p = MorphParams::default();
         p.initial.search_distance = -1.0;
         assert!(p.validate().is_err());
+    }
+
+    #[test]
+    fn refuses_non_objects_and_negative_scales() {
+        for text in ["[]", "null", "3", "\"x\""] {
+            assert!(MorphParams::parse_json(text).unwrap_err().contains("JSON object"), "{text}");
+        }
+        let e = MorphParams::from_json(r#"{"min_improvement": -0.5}"#).unwrap_err();
+        assert!(e.contains("min_improvement"), "{e}");
+        let mut v = serde_json::to_value(MorphParams::default()).unwrap();
+        v["initial"]["weight"] = serde_json::json!({"kind": "paper", "scale": -1.0});
+        let e = MorphParams::from_json(&v.to_string()).unwrap_err();
+        assert!(e.contains("weight.scale"), "{e}");
+    }
+
+    #[test]
+    fn an_invalid_file_value_can_be_overridden_before_validation() {
+        let mut p = MorphParams::parse_json(r#"{"max_iterations": 0}"#).unwrap();
+        assert!(p.validate().is_err());
+        p.max_iterations = 5;
+        p.validate().unwrap();
     }
 }

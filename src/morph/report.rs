@@ -69,6 +69,7 @@ impl RoleCounts {
                 NodeRole::FilteredRows => c.filtered_rows += 1,
                 NodeRole::Uncovered => c.uncovered += 1,
                 NodeRole::NotMeasured => c.not_measured += 1,
+                NodeRole::Unassigned => {}
             }
         }
         c

@@ -5,7 +5,7 @@ use crate::vec::{dist, V3};
 
 /// The suspected unit mix-up.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
-#[error("unit mismatch? the scan's bounding box is {ratio:.4}× the model's (close to {factor}: {hint}); pass an explicit scan scale to override")]
+#[error("unit mismatch? the scan's bounding box is {ratio:.4}× the model's (close to {factor}: {hint}); give --scan-scale to convert the scan, or --scan-scale 1 to keep it")]
 pub struct UnitMismatch {
     /// scan bbox diagonal / model bbox diagonal.
     pub ratio: f64,

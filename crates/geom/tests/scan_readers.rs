@@ -100,7 +100,11 @@ fn truncated_and_bogus_counts_are_rejected_by_size() {
     assert!(matches!(e, ScanError::StlSize { declared: 4294967295, .. }), "{e:?}");
     assert!(e.to_string().contains("ff.stl"));
     let p = write(d.path(), "short.stl", b"\x00\x01");
-    assert!(matches!(read_scan(&p), Err(ScanError::StlSize { .. })));
+    assert!(matches!(read_scan(&p), Err(ScanError::ShortStl { actual: 2, .. })));
+    // An empty file is empty, not a header that declares 0 triangles.
+    let p = write(d.path(), "empty.stl", b"");
+    let e = read_scan(&p).unwrap_err();
+    assert!(matches!(e, ScanError::Empty { .. }) && e.to_string().contains("no triangles"), "{e:?}");
 }
 
 #[test]

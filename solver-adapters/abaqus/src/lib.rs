@@ -279,7 +279,7 @@ impl Solver for AbaqusSolver {
     /// Finds the executable; does not check out a licence.
     fn probe(&self) -> Result<Capabilities, SolveError> {
         let l = self.launcher()?;
-        Ok(Capabilities { version: "Abaqus (version not queried)".into(), program: Some(l.program) })
+        Ok(Capabilities { version: "Abaqus (version not queried)".into(), program: Some(l.program), in_process: false })
     }
 
     fn solve(

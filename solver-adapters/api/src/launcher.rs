@@ -46,19 +46,29 @@ pub struct LauncherEnv {
 }
 
 impl LauncherEnv {
-    /// Facts of this process: `$<env_var>`, wrapper roots `$TWINMORPH_WRAPPER_DIR` and
-    /// `./solver-adapters`, and `$PATH`.
+    /// Facts of this process: `$<env_var>`, the wrapper root `$TWINMORPH_WRAPPER_DIR`, and
+    /// `$PATH`. Relative paths in them are made absolute here, against the directory the
+    /// process started in: the solver later runs in its job directory. The working directory
+    /// itself is never searched (a planted `solver-adapters/*/run` must not run).
     pub fn current(spec: &LauncherSpec) -> Self {
-        let mut roots = Vec::new();
-        if let Some(d) = std::env::var_os("TWINMORPH_WRAPPER_DIR") {
-            roots.push(PathBuf::from(d));
-        }
-        roots.push(PathBuf::from("solver-adapters"));
-        LauncherEnv {
-            env_value: std::env::var(&spec.env_var).ok().filter(|v| !v.trim().is_empty()),
-            wrapper_roots: roots,
-            path_var: std::env::var_os("PATH"),
-        }
+        let cwd = std::env::current_dir().ok();
+        let absolute = |p: PathBuf| match &cwd {
+            Some(base) if p.is_relative() => base.join(p),
+            _ => p,
+        };
+        let roots = std::env::var_os("TWINMORPH_WRAPPER_DIR")
+            .filter(|d| !d.is_empty())
+            .map(|d| absolute(PathBuf::from(d)))
+            .into_iter()
+            .collect();
+        let env_value = std::env::var(&spec.env_var).ok().filter(|v| !v.trim().is_empty()).map(|v| {
+            let mut words: Vec<String> = v.split_whitespace().map(String::from).collect();
+            if words[0].contains('/') {
+                words[0] = absolute(PathBuf::from(&words[0])).to_string_lossy().into_owned();
+            }
+            words.join(" ")
+        });
+        LauncherEnv { env_value, wrapper_roots: roots, path_var: std::env::var_os("PATH") }
     }
 }
 
@@ -100,7 +110,7 @@ pub fn resolve_launcher_in(spec: &LauncherSpec, env: &LauncherEnv) -> Result<Lau
     let program = find_program(&spec.default_program, env.path_var.as_deref()).ok_or_else(|| {
         not_found(
             &spec.default_program,
-            &format!("PATH (set ${} or add solver-adapters/{}/run)", spec.env_var, spec.adapter),
+            &format!("PATH (set ${} or $TWINMORPH_WRAPPER_DIR with {}/run)", spec.env_var, spec.adapter),
         )
     })?;
     Ok(Launcher { program, args: Vec::new(), source: LauncherSource::SearchPath })
@@ -110,13 +120,15 @@ fn not_found(what: &str, where_: &str) -> SolveError {
     SolveError::NotFound { what: format!("{what} (from {where_})") }
 }
 
-/// A word containing `/` is a path; otherwise it is searched in `path_var`.
+/// A word containing `/` is a path; otherwise it is searched in the absolute directories of
+/// `path_var` (empty and relative entries such as `.` would search the working directory).
 pub fn find_program(word: &str, path_var: Option<&std::ffi::OsStr>) -> Option<PathBuf> {
     if word.contains('/') {
         let p = PathBuf::from(word);
         return is_executable(&p).then_some(p);
     }
     std::env::split_paths(path_var?)
+        .filter(|dir| dir.is_absolute())
         .map(|dir| dir.join(word))
         .find(|p| is_executable(p))
 }
@@ -173,6 +185,22 @@ mod tests {
 
         let l = resolve_launcher_in(&spec(Some(vec!["ccx".into(), "-x".into()])), &env).unwrap();
         assert_eq!((l.program, l.args, l.source), (bin.join("ccx"), vec!["-x".into()], LauncherSource::Configured));
+    }
+
+    #[test]
+    fn relative_path_entries_are_never_searched() {
+        let d = tempfile::tempdir().unwrap();
+        exe(&d.path().join("bin/ccx"));
+        // "bin" relative to a working directory that holds it: must not be found.
+        assert_eq!(find_program("ccx", Some(std::ffi::OsStr::new("bin:.:"))), None);
+        let abs = d.path().join("bin").into_os_string();
+        assert_eq!(find_program("ccx", Some(&abs)), Some(d.path().join("bin/ccx")));
+    }
+
+    #[test]
+    fn current_environment_never_names_the_working_directory() {
+        let env = LauncherEnv::current(&spec(None));
+        assert!(env.wrapper_roots.iter().all(|r| r.is_absolute()), "{:?}", env.wrapper_roots);
     }
 
     #[test]

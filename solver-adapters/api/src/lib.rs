@@ -85,12 +85,14 @@ impl Default for Limits {
 pub struct SolveJob<'a> {
     /// Job name, a valid file stem without blanks (e.g. `iter_007`).
     pub name: &'a str,
-    /// The job's own directory, created by the caller; the adapter may write anything there.
+    /// The job's own directory, created by the caller unless the solver is
+    /// [`Capabilities::in_process`]; the adapter may write anything there.
     pub workdir: &'a std::path::Path,
     /// The flattened model as plain arrays, with the current coordinates.
     pub model: &'a FeModel,
     /// Model-definition deck text (no `*STEP`), flat (no `*INCLUDE`, no `*Part`), with the
-    /// current coordinates. External adapters append their own morph step to it.
+    /// current coordinates (empty for an [`Capabilities::in_process`] solver). External
+    /// adapters append their own morph step to it.
     pub model_deck: &'a str,
     /// The morph load case.
     pub load: &'a LoadCase,
@@ -107,6 +109,9 @@ pub struct Capabilities {
     pub version: String,
     /// The executable or wrapper that will be run, if any.
     pub program: Option<PathBuf>,
+    /// Solves in this process from [`SolveJob::model`] alone: the caller need not create a
+    /// job directory nor write the model deck text.
+    pub in_process: bool,
 }
 
 /// An FE solver as the morph loop sees it.

@@ -35,6 +35,7 @@ impl Solver for BuiltinSolver {
         Ok(Capabilities {
             version: version(),
             program: None,
+            in_process: true,
         })
     }
 

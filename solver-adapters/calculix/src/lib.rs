@@ -219,7 +219,7 @@ impl Solver for CalculixSolver {
     fn probe(&self) -> Result<Capabilities, SolveError> {
         let l = self.launcher()?;
         let version = query_version(&l).map(|v| format!("CalculiX {v}")).unwrap_or_else(|| "CalculiX (version unknown)".into());
-        Ok(Capabilities { version, program: Some(l.program) })
+        Ok(Capabilities { version, program: Some(l.program), in_process: false })
     }
 
     fn solve(

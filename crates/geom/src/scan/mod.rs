@@ -27,6 +27,8 @@ pub enum ScanError {
     UnknownFormat { file: PathBuf },
     #[error("{}: binary STL header declares {declared} triangles ({expected} bytes) but the file has {actual} bytes (truncated or corrupt)", file.display())]
     StlSize { file: PathBuf, declared: u64, expected: u64, actual: u64 },
+    #[error("{}: {actual} bytes is too short for a binary STL (84-byte header and count) and it is not ASCII STL", file.display())]
+    ShortStl { file: PathBuf, actual: u64 },
     #[error("{}:{line}: {msg}", file.display())]
     Parse { file: PathBuf, line: usize, msg: String },
     #[error("{}: PLY: {msg}", file.display())]

@@ -17,8 +17,10 @@ pub(super) fn read(path: &Path, bytes: &[u8]) -> Result<Soup, ScanError> {
         if !looks_ascii(bytes) {
             return Err(ScanError::StlSize { file, declared: n, expected: 84 + 50 * n, actual: size });
         }
+    } else if bytes.iter().all(u8::is_ascii_whitespace) {
+        return Err(ScanError::Empty { file });
     } else if !looks_ascii(bytes) {
-        return Err(ScanError::StlSize { file, declared: 0, expected: 84, actual: size });
+        return Err(ScanError::ShortStl { file, actual: size });
     }
     ascii(path, bytes)
 }

@@ -1,5 +1,5 @@
 //! Fused CPD E-step: P1 = P·1, Pt1 = Pᵀ·1 and PX = P·X in one pass, never storing the M×N posterior.
-//! Parallel over target points with per-thread accumulators (O(threads·M) memory).
+//! Parallel over fixed blocks of target points with one accumulator each (O(64·M) memory at most).
 
 use rayon::prelude::*;
 
@@ -45,13 +45,16 @@ pub(crate) fn expectation(x: &[[f64; 3]], ty: &[[f64; 3]], sigma2: f64, w: f64) 
     let tyy: Vec<f64> = ty.iter().map(|p| p[1]).collect();
     let tz: Vec<f64> = ty.iter().map(|p| p[2]).collect();
     let mut pt1 = vec![0.0; n];
-    const CHUNK: usize = 32;
-    let acc = pt1
-        .par_chunks_mut(CHUNK)
-        .zip(x.par_chunks(CHUNK))
-        .fold(
-            || Acc::new(m),
-            |mut acc, (pt, xs)| {
+    // Blocks depend on n only, and their sums are merged in order: the result is the same
+    // bits whatever the thread count or work stealing (rayon's fold/reduce split adaptively).
+    let blocks = (n / 256).clamp(1, 64);
+    let block_len = n.div_ceil(blocks).max(1);
+    let partial: Vec<Acc> = pt1
+        .par_chunks_mut(block_len)
+        .zip(x.par_chunks(block_len))
+        .map(
+            |(pt, xs)| {
+                let mut acc = Acc::new(m);
                 for (ptn, xn) in pt.iter_mut().zip(xs) {
                     let Acc { p1, px, scratch } = &mut acc;
                     // no reductions inside these loops, so they vectorise (strict FP order)
@@ -84,8 +87,8 @@ pub(crate) fn expectation(x: &[[f64; 3]], ty: &[[f64; 3]], sigma2: f64, w: f64) 
                 acc
             },
         )
-        .reduce_with(Acc::merge)
-        .unwrap_or_else(|| Acc::new(m));
+        .collect();
+    let acc = partial.into_iter().reduce(Acc::merge).unwrap_or_else(|| Acc::new(m));
     let px = (0..m).map(|j| [acc.px[0][j], acc.px[1][j], acc.px[2][j]]).collect();
     let np = acc.p1.iter().sum();
     Posterior { p1: acc.p1, pt1, px, np }
