@@ -18,9 +18,29 @@ const STIFFNESS_KEYWORDS: &[&str] = &[
     "SURFACEINTERACTION", "CONTACT",
 ];
 
-/// Read a deck (following includes) and flatten it into an [`FeModel`].
-pub fn load_fe_model(path: &Path) -> anyhow::Result<FeModel> {
-    Ok(load_deck_and_model(path, &ParseOptions::default())?.1)
+/// Contact and load-history keywords: the morph's load case needs none of them, so they are
+/// left out of the solver's model deck (they stay in the written deck).
+pub const MORPH_LEAVES_OUT: &[&str] = &[
+    "CONTACTPAIR", "CONTACT", "CONTACTINCLUSIONS", "CONTACTEXCLUSIONS", "CONTACTPROPERTYASSIGNMENT",
+    "CONTACTCONTROLS", "CONTACTINTERFERENCE", "AMPLITUDE",
+];
+
+/// Kept in the model deck (their options nest under them) but inert once no pair uses them.
+const INERT_WITHOUT_CONTACT: &[&str] = &["SURFACEINTERACTION"];
+
+/// Takes what the morph leaves out ([`MORPH_LEAVES_OUT`], the deck's own steps) off the
+/// model's unsupported features, and says so: one warning per keyword, at its first line.
+pub fn leave_out_for_morph(deck: &LoadedDeck, fe: &mut FeModel) -> Vec<String> {
+    let model = &deck.model;
+    let mut said = Vec::new();
+    for k in MORPH_LEAVES_OUT.iter().chain(&["STEP"]) {
+        let Some(&count) = model.keyword_counts.get(*k).filter(|&&n| n > 0) else { continue };
+        let at = model.unmodelled_sites.get(*k).map(|s| format!("{}: ", deck.deck.location(s.file, s.line))).unwrap_or_default();
+        let what = if *k == "STEP" { "the deck's own steps".to_string() } else { format!("*{}", model.keyword_name(k)) };
+        said.push(format!("{at}{what} (x{count}) left out of the morph's load case; kept in the written deck"));
+    }
+    fe.unsupported.retain(|u| !MORPH_LEAVES_OUT.contains(&u.keyword.as_str()) && !INERT_WITHOUT_CONTACT.contains(&u.keyword.as_str()));
+    said
 }
 
 /// Read a deck and keep it (for editing and writing) together with its [`FeModel`]. Dense

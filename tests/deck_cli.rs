@@ -93,3 +93,21 @@ fn roundtrip_flatten_writes_one_deck_with_the_steps() {
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!((v["nodes"].as_u64(), v["steps"].as_array().map(|a| a.len())), (Some(4), Some(1)));
 }
+
+#[test]
+fn the_dialect_is_detected_overridable_and_said() {
+    let dir = tempfile::tempdir().unwrap();
+    // A keyword line continued Abaqus-style: ccx would read `ELSET=PLATE` as an element.
+    let deck = "*NODE\n1, 0., 0., 0.\n2, 1., 0., 0.\n3, 1., 1., 0.\n4, 0., 1., 0.\n*ELEMENT, TYPE=S4R,\n ELSET=PLATE\n1, 1, 2, 3, 4\n";
+    std::fs::write(dir.path().join("m.inp"), deck).unwrap();
+    let o = twinmorph(&["check", "--json", "m.inp"], dir.path());
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("dialect: abaqus (line 6: a keyword line continued"));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!((v["dialect"].as_str(), v["elements"].as_u64(), v["element_sets"].as_u64()), (Some("abaqus"), Some(1), Some(1)));
+    let o = twinmorph(&["check", "--dialect", "calculix", "m.inp"], dir.path());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("dialect: calculix (--dialect calculix)"));
+    // morph reads the deck as the solver that will read it.
+    let o = twinmorph(&["morph", "m.inp", "no-scan.stl", "--solver", "calculix", "-o", "out"], dir.path());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("dialect: calculix (the solver is ccx)"), "{}", String::from_utf8_lossy(&o.stderr));
+}

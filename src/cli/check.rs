@@ -3,18 +3,11 @@
 
 use super::{CliError, Outcome};
 use crate::deck::model::SectionKind;
-use crate::deck::{Dialect, LoadedDeck, ParseOptions};
+use super::dialect::DialectArg;
+use crate::deck::{LoadedDeck, ParseOptions};
 use anyhow::Context;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum DialectArg {
-    /// CalculiX: a keyword line ending in `,` does not continue.
-    Calculix,
-    /// Abaqus: a keyword line ending in `,` continues; lines over 256 characters are errors.
-    Abaqus,
-}
 
 #[derive(Debug, clap::Args)]
 pub struct CheckArgs {
@@ -23,8 +16,8 @@ pub struct CheckArgs {
     /// Print the summary as JSON.
     #[arg(long)]
     pub json: bool,
-    /// Input dialect.
-    #[arg(long, value_enum, default_value = "calculix")]
+    /// Input dialect (default: detected from the deck, and printed).
+    #[arg(long, value_enum, default_value = "auto")]
     pub dialect: DialectArg,
     /// Permit *INCLUDE of absolute paths and files outside the deck's directory.
     #[arg(long)]
@@ -41,24 +34,13 @@ pub enum DeckCommand {
         /// Permit *INCLUDE of absolute paths and files outside the deck's directory.
         #[arg(long)]
         allow_include_outside: bool,
-        /// Input dialect.
-        #[arg(long, value_enum, default_value = "calculix")]
+        /// Input dialect (default: detected from the deck, and printed).
+        #[arg(long, value_enum, default_value = "auto")]
         dialect: DialectArg,
         /// Write one flat deck instead (includes inlined, parts/instances flattened, steps kept).
         #[arg(long)]
         flatten: bool,
     },
-}
-
-fn options(dialect: DialectArg, allow_include_outside: bool) -> ParseOptions {
-    ParseOptions {
-        dialect: match dialect {
-            DialectArg::Calculix => Dialect::Calculix,
-            DialectArg::Abaqus => Dialect::Abaqus,
-        },
-        allow_include_outside,
-        ..ParseOptions::default()
-    }
 }
 
 /// The summary `check` prints.
@@ -83,6 +65,7 @@ pub fn summary(d: &LoadedDeck) -> serde_json::Value {
     let includes: Vec<String> = d.deck.files.iter().skip(1).map(|f| f.path.display().to_string()).collect();
     serde_json::json!({
         "deck": d.deck.files[0].path.display().to_string(),
+        "dialect": format!("{:?}", d.deck.options.dialect).to_ascii_lowercase(),
         "nodes": d.flat.nodes.len(),
         "elements": d.flat.elements.len(),
         "elements_by_type": by_type,
@@ -117,7 +100,7 @@ fn text_summary(v: &serde_json::Value) -> String {
         let items = v[k].as_array().map(|a| a.iter().map(|x| x.as_str().map(str::to_string).unwrap_or_else(|| x.to_string())).collect::<Vec<_>>().join(", ")).unwrap_or_default();
         if items.is_empty() { "none".to_string() } else { items }
     };
-    let _ = writeln!(s, "deck: {}", v["deck"].as_str().unwrap_or(""));
+    let _ = writeln!(s, "deck: {} (read as {})", v["deck"].as_str().unwrap_or(""), v["dialect"].as_str().unwrap_or(""));
     let _ = writeln!(s, "nodes: {}", v["nodes"]);
     let _ = writeln!(s, "elements: {} ({})", v["elements"], map("elements_by_type"));
     if v["opaque_element_types"].as_object().is_some_and(|o| !o.is_empty()) {
@@ -141,7 +124,7 @@ fn text_summary(v: &serde_json::Value) -> String {
 }
 
 pub fn run_check(args: CheckArgs) -> Result<Outcome, CliError> {
-    let opts = options(args.dialect, args.allow_include_outside);
+    let opts = super::dialect::options(args.dialect, &args.model, None, args.allow_include_outside);
     let d = LoadedDeck::load(&args.model, &opts).map_err(|e| CliError::Input(e.into()))?;
     let v = summary(&d);
     if args.json {
@@ -155,7 +138,7 @@ pub fn run_check(args: CheckArgs) -> Result<Outcome, CliError> {
 pub fn run_deck(cmd: DeckCommand) -> Result<Outcome, CliError> {
     match cmd {
         DeckCommand::Roundtrip { input, output, allow_include_outside, dialect, flatten } => {
-            roundtrip(&input, &output, &options(dialect, allow_include_outside), flatten)
+            roundtrip(&input, &output, &super::dialect::options(dialect, &input, None, allow_include_outside), flatten)
         }
     }
 }

@@ -35,6 +35,9 @@ pub struct CompareArgs {
     /// units check.
     #[arg(long, value_name = "S")]
     pub scan_scale: Option<f64>,
+    /// Input dialect (default: detected from the deck, and printed).
+    #[arg(long, value_enum, default_value = "auto")]
+    pub dialect: super::dialect::DialectArg,
 }
 
 /// Distances above this count as "over tolerance" (the paper's ±0.05 mm precision target).
@@ -264,7 +267,8 @@ pub fn run(args: CompareArgs) -> Result<Outcome, CliError> {
             return Err(CliError::Usage(anyhow!("--scan-scale must be a positive factor, got {s}")));
         }
     }
-    let model = crate::fe_model::load_fe_model(&args.model).map_err(CliError::Input)?;
+    let opts = super::dialect::options(args.dialect, &args.model, None, false);
+    let model = crate::fe_model::load_deck_and_model(&args.model, &opts).map_err(CliError::Input)?.1;
     let opts = ReadOptions { scale: args.scan_scale.unwrap_or(1.0), ..Default::default() };
     let scan = read_scan_with(&args.scan, &opts).map_err(|e| CliError::Input(e.into()))?;
     if args.scan_scale.is_none() {

@@ -2,6 +2,7 @@
 //! argument struct and a `run` function; this file only wires them together.
 
 mod exit;
+pub mod dialect;
 pub mod limits;
 
 pub use exit::{CliError, Outcome};

@@ -9,7 +9,7 @@ use crate::outputs::{write_deck_files, IterationWriter};
 use anyhow::{anyhow, Context};
 use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
-use twinmorph_deck::ParseOptions;
+use twinmorph_deck::Dialect;
 use twinmorph_geom::{BvhIndex, ReadOptions};
 use twinmorph_solver_api::{Limits, Solver};
 
@@ -65,6 +65,9 @@ pub struct MorphArgs {
     /// process may use; at most 4× them).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Input dialect (default: the solver's; for the built-in solver detected from the deck).
+    #[arg(long, value_enum, default_value = "auto")]
+    pub dialect: super::dialect::DialectArg,
 }
 
 fn usage(e: impl std::fmt::Display) -> CliError {
@@ -125,9 +128,17 @@ fn input_hash(deck_files: &[(PathBuf, Vec<u8>)], scan: &Path, params: &MorphPara
 pub fn run(args: MorphArgs) -> Result<Outcome, CliError> {
     let params = load_params(&args)?;
     let threads = super::limits::thread_count(args.threads)?;
-    let opts = ParseOptions { allow_include_outside: args.allow_include_outside, ..ParseOptions::default() };
-    let (mut deck, model) = load_deck_and_model(&args.model, &opts).map_err(CliError::Input)?;
+    let reader = match args.solver {
+        SolverChoice::Builtin => None,
+        SolverChoice::Calculix => Some(Dialect::Calculix),
+        SolverChoice::Abaqus => Some(Dialect::Abaqus),
+    };
+    let opts = super::dialect::options(args.dialect, &args.model, reader, args.allow_include_outside);
+    let (mut deck, mut model) = load_deck_and_model(&args.model, &opts).map_err(CliError::Input)?;
     for w in deck.warnings() {
+        eprintln!("warning: {w}");
+    }
+    for w in crate::fe_model::leave_out_for_morph(&deck, &mut model) {
         eprintln!("warning: {w}");
     }
     if !model.elements.iter().any(|e| e.family.is_shell()) {
@@ -285,7 +296,7 @@ impl Job<'_> {
         let ids = &self.model.node_ids;
         let model_deck = move |coords: &[[f64; 3]]| {
             let pairs: Vec<(i64, [f64; 3])> = ids.iter().copied().zip(coords.iter().map(|&c| deck_precision(c))).collect();
-            deck.flat_model_deck_with(&pairs).map(|d| d.0).map_err(|e| e.to_string())
+            deck.flat_model_deck_with(&pairs, crate::fe_model::MORPH_LEAVES_OUT).map(|d| d.0).map_err(|e| e.to_string())
         };
         let mut writer = IterationWriter::new(&self.args.output, problem.faces.clone());
         if self.args.resume {

@@ -9,7 +9,7 @@ use twinmorph_builtin::case::{NodeBc, StaticCase};
 use twinmorph_builtin::reactions::internal_forces;
 use twinmorph_builtin::{dat, Engine};
 use twinmorph_deck::syntax::Keyword;
-use twinmorph_deck::{LoadedDeck, ParseOptions};
+use twinmorph_deck::LoadedDeck;
 use twinmorph_solver_api::FeModel;
 
 #[derive(Debug, clap::Args)]
@@ -22,6 +22,9 @@ pub struct SolveArgs {
     /// Threads for assembly (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Input dialect (default: detected from the deck, and printed).
+    #[arg(long, value_enum, default_value = "auto")]
+    pub dialect: super::dialect::DialectArg,
 }
 
 /// One `*NODE PRINT` request.
@@ -362,7 +365,7 @@ fn to_case(model: &FeModel, steps: &Steps, s: &StepData) -> anyhow::Result<Stati
 
 pub fn run(args: SolveArgs) -> Result<Outcome, CliError> {
     let (loaded, model) =
-        crate::fe_model::load_deck_and_model(&args.deck, &ParseOptions::default())
+        crate::fe_model::load_deck_and_model(&args.deck, &super::dialect::options(args.dialect, &args.deck, None, false))
             .map_err(CliError::Input)?;
     let path = args.output.clone().unwrap_or_else(|| args.deck.with_extension("dat"));
     let inputs: Vec<PathBuf> = loaded.write_files().into_iter().map(|(p, _)| p).collect();
@@ -512,7 +515,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("strip.inp");
         std::fs::write(&path, deck).unwrap();
-        run(SolveArgs { deck: path, output: None, threads: Some(1) }).unwrap();
+        run(SolveArgs { deck: path, output: None, threads: Some(1), dialect: Default::default() }).unwrap();
         let dat = std::fs::read_to_string(dir.path().join("strip.dat")).unwrap();
         let heads: Vec<&str> = dat.lines().filter(|l| l.contains(" for set ")).map(|l| l.split(" for set ").next().unwrap_or("")).collect();
         assert_eq!(heads, [" forces (fx,fy,fz)", " total force (fx,fy,fz)", " displacements (vx,vy,vz)", " forces (fx,fy,fz)"]);
@@ -551,6 +554,7 @@ mod tests {
             deck: deck.clone(),
             output: None,
             threads: Some(1),
+            dialect: Default::default(),
         })
         .unwrap();
         let dat = std::fs::read_to_string(dir.path().join("tiny.dat")).unwrap();
@@ -597,6 +601,7 @@ mod tests {
             deck,
             output: None,
             threads: Some(1),
+            dialect: Default::default(),
         })
         .unwrap_err();
         assert_eq!(e.exit_code(), 3);

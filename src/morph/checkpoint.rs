@@ -109,25 +109,38 @@ impl Checkpoint {
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
             Err(e) => return Err(CheckpointError::Corrupt { path: state_path, message: e.to_string() }),
         };
-        let state: State = serde_json::from_slice(&text)
+        Checkpoint::decode(&text, input_hash, nodes, dir, |name| std::fs::read(dir.join(name)).map_err(|e| e.to_string())).map(Some)
+    }
+
+    /// The pure core of [`Checkpoint::load`]: `state.json`'s bytes, and the `.bin` files it
+    /// names by `read`; `dir` only labels errors.
+    pub fn decode(
+        state_json: &[u8],
+        input_hash: &str,
+        nodes: usize,
+        dir: &Path,
+        read: impl Fn(&str) -> Result<Vec<u8>, String>,
+    ) -> Result<Checkpoint, CheckpointError> {
+        let state_path = dir.join("state.json");
+        let state: State = serde_json::from_slice(state_json)
             .map_err(|e| CheckpointError::Corrupt { path: state_path.clone(), message: e.to_string() })?;
         if state.input_hash != input_hash || state.nodes != nodes {
             return Err(CheckpointError::InputsChanged { dir: dir.into() });
         }
-        let read = |name: &str| {
+        let coords = |name: &str| {
             let p = dir.join(name);
-            let b = std::fs::read(&p).map_err(|e| CheckpointError::Corrupt { path: p.clone(), message: e.to_string() })?;
+            let b = read(name).map_err(|message| CheckpointError::Corrupt { path: p.clone(), message })?;
             from_bytes(&b, nodes, &p)
         };
-        Ok(Some(Checkpoint {
+        Ok(Checkpoint {
             input_hash: state.input_hash,
-            coords: read(&state.coords_file)?,
-            best_coords: read(&state.best_file)?,
+            coords: coords(&state.coords_file)?,
+            best_coords: coords(&state.best_file)?,
             records: state.records,
             active: state.active,
             best_iteration: state.best_iteration,
             best_rms: state.best_rms,
-        }))
+        })
     }
 }
 

@@ -208,6 +208,10 @@ pub async fn run<S: Solver>(
     let mut best = (0usize, f64::INFINITY, coords.clone());
     if opts.resume {
         if let Some(ck) = Checkpoint::load(&ckpt_dir, &opts.input_hash, n)? {
+            if ck.active.len() != params.relax.len() || ck.best_iteration > ck.records.len() {
+                let message = "its relax flags or best iteration do not fit its parameters".to_string();
+                return Err(CheckpointError::Corrupt { path: ckpt_dir.join("state.json"), message }.into());
+            }
             coords = ck.coords;
             records = ck.records;
             active = ck.active;

@@ -22,11 +22,12 @@ fn block_range(f: &SourceFile, bi: usize) -> std::ops::Range<usize> {
 /// Flat deck of a deck without parts: every line outside `*STEP … *END STEP`, the files of
 /// `*INCLUDE`s inserted in place of the include line. Coordinates are whatever the deck's
 /// node lines hold now (see [`crate::edit::set_coordinates`]).
-pub fn inline_without_steps(deck: &Deck) -> String {
+/// Blocks whose keyword is in `leave_out` (squeezed upper-case names) are left out.
+pub fn inline_without_steps(deck: &Deck, leave_out: &[&str]) -> String {
     let map: HashMap<(usize, usize), usize> = deck.includes.iter().map(|i| ((i.from, i.block), i.to)).collect();
     let mut out = String::new();
     let mut in_step = false;
-    emit_file(deck, 0, &map, &mut in_step, &mut out, 0, false);
+    emit_file(deck, 0, &map, &mut in_step, &mut out, 0, Emit { steps: false, leave_out });
     out
 }
 
@@ -36,8 +37,15 @@ pub fn steps_text(deck: &Deck) -> String {
     let map: HashMap<(usize, usize), usize> = deck.includes.iter().map(|i| ((i.from, i.block), i.to)).collect();
     let mut out = String::new();
     let mut in_step = false;
-    emit_file(deck, 0, &map, &mut in_step, &mut out, 0, true);
+    emit_file(deck, 0, &map, &mut in_step, &mut out, 0, Emit { steps: true, leave_out: &[] });
     out
+}
+
+/// What [`emit_file`] writes: the step blocks or the rest, less the `leave_out` keywords.
+#[derive(Clone, Copy)]
+struct Emit<'a> {
+    steps: bool,
+    leave_out: &'a [&'a str],
 }
 
 fn emit_lines(out: &mut String, f: &SourceFile, r: std::ops::Range<usize>) {
@@ -55,8 +63,9 @@ fn emit_file(
     in_step: &mut bool,
     out: &mut String,
     depth: usize,
-    steps: bool,
+    emit: Emit<'_>,
 ) {
+    let steps = emit.steps;
     let f = &deck.files[fi];
     if depth > deck.options.max_include_depth + 1 {
         return;
@@ -72,7 +81,7 @@ fn emit_file(
             if !steps && !*in_step {
                 let _ = writeln!(out, "** (included from {})", deck.files[to].path.display());
             }
-            emit_file(deck, to, map, in_step, out, depth + 1, steps);
+            emit_file(deck, to, map, in_step, out, depth + 1, emit);
             if *in_step == steps {
                 emit_lines(out, f, body);
             }
@@ -88,7 +97,7 @@ fn emit_file(
             }
             _ => {}
         }
-        if *in_step == steps {
+        if *in_step == steps && !emit.leave_out.contains(&b.keyword.name.as_str()) {
             emit_lines(out, f, r);
         }
     }
@@ -127,7 +136,7 @@ fn keyword_with(b: &Block, param: &str, value: &str) -> String {
 
 /// Flat deck of a deck with parts/instances: generated from the flattened model. Returns
 /// the text and the features that could not be carried over (listed in its header too).
-pub fn generate_flat(deck: &Deck, flat: &FlatModel) -> (String, Vec<String>) {
+pub fn generate_flat(deck: &Deck, flat: &FlatModel, leave_out: &[&str]) -> (String, Vec<String>) {
     let mut out = String::new();
     let mut omitted = Vec::new();
     let _ = writeln!(out, "** Flat model definition of {} (parts and instances flattened)", deck.files[0].path.display());
@@ -225,7 +234,7 @@ pub fn generate_flat(deck: &Deck, flat: &FlatModel) -> (String, Vec<String>) {
             }
             _ => {}
         }
-        if scope_depth == 0 && !in_step && b.keyword.name != "HEADING" {
+        if scope_depth == 0 && !in_step && b.keyword.name != "HEADING" && !leave_out.contains(&b.keyword.name.as_str()) {
             for l in &deck.files[s.file].lines[block_range(&deck.files[s.file], s.block)] {
                 push_line(&mut out, &l.text);
             }

@@ -63,5 +63,5 @@ pub mod transform;
 pub use deck::{DataLine, Deck, Include, LogicalBlock, ReadOrder, Stmt};
 pub use error::{DeckError, ErrorKind, Location, Warning};
 pub use loaded::LoadedDeck;
-pub use parse::{Dialect, ParseOptions};
+pub use parse::{Dialect, DialectGuess, ParseOptions};
 pub use transform::Transform;

@@ -110,10 +110,16 @@ impl LoadedDeck {
     /// The flat model-definition deck (no `*STEP`, includes inlined, parts flattened) with
     /// the current coordinates, and what could not be carried over (ties of part decks …).
     pub fn flat_model_deck(&self) -> (String, Vec<String>) {
+        self.flat_model_deck_leaving_out(&[])
+    }
+
+    /// [`Self::flat_model_deck`] without the blocks of the `leave_out` keywords (squeezed
+    /// upper-case names, e.g. `CONTACTPAIR`).
+    pub fn flat_model_deck_leaving_out(&self, leave_out: &[&str]) -> (String, Vec<String>) {
         if self.has_parts() {
-            flatdeck::generate_flat(&self.deck, &self.flat)
+            flatdeck::generate_flat(&self.deck, &self.flat, leave_out)
         } else {
-            (flatdeck::inline_without_steps(&self.deck), Vec::new())
+            (flatdeck::inline_without_steps(&self.deck, leave_out), Vec::new())
         }
     }
 
@@ -148,10 +154,10 @@ impl LoadedDeck {
         Ok(())
     }
 
-    /// Like [`Self::flat_model_deck`] with other coordinates, without changing `self`.
-    pub fn flat_model_deck_with(&self, coords: &[(i64, [f64; 3])]) -> Result<(String, Vec<String>), DeckError> {
+    /// Like [`Self::flat_model_deck_leaving_out`] with other coordinates, without changing `self`.
+    pub fn flat_model_deck_with(&self, coords: &[(i64, [f64; 3])], leave_out: &[&str]) -> Result<(String, Vec<String>), DeckError> {
         let mut copy = self.clone();
         copy.set_flat_coordinates(coords)?;
-        Ok(copy.flat_model_deck())
+        Ok(copy.flat_model_deck_leaving_out(leave_out))
     }
 }

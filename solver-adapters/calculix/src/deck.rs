@@ -58,8 +58,11 @@ pub fn validate(job: &SolveJob<'_>) -> Result<(), SolveError> {
         if normals.len() != n {
             return refuse(format!("{} nodal normals for {n} nodes", normals.len()));
         }
-        if let Some(i) = normals.iter().position(|v| !unit_ok(*v)) {
-            return refuse(format!("nodal normal of node {} is zero or not finite", job.model.node_ids[i]));
+        // Only shell nodes get a `*NORMAL`; a node on no shell (a coupling's reference node, a
+        // beam-only node) has none and follows the solution.
+        let on_shell = job.model.elements.iter().filter(|e| e.family.is_shell()).flat_map(|e| e.nodes.iter().copied());
+        if let Some(i) = on_shell.into_iter().find(|&i| normals.get(i as usize).is_some_and(|v| !unit_ok(*v))) {
+            return refuse(format!("nodal normal of shell node {} is zero or not finite", job.model.node_ids[i as usize]));
         }
     }
     let mut seen = HashSet::new();
