@@ -89,7 +89,14 @@ fn plate(n: usize) -> (FeModel, String, LoadCase, Vec<[f64; 3]>) {
     (m, deck, load, normals)
 }
 
-fn solve_once<S: Solver>(solver: &mut S, m: &FeModel, deck: &str, load: &LoadCase, normals: &[[f64; 3]], dir: &std::path::Path) -> (f64, Displacements) {
+fn solve_once<S: Solver>(
+    solver: &mut S,
+    m: &FeModel,
+    deck: &str,
+    load: &LoadCase,
+    normals: &[[f64; 3]],
+    dir: &std::path::Path,
+) -> (f64, Displacements) {
     let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().unwrap();
     let job = SolveJob {
         name: "bench",
@@ -106,7 +113,10 @@ fn solve_once<S: Solver>(solver: &mut S, m: &FeModel, deck: &str, load: &LoadCas
 }
 
 fn main() {
-    let _ = tracing_subscriber::fmt().with_env_filter(tracing_subscriber::EnvFilter::from_default_env()).with_writer(std::io::stderr).try_init();
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(tracing_subscriber::EnvFilter::from_default_env())
+        .with_writer(std::io::stderr)
+        .try_init();
     let args: Vec<String> = std::env::args().collect();
     let cmd = args.get(1).map(String::as_str).unwrap_or("");
     match cmd {
@@ -137,7 +147,11 @@ fn main() {
                     if let Some(st) = &s.last_stats {
                         split = format!(
                             ",\"reuse_split_s\":{{\"assembly\":{:.3},\"numeric\":{:.3},\"solve\":{:.3}}},\"ndof\":{},\"nnz_l\":{}",
-                            st.assembly.as_secs_f64(), st.numeric.as_secs_f64(), st.solve.as_secs_f64(), st.ndof, st.nnz_l
+                            st.assembly.as_secs_f64(),
+                            st.numeric.as_secs_f64(),
+                            st.solve.as_secs_f64(),
+                            st.ndof,
+                            st.nnz_l
                         );
                     }
                     (t1, t2, u1)
@@ -218,7 +232,9 @@ fn main() {
             );
         }
         _ => {
-            eprintln!("usage: bench solve ELEMENTS builtin|calculix U_OUT | bench compare U_A U_B | bench morph ELEMENTS builtin|calculix OUTDIR");
+            eprintln!(
+                "usage: bench solve ELEMENTS builtin|calculix U_OUT | bench compare U_A U_B | bench morph ELEMENTS builtin|calculix OUTDIR"
+            );
             std::process::exit(2);
         }
     }

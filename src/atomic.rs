@@ -30,10 +30,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
     };
-    let mut tmp = tempfile::Builder::new()
-        .prefix(".twinmorph-")
-        .suffix(".tmp")
-        .tempfile_in(dir)?;
+    let mut tmp = tempfile::Builder::new().prefix(".twinmorph-").suffix(".tmp").tempfile_in(dir)?;
     tmp.write_all(bytes)?;
     // tempfile creates 0600; outputs are ordinary files (0644 before the umask-free rename).
     #[cfg(unix)]

@@ -7,22 +7,40 @@ use crate::deck::{LoadedDeck, ParseOptions};
 use std::collections::HashMap;
 use std::path::Path;
 use twinmorph_solver_api::{
-    BeamProfile, Element, ElementFamily, FeModel, LinearConstraint, Material, Mpc, Property, Tie,
-    UnsupportedFeature,
+    BeamProfile, Element, ElementFamily, FeModel, LinearConstraint, Material, Mpc, Property, Tie, UnsupportedFeature,
 };
 
 /// Model-definition keywords that change stiffness but are not part of the plain arrays.
 const STIFFNESS_KEYWORDS: &[&str] = &[
-    "CONTACTPAIR", "RIGIDBODY", "COUPLING", "KINEMATIC", "DISTRIBUTING", "DISTRIBUTINGCOUPLING", "SPRING",
-    "DASHPOT", "GAP", "USERELEMENT", "ORIENTATION", "PRETENSIONSECTION", "CONNECTORSECTION", "KINEMATICCOUPLING",
-    "SURFACEINTERACTION", "CONTACT",
+    "CONTACTPAIR",
+    "RIGIDBODY",
+    "COUPLING",
+    "KINEMATIC",
+    "DISTRIBUTING",
+    "DISTRIBUTINGCOUPLING",
+    "SPRING",
+    "DASHPOT",
+    "GAP",
+    "USERELEMENT",
+    "ORIENTATION",
+    "PRETENSIONSECTION",
+    "CONNECTORSECTION",
+    "KINEMATICCOUPLING",
+    "SURFACEINTERACTION",
+    "CONTACT",
 ];
 
 /// Contact and load-history keywords: the morph's load case needs none of them, so they are
 /// left out of the solver's model deck (they stay in the written deck).
 pub const MORPH_LEAVES_OUT: &[&str] = &[
-    "CONTACTPAIR", "CONTACT", "CONTACTINCLUSIONS", "CONTACTEXCLUSIONS", "CONTACTPROPERTYASSIGNMENT",
-    "CONTACTCONTROLS", "CONTACTINTERFERENCE", "AMPLITUDE",
+    "CONTACTPAIR",
+    "CONTACT",
+    "CONTACTINCLUSIONS",
+    "CONTACTEXCLUSIONS",
+    "CONTACTPROPERTYASSIGNMENT",
+    "CONTACTCONTROLS",
+    "CONTACTINTERFERENCE",
+    "AMPLITUDE",
 ];
 
 /// Kept in the model deck (their options nest under them) but inert once no pair uses them.
@@ -215,9 +233,10 @@ pub fn check_builtin_solvable(deck: &LoadedDeck, fe: &FeModel) -> anyhow::Result
         BuiltinError::Element { id, message, .. } => located(id, &message),
         other => anyhow::anyhow!("{}: {other}", root.display()),
     })?;
-    let bad = prep.elements.par_iter().find_map_first(|(id, kind)| {
-        twinmorph_builtin::assemble::element_matrix(kind, &fe.coords).err().map(|e| (*id, e))
-    });
+    let bad = prep
+        .elements
+        .par_iter()
+        .find_map_first(|(id, kind)| twinmorph_builtin::assemble::element_matrix(kind, &fe.coords).err().map(|e| (*id, e)));
     match bad {
         Some((id, e)) => Err(located(id, &e.to_string())),
         None => Ok(()),
@@ -246,7 +265,8 @@ pub fn check_node_placement(deck: &LoadedDeck, fe: &FeModel) -> anyhow::Result<(
             let c = fe.coords[far as usize];
             let id = fe.node_ids[far as usize];
             let located = |src: Option<twinmorph_deck::model::Src>| {
-                src.map(|s| deck.deck.location(s.file, s.line).to_string()).unwrap_or_else(|| deck.deck.location(0, 0).file.display().to_string())
+                src.map(|s| deck.deck.location(s.file, s.line).to_string())
+                    .unwrap_or_else(|| deck.deck.location(0, 0).file.display().to_string())
             };
             let node_at = located(deck.flat.node_index.get(&id).map(|&k| deck.flat.nodes[k].origin.src));
             let element_at = located(deck.flat.elements.iter().find(|x| x.id == e.id).map(|x| x.src));

@@ -14,14 +14,17 @@ pub enum OutDirError {
     #[error("{dir} is locked by a run on host {host} (pid {pid}, started {started}), which cannot be checked from here; if that run is gone, delete {lock}")]
     OtherHost { dir: PathBuf, host: String, pid: u32, started: String, lock: PathBuf },
     #[error("cannot use output directory {path}: {source}")]
-    Io { path: PathBuf, #[source] source: std::io::Error },
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
 }
 
 /// Refuses outputs that are (or, through links, resolve to) one of the inputs. Inputs that do
 /// not exist cannot be replaced; outputs that do not exist yet are compared by their parent.
 pub fn refuse_replacing_inputs(outputs: &[PathBuf], inputs: &[PathBuf]) -> Result<(), OutDirError> {
-    let inputs: Vec<(PathBuf, PathBuf)> =
-        inputs.iter().filter_map(|p| std::fs::canonicalize(p).ok().map(|c| (p.clone(), c))).collect();
+    let inputs: Vec<(PathBuf, PathBuf)> = inputs.iter().filter_map(|p| std::fs::canonicalize(p).ok().map(|c| (p.clone(), c))).collect();
     for out in outputs {
         let Some(resolved) = resolve_output(out) else { continue };
         if let Some((input, _)) = inputs.iter().find(|(_, c)| *c == resolved) {
@@ -103,11 +106,13 @@ impl OutputLock {
             let path = path.to_path_buf();
             move |source| OutDirError::Io { path, source }
         };
-        let created: Vec<PathBuf> = dir.ancestors().take_while(|d| !d.as_os_str().is_empty() && !d.exists()).map(Path::to_path_buf).collect();
+        let created: Vec<PathBuf> =
+            dir.ancestors().take_while(|d| !d.as_os_str().is_empty() && !d.exists()).map(Path::to_path_buf).collect();
         std::fs::create_dir_all(dir).map_err(io(dir))?;
         let path = dir.join(LOCK_FILE);
         loop {
-            let mut file = std::fs::OpenOptions::new().read(true).write(true).create(true).truncate(false).open(&path).map_err(io(&path))?;
+            let mut file =
+                std::fs::OpenOptions::new().read(true).write(true).create(true).truncate(false).open(&path).map_err(io(&path))?;
             match file.try_lock() {
                 Ok(()) => {}
                 Err(std::fs::TryLockError::WouldBlock) => {
@@ -126,9 +131,17 @@ impl OutputLock {
                     return Err(OutDirError::OtherHost { dir: dir.into(), host: h.host, pid: h.pid, started: h.started, lock: path });
                 }
                 if h.pid != me.pid && h.alive_here() {
-                    return Err(OutDirError::Busy { dir: dir.into(), holder: format!("host {}, pid {}, started {}", h.host, h.pid, h.started) });
+                    return Err(OutDirError::Busy {
+                        dir: dir.into(),
+                        holder: format!("host {}, pid {}, started {}", h.host, h.pid, h.started),
+                    });
                 }
-                eprintln!("warning: {}: taking over a stale lock of pid {} (started {}), which is no longer running", path.display(), h.pid, h.started);
+                eprintln!(
+                    "warning: {}: taking over a stale lock of pid {} (started {}), which is no longer running",
+                    path.display(),
+                    h.pid,
+                    h.started
+                );
             }
             write_holder(&mut file, &Holder::this_process()).map_err(io(&path))?;
             return Ok(OutputLock { file, path, created });

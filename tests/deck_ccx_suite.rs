@@ -43,13 +43,8 @@ fn suite_decks(dir: &Path) -> Option<Vec<PathBuf>> {
 /// `.frd` it wrote. Only decks whose every node belongs to an element (ccx writes used nodes
 /// only; beampsensfreq, which gives C3D8 ten nodes, shows 81 of its 261) and no shells or
 /// beams (ccx expands those: the shell deck induction shows 3473 nodes for 3013 in the deck).
-const CCX_COUNTS: &[(&str, usize, usize)] = &[
-    ("beamp", 261, 32),
-    ("beamnlp", 261, 32),
-    ("achtel2", 98, 8),
-    ("planestress3", 9, 4),
-    ("segment1", 81, 8),
-];
+const CCX_COUNTS: &[(&str, usize, usize)] =
+    &[("beamp", 261, 32), ("beamnlp", 261, 32), ("achtel2", 98, 8), ("planestress3", 9, 4), ("segment1", 81, 8)];
 
 #[test]
 fn all_suite_decks_round_trip_and_parse() {

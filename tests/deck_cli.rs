@@ -10,7 +10,8 @@ fn twinmorph(args: &[&str], cwd: &Path) -> Output {
 
 const ROOT: &str = "*HEADING\nplate\n*INCLUDE, INPUT=mesh/plate.inp\n*MATERIAL, NAME=STEEL\n*ELASTIC\n210000., 0.3\n\
 *SHELL SECTION, ELSET=PLATE, MATERIAL=STEEL\n1.\n*FOO, BAR=1\n*STEP\n*STATIC\n*BOUNDARY\n1, 1, 3\n*END STEP\n";
-const MESH: &str = "*NODE\r\n1, 0., 0., 0.\r\n2, 1., 0., 0.\r\n3, 1., 1., 0.\r\n4, 0., 1., 0.\r\n*ELEMENT, TYPE=S4R, ELSET=PLATE\r\n1, 1, 2, 3, 4";
+const MESH: &str =
+    "*NODE\r\n1, 0., 0., 0.\r\n2, 1., 0., 0.\r\n3, 1., 1., 0.\r\n4, 0., 1., 0.\r\n*ELEMENT, TYPE=S4R, ELSET=PLATE\r\n1, 1, 2, 3, 4";
 
 fn model(dir: &Path) {
     std::fs::create_dir_all(dir.join("in/mesh")).unwrap();
@@ -25,7 +26,15 @@ fn check_prints_a_summary() {
     let o = twinmorph(&["check", "in/m.inp"], dir.path());
     assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
     let out = String::from_utf8(o.stdout).unwrap();
-    for want in ["nodes: 4", "elements: 1 (S4R 1)", "sections: SHELL SECTION 1", "materials: STEEL", "includes: in/mesh/plate.inp", "steps: 1", "FOO 1"] {
+    for want in [
+        "nodes: 4",
+        "elements: 1 (S4R 1)",
+        "sections: SHELL SECTION 1",
+        "materials: STEEL",
+        "includes: in/mesh/plate.inp",
+        "steps: 1",
+        "FOO 1",
+    ] {
         assert!(out.contains(want), "missing {want:?} in\n{out}");
     }
     let o = twinmorph(&["check", "--json", "in/m.inp"], dir.path());

@@ -54,7 +54,9 @@ fn flat_deck_of_an_edited_plate_runs_in_ccx() {
     let (mut flat, omitted) = d.flat_model_deck();
     assert!(omitted.is_empty());
     assert!(flat.contains("\n13, 20., 20., 0.5\n"), "{flat}");
-    flat.push_str("*BOUNDARY\n1, 1, 6\n5, 1, 6\n21, 1, 6\n25, 1, 6\n*STEP\n*STATIC\n*CLOAD\n13, 3, 10.\n*NODE PRINT, NSET=NALL\nU\n*END STEP\n");
+    flat.push_str(
+        "*BOUNDARY\n1, 1, 6\n5, 1, 6\n21, 1, 6\n25, 1, 6\n*STEP\n*STATIC\n*CLOAD\n13, 3, 10.\n*NODE PRINT, NSET=NALL\nU\n*END STEP\n",
+    );
     let job = dir.path().join("job");
     std::fs::create_dir_all(&job).unwrap();
     std::fs::write(job.join("flat.inp"), &flat).unwrap();

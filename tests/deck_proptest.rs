@@ -21,7 +21,11 @@ fn number_text(v: f64, style: u8) -> String {
         3 => format!("{v:?}"),
         _ => {
             let s = format!("{v:?}");
-            if let Some(rest) = s.strip_prefix("0.") { format!(".{rest}") } else { s }
+            if let Some(rest) = s.strip_prefix("0.") {
+                format!(".{rest}")
+            } else {
+                s
+            }
         }
     }
 }

@@ -31,13 +31,25 @@ fn plate() -> FeModel {
     }
     let s = coords.len() as u32;
     coords.extend([[300.0, 0.0, 0.0], [310.0, 0.0, 0.0], [305.0, 0.3, 0.0]]);
-    elements.push(Element { id: 9001, type_name: "S3".into(), family: ElementFamily::Shell3, nodes: vec![s, s + 1, s + 2], property: None });
+    elements.push(Element {
+        id: 9001,
+        type_name: "S3".into(),
+        family: ElementFamily::Shell3,
+        nodes: vec![s, s + 1, s + 2],
+        property: None,
+    });
     // a beam element and its extra node are ignored by compare
     coords.push([50.0, 30.0, 40.0]);
     elements.push(Element { id: 9002, type_name: "B31".into(), family: ElementFamily::Beam2, nodes: vec![0, s + 3], property: None });
     // a collapsed S4R (last node repeated) is a well-shaped triangle
     coords.extend([[400.0, 0.0, 0.0], [410.0, 0.0, 0.0], [400.0, 10.0, 0.0]]);
-    elements.push(Element { id: 9003, type_name: "S4R".into(), family: ElementFamily::Shell4, nodes: vec![s + 4, s + 5, s + 6, s + 6], property: None });
+    elements.push(Element {
+        id: 9003,
+        type_name: "S4R".into(),
+        family: ElementFamily::Shell4,
+        nodes: vec![s + 4, s + 5, s + 6, s + 6],
+        property: None,
+    });
     FeModel { node_ids: (1..=coords.len() as i64).collect(), coords, elements, ..Default::default() }
 }
 
@@ -73,7 +85,8 @@ fn statistics_match_brute_force_and_the_construction() {
 
     // oracle: brute-force distances of the plate nodes (the sliver is 195 mm away: not covered)
     let brute = BruteForce::new(&scan.mesh);
-    let mut d: Vec<f64> = model.coords[..21 * 13].iter().map(|&p| brute.closest(p, &QueryOptions::default(), None).unwrap().distance).collect();
+    let mut d: Vec<f64> =
+        model.coords[..21 * 13].iter().map(|&p| brute.closest(p, &QueryOptions::default(), None).unwrap().distance).collect();
     d.sort_by(f64::total_cmp);
     assert_eq!(r.distance.nodes, 21 * 13 + 6);
     assert_eq!(r.distance.covered, 21 * 13);

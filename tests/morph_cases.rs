@@ -9,9 +9,7 @@ fn morph(kind: CaseKind, h: f64, variant: ScanVariant, params: &MorphParams) -> 
     let dir = tempfile::tempdir().unwrap();
     let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().unwrap();
     let mut solver = twinmorph_builtin::BuiltinSolver::new();
-    let out = rt
-        .block_on(cases::run::morph_case(&case, params, &mut solver, dir.path()))
-        .unwrap_or_else(|e| panic!("{kind:?}: {e}"));
+    let out = rt.block_on(cases::run::morph_case(&case, params, &mut solver, dir.path())).unwrap_or_else(|e| panic!("{kind:?}: {e}"));
     print_report(kind, &out);
     (case, out)
 }
@@ -40,9 +38,19 @@ fn assert_clean_case(kind: CaseKind, h: f64) {
     assert!(r.iterations.len() <= 9);
     let best = &r.iterations[r.best_iteration.max(1) - 1];
     assert!(best.after.max <= 0.05, "{kind:?}: max distance {:.4} mm > 0.05 mm", best.after.max);
-    assert!(best.after.covered as f64 >= 0.95 * r.measured_nodes as f64, "{kind:?}: only {} of {} nodes covered", best.after.covered, r.measured_nodes);
+    assert!(
+        best.after.covered as f64 >= 0.95 * r.measured_nodes as f64,
+        "{kind:?}: only {} of {} nodes covered",
+        best.after.covered,
+        r.measured_nodes
+    );
     for w in r.iterations.windows(2).skip(2) {
-        assert!(w[1].after.rms <= w[0].after.rms * 1.0001 + 1e-6, "{kind:?}: RMS rose after iteration 3: {} -> {}", w[0].after.rms, w[1].after.rms);
+        assert!(
+            w[1].after.rms <= w[0].after.rms * 1.0001 + 1e-6,
+            "{kind:?}: RMS rose after iteration 3: {} -> {}",
+            w[0].after.rms,
+            w[1].after.rms
+        );
     }
     assert!(last.quality_failures <= r.initial_quality_failures, "{kind:?}: new Table-4 failures");
     let (max_truth, rms_truth) = error_to_truth(&case, &out.coords, 0);
@@ -157,7 +165,12 @@ fn default_coarsening_measures_at_least_as_well_as_the_alternative() {
             // RMS after the first two iterations (before the dense stage takes over).
             let rms2 = its[1.min(its.len() - 1)].after.rms;
             score[k] += rms2.ln();
-            lines.push(format!("{kind:?} {how:?}: RMS after it 1 {:.4}, after it 2 {:.4}, iterations {}", its[0].after.rms, rms2, its.len()));
+            lines.push(format!(
+                "{kind:?} {how:?}: RMS after it 1 {:.4}, after it 2 {:.4}, iterations {}",
+                its[0].after.rms,
+                rms2,
+                its.len()
+            ));
         }
     }
     for l in &lines {

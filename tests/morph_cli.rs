@@ -109,7 +109,8 @@ fn bad_input_gives_clear_errors_and_writes_nothing() {
 
     let params = dir.path().join("p.json");
     let mut v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("decks/params/default.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("decks/params/default.json")).unwrap())
+            .unwrap();
     v["initial"]["class_b"]["n"] = 0.into();
     std::fs::write(&params, v.to_string()).unwrap();
     let (code, err) = morph_exit(&["-c", params.to_str().unwrap()], &sample("model.inp"), &sample("scan.stl"), &out);

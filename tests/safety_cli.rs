@@ -201,7 +201,13 @@ fn bead_panel_scan(keep: impl Fn([f64; 3]) -> bool, map: impl Fn([f64; 3]) -> [f
         .scan_tris
         .iter()
         .copied()
-        .filter(|t| keep(t.map(|i| case.scan_coords[i as usize]).iter().fold([0.0; 3], |a, c| [a[0] + c[0] / 3.0, a[1] + c[1] / 3.0, a[2] + c[2] / 3.0])))
+        .filter(|t| {
+            keep(
+                t.map(|i| case.scan_coords[i as usize])
+                    .iter()
+                    .fold([0.0; 3], |a, c| [a[0] + c[0] / 3.0, a[1] + c[1] / 3.0, a[2] + c[2] / 3.0]),
+            )
+        })
         .collect();
     let p = dir.join(name);
     std::fs::write(&p, twinmorph::cases::deck_out::stl_binary(&coords, &tris)).unwrap();
@@ -246,10 +252,12 @@ fn parameter_files_are_validated_and_flags_override_them() {
     let out = dir.path().join("out");
     let params = dir.path().join("p.json");
     let mut negative_scale: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("decks/params/default.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("decks/params/default.json")).unwrap())
+            .unwrap();
     negative_scale["initial"]["weight"] = serde_json::json!({"kind": "paper", "scale": -1.0});
     let negative_scale = negative_scale.to_string();
-    for (text, needle) in [("[]", "object"), (negative_scale.as_str(), "weight.scale"), (r#"{"min_improvement": -0.5}"#, "min_improvement")] {
+    for (text, needle) in [("[]", "object"), (negative_scale.as_str(), "weight.scale"), (r#"{"min_improvement": -0.5}"#, "min_improvement")]
+    {
         std::fs::write(&params, text).unwrap();
         let o = morph(&sample("model.inp"), &sample("scan.stl"), &out, &["-c", params.to_str().unwrap()]);
         assert_eq!(o.status.code(), Some(2), "{text}: {}", stderr(&o));
@@ -266,7 +274,14 @@ fn parameter_files_are_validated_and_flags_override_them() {
 fn generate_refuses_values_that_would_write_nonsense_or_exhaust_memory() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("gen");
-    for args in [&["--noise", "inf"][..], &["--noise", "NaN"], &["--noise", "-1"], &["--shift-x", "1e300"], &["--shift-x", "NaN"], &["--element-size", "0.06"]] {
+    for args in [
+        &["--noise", "inf"][..],
+        &["--noise", "NaN"],
+        &["--noise", "-1"],
+        &["--shift-x", "1e300"],
+        &["--shift-x", "NaN"],
+        &["--element-size", "0.06"],
+    ] {
         let o = bin().args(["generate", "bead-panel", "-o"]).arg(&out).args(args).output().unwrap();
         assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
         assert!(!out.exists(), "{args:?}");

@@ -12,8 +12,7 @@ fuzz_target!(|data: &[u8]| {
         let Ok(deck) = Deck::parse_bytes(Path::new("fuzz.inp"), data, &opts) else { continue };
         assert_eq!(deck.files[0].to_bytes(), data, "round trip differs");
         if let Ok(mut loaded) = LoadedDeck::from_deck(deck) {
-            let moved: Vec<(i64, [f64; 3])> =
-                loaded.flat.nodes.iter().map(|n| (n.id, [n.xyz[0] + 0.5, n.xyz[1], -n.xyz[2]])).collect();
+            let moved: Vec<(i64, [f64; 3])> = loaded.flat.nodes.iter().map(|n| (n.id, [n.xyz[0] + 0.5, n.xyz[1], -n.xyz[2]])).collect();
             let _ = loaded.set_coordinates(&moved);
             let _ = loaded.flat_model_deck();
         }

@@ -42,8 +42,7 @@ pub fn model_definition(title: &str, parts: &[PartSpec], welds: &[Weld]) -> Stri
             let _ = writeln!(s, "{}, {:.6}, {:.6}, {:.6}", node_id(pi, i as u32), c[0], c[1], c[2]);
         }
         for (kind, n) in [("S4R", 4usize), ("S3", 3)] {
-            let faces: Vec<(usize, &Vec<u32>)> =
-                p.mesh.faces.iter().enumerate().filter(|(_, f)| f.len() == n).collect();
+            let faces: Vec<(usize, &Vec<u32>)> = p.mesh.faces.iter().enumerate().filter(|(_, f)| f.len() == n).collect();
             if faces.is_empty() {
                 continue;
             }
@@ -78,28 +77,23 @@ pub fn model_definition(title: &str, parts: &[PartSpec], welds: &[Weld]) -> Stri
 fn write_load_step(s: &mut String, parts: &[PartSpec]) {
     let p0 = &parts[0];
     let xmin = p0.mesh.coords.iter().map(|c| c[0]).fold(f64::INFINITY, f64::min);
-    let clamped: Vec<String> = p0
-        .mesh
-        .coords
-        .iter()
-        .enumerate()
-        .filter(|(_, c)| c[0] < xmin + 1e-6)
-        .map(|(i, _)| node_id(0, i as u32).to_string())
-        .collect();
+    let clamped: Vec<String> =
+        p0.mesh.coords.iter().enumerate().filter(|(_, c)| c[0] < xmin + 1e-6).map(|(i, _)| node_id(0, i as u32).to_string()).collect();
     let _ = writeln!(s, "*NSET, NSET=CLAMPED");
     for chunk in clamped.chunks(12) {
         let _ = writeln!(s, "{}", chunk.join(", "));
     }
     let loaded = node_id(0, (p0.mesh.coords.len() - 1) as u32);
-    let _ = writeln!(
-        s,
-        "*STEP\n*STATIC\n*BOUNDARY\nCLAMPED, 1, 6\n*CLOAD\n{loaded}, 3, -100.\n*NODE PRINT, NSET=NALL\nU\n*END STEP"
-    );
+    let _ = writeln!(s, "*STEP\n*STATIC\n*BOUNDARY\nCLAMPED, 1, 6\n*CLOAD\n{loaded}, 3, -100.\n*NODE PRINT, NSET=NALL\nU\n*END STEP");
 }
 
 fn fmt_num(x: f64) -> String {
     let s = format!("{x}");
-    if s.contains('.') || s.contains('e') { s } else { format!("{s}.") }
+    if s.contains('.') || s.contains('e') {
+        s
+    } else {
+        format!("{s}.")
+    }
 }
 
 /// Binary STL of triangles (normals from the vertex order).

@@ -183,8 +183,7 @@ pub fn generate(kind: CaseKind, h: f64, variant: ScanVariant) -> Case {
         let xmax = hi[0] - variant.crop;
         tris.retain(|t| {
             let c = centroid(&coords, t);
-            let in_hole = variant.holes
-                && spots.iter().any(|s| (c[0] - s[0]).powi(2) + (c[1] - s[1]).powi(2) < radius * radius);
+            let in_hole = variant.holes && spots.iter().any(|s| (c[0] - s[0]).powi(2) + (c[1] - s[1]).powi(2) < radius * radius);
             let cropped = variant.crop > 0.0 && c[0] > xmax;
             !in_hole && !cropped
         });

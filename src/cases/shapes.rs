@@ -12,11 +12,8 @@ impl ShellMesh {
     /// Append `other`, merging nodes that coincide within `tol`.
     pub fn merge(&mut self, other: &ShellMesh, tol: f64) {
         let mut map = Vec::with_capacity(other.coords.len());
-        let key = |p: &[f64; 3]| {
-            [(p[0] / tol).round() as i64, (p[1] / tol).round() as i64, (p[2] / tol).round() as i64]
-        };
-        let mut index: std::collections::HashMap<[i64; 3], u32> =
-            self.coords.iter().enumerate().map(|(i, p)| (key(p), i as u32)).collect();
+        let key = |p: &[f64; 3]| [(p[0] / tol).round() as i64, (p[1] / tol).round() as i64, (p[2] / tol).round() as i64];
+        let mut index: std::collections::HashMap<[i64; 3], u32> = self.coords.iter().enumerate().map(|(i, p)| (key(p), i as u32)).collect();
         for p in &other.coords {
             let k = key(p);
             let id = *index.entry(k).or_insert_with(|| {
@@ -81,10 +78,10 @@ pub fn o_grid(cx: f64, cy: f64, a: f64, r: f64, m: usize, n: usize) -> ShellMesh
         let side = k / m;
         let s = (k % m) as f64 / m as f64 * 2.0 - 1.0;
         match side {
-            0 => [a, -a + (s + 1.0) * a],       // right side, upwards
-            1 => [a - (s + 1.0) * a, a],        // top, leftwards
-            2 => [-a, a - (s + 1.0) * a],       // left, downwards
-            _ => [-a + (s + 1.0) * a, -a],      // bottom, rightwards
+            0 => [a, -a + (s + 1.0) * a],  // right side, upwards
+            1 => [a - (s + 1.0) * a, a],   // top, leftwards
+            2 => [-a, a - (s + 1.0) * a],  // left, downwards
+            _ => [-a + (s + 1.0) * a, -a], // bottom, rightwards
         }
     };
     let mut mesh = ShellMesh::default();

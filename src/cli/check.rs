@@ -1,9 +1,9 @@
 //! `twinmorph check` (summary of a deck) and `twinmorph deck roundtrip` (parse and write
 //! back, byte-identical unless edited). Input problems exit 3, bad arguments 2.
 
+use super::dialect::DialectArg;
 use super::{CliError, Outcome};
 use crate::deck::model::SectionKind;
-use super::dialect::DialectArg;
 use crate::deck::{LoadedDeck, ParseOptions};
 use anyhow::Context;
 use std::collections::BTreeMap;
@@ -49,8 +49,7 @@ pub fn summary(d: &LoadedDeck) -> serde_json::Value {
     for e in &d.flat.elements {
         *by_type.entry(e.type_name.as_str()).or_default() += 1;
     }
-    let opaque: BTreeMap<&str, usize> =
-        by_type.iter().filter(|(t, _)| !crate::deck::model::is_typed(t)).map(|(t, n)| (*t, *n)).collect();
+    let opaque: BTreeMap<&str, usize> = by_type.iter().filter(|(t, _)| !crate::deck::model::is_typed(t)).map(|(t, n)| (*t, *n)).collect();
     let mut sections: BTreeMap<String, usize> = BTreeMap::new();
     for s in &d.flat.sections {
         let k = match &s.kind {
@@ -92,13 +91,18 @@ fn text_summary(v: &serde_json::Value) -> String {
     use std::fmt::Write;
     let mut s = String::new();
     let map = |k: &str| -> String {
-        v[k].as_object()
-            .map(|o| o.iter().map(|(k, n)| format!("{k} {n}")).collect::<Vec<_>>().join(", "))
-            .unwrap_or_default()
+        v[k].as_object().map(|o| o.iter().map(|(k, n)| format!("{k} {n}")).collect::<Vec<_>>().join(", ")).unwrap_or_default()
     };
     let list = |k: &str| -> String {
-        let items = v[k].as_array().map(|a| a.iter().map(|x| x.as_str().map(str::to_string).unwrap_or_else(|| x.to_string())).collect::<Vec<_>>().join(", ")).unwrap_or_default();
-        if items.is_empty() { "none".to_string() } else { items }
+        let items = v[k]
+            .as_array()
+            .map(|a| a.iter().map(|x| x.as_str().map(str::to_string).unwrap_or_else(|| x.to_string())).collect::<Vec<_>>().join(", "))
+            .unwrap_or_default();
+        if items.is_empty() {
+            "none".to_string()
+        } else {
+            items
+        }
     };
     let _ = writeln!(s, "deck: {} (read as {})", v["deck"].as_str().unwrap_or(""), v["dialect"].as_str().unwrap_or(""));
     let _ = writeln!(s, "nodes: {}", v["nodes"]);
@@ -175,9 +179,7 @@ fn write_planned(targets: &[(PathBuf, Vec<u8>)], skipped: &[PathBuf]) -> Result<
         if let Some(dir) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display())).map_err(CliError::Output)?;
         }
-        crate::atomic::write_atomic(path, bytes)
-            .with_context(|| format!("writing {}", path.display()))
-            .map_err(CliError::Output)?;
+        crate::atomic::write_atomic(path, bytes).with_context(|| format!("writing {}", path.display())).map_err(CliError::Output)?;
     }
     Ok(Outcome::Ok)
 }

@@ -227,9 +227,14 @@ pub fn compare(model: &FeModel, scan: &Scan, cover: f64) -> anyhow::Result<(Comp
         checked: q.checked,
         failing: q.failing.len(),
         per_criterion: fail::NAMES.iter().zip(q.per_criterion).map(|(n, c)| (n.to_string(), c)).collect(),
-        elements: q.failing.iter().map(|&(e, fl)| FailingElement { id: model.elements[shells[e as usize]].id, failed: names(fl) }).collect(),
+        elements: q
+            .failing
+            .iter()
+            .map(|&(e, fl)| FailingElement { id: model.elements[shells[e as usize]].id, failed: names(fl) })
+            .collect(),
     };
-    let info = |p: &twinmorph_geom::Perimeter| PerimeterInfo { closed: p.closed, nodes: p.nodes.len(), length: p.length, centroid: p.centroid };
+    let info =
+        |p: &twinmorph_geom::Perimeter| PerimeterInfo { closed: p.closed, nodes: p.nodes.len(), length: p.length, centroid: p.centroid };
     let r = &scan.report;
     let report = CompareReport {
         model: String::new(),
@@ -254,7 +259,8 @@ pub fn compare(model: &FeModel, scan: &Scan, cover: f64) -> anyhow::Result<(Comp
 }
 
 fn shell_bbox(model: &FeModel) -> Option<(V3, V3)> {
-    let pts: Vec<V3> = model.elements.iter().filter(|e| e.family.is_shell()).flat_map(|e| e.nodes.iter().map(|&n| model.coords[n as usize])).collect();
+    let pts: Vec<V3> =
+        model.elements.iter().filter(|e| e.family.is_shell()).flat_map(|e| e.nodes.iter().map(|&n| model.coords[n as usize])).collect();
     twinmorph_geom::vec::bbox(&pts)
 }
 
@@ -293,11 +299,7 @@ pub fn run(args: CompareArgs) -> Result<Outcome, CliError> {
         write_vtu_file(out, &fields.coords, &fields.cells, &pd, &cd)
             .map_err(|e| CliError::Output(anyhow!("cannot write {}: {e}", out.display())))?;
     }
-    let out = if args.json {
-        serde_json::to_string_pretty(&report).map_err(|e| CliError::Output(e.into()))? + "\n"
-    } else {
-        text(&report)
-    };
+    let out = if args.json { serde_json::to_string_pretty(&report).map_err(|e| CliError::Output(e.into()))? + "\n" } else { text(&report) };
     super::exit::print_stdout(&out)?;
     Ok(Outcome::Ok)
 }
@@ -350,7 +352,12 @@ pub fn text(r: &CompareReport) -> String {
         }
         if list.len() > 10 {
             let rest = &list[10..];
-            s += &format!("  … {} shorter ones, {:.2} mm together (longest {:.2} mm)\n", rest.len(), rest.iter().map(|p| p.length).sum::<f64>(), rest[0].length);
+            s += &format!(
+                "  … {} shorter ones, {:.2} mm together (longest {:.2} mm)\n",
+                rest.len(),
+                rest.iter().map(|p| p.length).sum::<f64>(),
+                rest[0].length
+            );
         }
     }
     s

@@ -40,10 +40,7 @@ const MAX_CELLS: f64 = 3e7;
 
 pub fn run(args: GenerateArgs) -> Result<Outcome, CliError> {
     if !(args.element_size > 0.05 && args.element_size < 100.0) {
-        return Err(CliError::Usage(anyhow::anyhow!(
-            "--element-size must be above 0.05 and below 100 mm, got {}",
-            args.element_size
-        )));
+        return Err(CliError::Usage(anyhow::anyhow!("--element-size must be above 0.05 and below 100 mm, got {}", args.element_size)));
     }
     for (name, v, max) in [("--noise", args.noise, 100.0), ("--crop", args.crop, 1e4)] {
         if !(0.0..=max).contains(&v) {
@@ -61,19 +58,22 @@ pub fn run(args: GenerateArgs) -> Result<Outcome, CliError> {
             cells
         )));
     }
-    let variant = ScanVariant { noise_sigma: args.noise, holes: args.holes, crop: args.crop, shift_x: args.shift_x, dent: args.dent, seed: args.seed };
+    let variant = ScanVariant {
+        noise_sigma: args.noise,
+        holes: args.holes,
+        crop: args.crop,
+        shift_x: args.shift_x,
+        dent: args.dent,
+        seed: args.seed,
+    };
     let case = generate(args.case, args.element_size, variant);
     if case.scan_tris.is_empty() {
         return Err(CliError::Usage(anyhow::anyhow!("--crop {} mm removes the whole scan", args.crop)));
     }
-    std::fs::create_dir_all(&args.output)
-        .with_context(|| format!("cannot create {}", args.output.display()))
-        .map_err(CliError::Output)?;
+    std::fs::create_dir_all(&args.output).with_context(|| format!("cannot create {}", args.output.display())).map_err(CliError::Output)?;
     let write = |name: &str, bytes: &[u8]| {
         let p = args.output.join(name);
-        crate::atomic::write_atomic(&p, bytes)
-            .with_context(|| format!("cannot write {}", p.display()))
-            .map_err(CliError::Output)
+        crate::atomic::write_atomic(&p, bytes).with_context(|| format!("cannot write {}", p.display())).map_err(CliError::Output)
     };
     write("model.inp", case.deck.as_bytes())?;
     write("scan.stl", &case.scan_stl())?;

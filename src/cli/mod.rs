@@ -1,8 +1,8 @@
 //! Command-line definitions and dispatch. Each subcommand lives in its own file with its
 //! argument struct and a `run` function; this file only wires them together.
 
-mod exit;
 pub mod dialect;
+mod exit;
 pub mod limits;
 
 pub use exit::{CliError, Outcome};
@@ -34,15 +34,14 @@ pub enum Command {
 }
 
 pub mod check;
-pub mod generate;
 pub mod compare;
-pub mod solve;
+pub mod generate;
 pub mod morph;
+pub mod solve;
 
 /// Logs go to stderr, filtered by `RUST_LOG` (default: warnings).
 pub fn init_tracing() {
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn"));
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn"));
     let _ = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).try_init();
 }
 

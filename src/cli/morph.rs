@@ -142,7 +142,10 @@ pub fn run(args: MorphArgs) -> Result<Outcome, CliError> {
         eprintln!("warning: {w}");
     }
     if !model.elements.iter().any(|e| e.family.is_shell()) {
-        return Err(CliError::Input(anyhow!("{}: the model has no shell elements (S3, S3R, S4, S4R, STRI3) to morph", args.model.display())));
+        return Err(CliError::Input(anyhow!(
+            "{}: the model has no shell elements (S3, S3R, S4, S4R, STRI3) to morph",
+            args.model.display()
+        )));
     }
     crate::fe_model::check_node_placement(&deck, &model).map_err(CliError::Input)?;
     if args.solver == SolverChoice::Builtin {
@@ -173,8 +176,7 @@ pub fn run(args: MorphArgs) -> Result<Outcome, CliError> {
         .map_err(|e| CliError::Input(anyhow!("{e}")))?;
     if args.scan_scale.is_none() {
         if let (Some(mb), Some(sb)) = (twinmorph_geom::vec::bbox(&model.coords), scan.mesh.bbox()) {
-            twinmorph_geom::check_units(mb, sb)
-                .map_err(|e| CliError::Input(anyhow!("{}: {e}", args.scan.display())))?;
+            twinmorph_geom::check_units(mb, sb).map_err(|e| CliError::Input(anyhow!("{}: {e}", args.scan.display())))?;
         }
     }
     let hash = input_hash(&deck.write_files(), &args.scan, &params, args.solver)?;
@@ -187,7 +189,16 @@ pub fn run(args: MorphArgs) -> Result<Outcome, CliError> {
         .map_err(|e| CliError::Output(anyhow!("cannot start the runtime: {e}")))?;
     let outcome = rt.block_on(async {
         let _ = twinmorph_solver_api::runner::forward_termination_signals();
-        let job = Job { args: &args, params: &params, deck: &deck, model: &model, measured_elements: &measured_elements, scan: &scan.mesh, hash, limits };
+        let job = Job {
+            args: &args,
+            params: &params,
+            deck: &deck,
+            model: &model,
+            measured_elements: &measured_elements,
+            scan: &scan.mesh,
+            hash,
+            limits,
+        };
         match args.solver {
             SolverChoice::Builtin => job.run(twinmorph_builtin::BuiltinSolver::new()).await,
             SolverChoice::Calculix => job.run(twinmorph_calculix::CalculixSolver::new()).await,
@@ -204,7 +215,10 @@ pub fn run(args: MorphArgs) -> Result<Outcome, CliError> {
             .map_err(|e| CliError::Input(anyhow!("{e} (use --flatten to write the deck flattened)")))?;
         let (placed, skipped) = deck.files_for_output(&root_out);
         for s in skipped {
-            tracing::warn!("include {} lies outside the model directory and was not written; its nodes are unchanged in the output", s.display());
+            tracing::warn!(
+                "include {} lies outside the model directory and was not written; its nodes are unchanged in the output",
+                s.display()
+            );
         }
         placed
     };
@@ -249,7 +263,11 @@ fn claim_output(args: &MorphArgs, deck: &twinmorph_deck::LoadedDeck) -> Result<O
     for sub in ["checkpoint", "solver", "iterations"] {
         let dir = out.join(sub);
         if let Some(inside) = inputs.iter().find(|i| is_inside(i, &dir)) {
-            return Err(CliError::Usage(anyhow!("refusing to use {}: it holds the input {} (choose another -o)", dir.display(), inside.display())));
+            return Err(CliError::Usage(anyhow!(
+                "refusing to use {}: it holds the input {} (choose another -o)",
+                dir.display(),
+                inside.display()
+            )));
         }
     }
     OutputLock::acquire(out).map_err(|e| CliError::Output(anyhow!("{e}")))

@@ -70,38 +70,20 @@ impl Resolver<'_> {
     fn nodes(&self, field: &str) -> anyhow::Result<Vec<u32>> {
         let f = field.trim();
         if let Ok(id) = f.parse::<i64>() {
-            let i = self
-                .index
-                .get(&id)
-                .ok_or_else(|| anyhow!("node {id} is not defined"))?;
+            let i = self.index.get(&id).ok_or_else(|| anyhow!("node {id} is not defined"))?;
             return Ok(vec![*i as u32]);
         }
-        let set = self
-            .sets
-            .get(&f.to_ascii_uppercase())
-            .ok_or_else(|| anyhow!("node set {f} is not defined"))?;
-        set.iter()
-            .map(|id| {
-                self.index
-                    .get(id)
-                    .map(|&i| i as u32)
-                    .ok_or_else(|| anyhow!("node {id} of set {f} is not defined"))
-            })
-            .collect()
+        let set = self.sets.get(&f.to_ascii_uppercase()).ok_or_else(|| anyhow!("node set {f} is not defined"))?;
+        set.iter().map(|id| self.index.get(id).map(|&i| i as u32).ok_or_else(|| anyhow!("node {id} of set {f} is not defined"))).collect()
     }
 }
 
 fn fields(line: &str) -> Vec<String> {
-    line.split(',')
-        .map(|s| s.trim().to_string())
-        .filter(|s| !s.is_empty())
-        .collect()
+    line.split(',').map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).collect()
 }
 
 fn num(s: &str) -> anyhow::Result<f64> {
-    s.replace(['d', 'D'], "e")
-        .parse::<f64>()
-        .map_err(|_| anyhow!("not a number: {s}"))
+    s.replace(['d', 'D'], "e").parse::<f64>().map_err(|_| anyhow!("not a number: {s}"))
 }
 
 /// DOF range of a `*BOUNDARY` type name.
@@ -142,16 +124,8 @@ const REFUSED_STEP_KEYWORDS: &[&str] = &[
 ];
 
 fn read_steps(deck: &LoadedDeck) -> anyhow::Result<Steps> {
-    let sets: HashMap<String, &Vec<i64>> = deck
-        .flat
-        .nsets
-        .iter()
-        .map(|(k, v)| (k.to_ascii_uppercase(), v))
-        .collect();
-    let r = Resolver {
-        index: &deck.flat.node_index,
-        sets,
-    };
+    let sets: HashMap<String, &Vec<i64>> = deck.flat.nsets.iter().map(|(k, v)| (k.to_ascii_uppercase(), v)).collect();
+    let r = Resolver { index: &deck.flat.node_index, sets };
     let mut out = Steps::default();
     let mut base = StepData::default();
     let mut cur: Option<StepData> = None;
@@ -160,18 +134,11 @@ fn read_steps(deck: &LoadedDeck) -> anyhow::Result<Steps> {
         let file = &deck.deck.files[st.file];
         let kw: &Keyword = &block.keyword;
         let at = format!("{}:{}", file.path.display(), block.line + 1);
-        let data: Vec<(String, usize)> = block
-            .data
-            .iter()
-            .map(|&i| (file.lines[i].as_str().to_string(), i + 1))
-            .collect();
+        let data: Vec<(String, usize)> = block.data.iter().map(|&i| (file.lines[i].as_str().to_string(), i + 1)).collect();
         let ctx = |l: usize| format!("{}:{l}", file.path.display());
         match kw.name.as_str() {
             "STEP" => {
-                if kw
-                    .value("NLGEOM")
-                    .is_some_and(|v| v.eq_ignore_ascii_case("YES"))
-                {
+                if kw.value("NLGEOM").is_some_and(|v| v.eq_ignore_ascii_case("YES")) {
                     tracing::warn!("{at}: NLGEOM=YES ignored, the built-in solver is linear");
                 }
                 let mut s = out.steps.last().cloned().unwrap_or_else(|| base.clone());
@@ -185,23 +152,12 @@ fn read_steps(deck: &LoadedDeck) -> anyhow::Result<Steps> {
                 }
             }
             "TRANSFORM" => {
-                let nset = kw
-                    .value("NSET")
-                    .ok_or_else(|| anyhow!("{at}: *TRANSFORM without NSET"))?;
-                if kw
-                    .value("TYPE")
-                    .is_some_and(|t| !t.eq_ignore_ascii_case("R"))
-                {
+                let nset = kw.value("NSET").ok_or_else(|| anyhow!("{at}: *TRANSFORM without NSET"))?;
+                if kw.value("TYPE").is_some_and(|t| !t.eq_ignore_ascii_case("R")) {
                     bail!("{at}: only rectangular *TRANSFORM (TYPE=R) is supported by the built-in solver; use --solver calculix");
                 }
-                let (line, l) = data
-                    .first()
-                    .ok_or_else(|| anyhow!("{at}: *TRANSFORM without data"))?;
-                let v: Vec<f64> = fields(line)
-                    .iter()
-                    .map(|s| num(s))
-                    .collect::<anyhow::Result<_>>()
-                    .with_context(|| ctx(*l))?;
+                let (line, l) = data.first().ok_or_else(|| anyhow!("{at}: *TRANSFORM without data"))?;
+                let v: Vec<f64> = fields(line).iter().map(|s| num(s)).collect::<anyhow::Result<_>>().with_context(|| ctx(*l))?;
                 if v.len() < 6 {
                     bail!("{}: *TRANSFORM needs a and b (6 numbers)", ctx(*l));
                 }
@@ -215,11 +171,7 @@ fn read_steps(deck: &LoadedDeck) -> anyhow::Result<Steps> {
                     bail!("{}: *TRANSFORM vectors are zero or parallel", ctx(*l));
                 }
                 let y = y0.map(|c| c / ly);
-                let z = [
-                    x[1] * y[2] - x[2] * y[1],
-                    x[2] * y[0] - x[0] * y[2],
-                    x[0] * y[1] - x[1] * y[0],
-                ];
+                let z = [x[1] * y[2] - x[2] * y[1], x[2] * y[0] - x[0] * y[2], x[0] * y[1] - x[1] * y[0]];
                 for n in r.nodes(nset).with_context(|| at.clone())? {
                     out.frames.insert(n, [x, y, z]);
                 }
@@ -227,10 +179,7 @@ fn read_steps(deck: &LoadedDeck) -> anyhow::Result<Steps> {
             "BOUNDARY" | "CLOAD" => {
                 let target = cur.as_mut().unwrap_or(&mut base);
                 let is_bc = kw.name == "BOUNDARY";
-                if kw
-                    .value("OP")
-                    .is_some_and(|v| v.eq_ignore_ascii_case("NEW"))
-                {
+                if kw.value("OP").is_some_and(|v| v.eq_ignore_ascii_case("NEW")) {
                     if is_bc {
                         target.bcs.clear()
                     } else {
@@ -239,12 +188,9 @@ fn read_steps(deck: &LoadedDeck) -> anyhow::Result<Steps> {
                 }
                 for (line, l) in &data {
                     let f = fields(line);
-                    let nodes = r
-                        .nodes(f.first().map(String::as_str).unwrap_or(""))
-                        .with_context(|| ctx(*l))?;
+                    let nodes = r.nodes(f.first().map(String::as_str).unwrap_or("")).with_context(|| ctx(*l))?;
                     if is_bc {
-                        let (dofs, value): (Vec<u8>, f64) = match f.get(1).map(|s| s.parse::<u8>())
-                        {
+                        let (dofs, value): (Vec<u8>, f64) = match f.get(1).map(|s| s.parse::<u8>()) {
                             Some(Ok(first)) => {
                                 let last = match f.get(2) {
                                     Some(s) => s.parse::<u8>().with_context(|| ctx(*l))?,
@@ -258,14 +204,7 @@ fn read_steps(deck: &LoadedDeck) -> anyhow::Result<Steps> {
                             }
                             _ => {
                                 let name = f.get(1).map(String::as_str).unwrap_or("");
-                                (
-                                    bc_type(name)
-                                        .ok_or_else(|| {
-                                            anyhow!("{}: unknown *BOUNDARY type {name}", ctx(*l))
-                                        })?
-                                        .to_vec(),
-                                    0.0,
-                                )
+                                (bc_type(name).ok_or_else(|| anyhow!("{}: unknown *BOUNDARY type {name}", ctx(*l)))?.to_vec(), 0.0)
                             }
                         };
                         for &d in &dofs {
@@ -277,13 +216,8 @@ fn read_steps(deck: &LoadedDeck) -> anyhow::Result<Steps> {
                             }
                         }
                     } else {
-                        let d: u8 = f
-                            .get(1)
-                            .ok_or_else(|| anyhow!("{}: *CLOAD needs a DOF", ctx(*l)))?
-                            .parse()
-                            .with_context(|| ctx(*l))?;
-                        let v = num(f.get(2).map(String::as_str).unwrap_or("0"))
-                            .with_context(|| ctx(*l))?;
+                        let d: u8 = f.get(1).ok_or_else(|| anyhow!("{}: *CLOAD needs a DOF", ctx(*l)))?.parse().with_context(|| ctx(*l))?;
+                        let v = num(f.get(2).map(String::as_str).unwrap_or("0")).with_context(|| ctx(*l))?;
                         if !(1..=6).contains(&d) {
                             bail!("{}: DOF {d} is not a shell/beam DOF (1..6)", ctx(*l));
                         }
@@ -295,18 +229,9 @@ fn read_steps(deck: &LoadedDeck) -> anyhow::Result<Steps> {
             }
             "NODEPRINT" => {
                 if let Some(s) = cur.as_mut() {
-                    let nset = kw
-                        .value("NSET")
-                        .ok_or_else(|| anyhow!("{at}: *NODE PRINT without NSET"))?
-                        .to_string();
-                    let global = kw
-                        .value("GLOBAL")
-                        .is_some_and(|v| v.eq_ignore_ascii_case("YES"));
-                    let vars = data
-                        .iter()
-                        .flat_map(|(l, _)| fields(l))
-                        .map(|v| v.to_ascii_uppercase())
-                        .collect();
+                    let nset = kw.value("NSET").ok_or_else(|| anyhow!("{at}: *NODE PRINT without NSET"))?.to_string();
+                    let global = kw.value("GLOBAL").is_some_and(|v| v.eq_ignore_ascii_case("YES"));
+                    let vars = data.iter().flat_map(|(l, _)| fields(l)).map(|v| v.to_ascii_uppercase()).collect();
                     let totals = match kw.value("TOTALS").map(|v| v.to_ascii_uppercase()) {
                         None => Totals::No,
                         Some(v) if v == "NO" => Totals::No,
@@ -339,7 +264,10 @@ fn to_case(model: &FeModel, steps: &Steps, s: &StepData) -> anyhow::Result<Stati
         let bc = bcs.entry(n).or_default();
         if let Some(f) = steps.frames.get(&n) {
             if d >= 3 {
-                bail!("node {}: rotational *BOUNDARY on a *TRANSFORMed node is not supported by the built-in solver", model.node_ids[n as usize]);
+                bail!(
+                    "node {}: rotational *BOUNDARY on a *TRANSFORMed node is not supported by the built-in solver",
+                    model.node_ids[n as usize]
+                );
             }
             bc.frame = Some(*f);
         }
@@ -350,56 +278,35 @@ fn to_case(model: &FeModel, steps: &Steps, s: &StepData) -> anyhow::Result<Stati
         let f = forces.entry(n).or_default();
         match (steps.frames.get(&n), d < 3) {
             (Some(r), true) => (0..3).for_each(|k| f[k] += r[d as usize][k] * v),
-            (Some(_), false) => bail!(
-                "node {}: moments on a *TRANSFORMed node are not supported",
-                model.node_ids[n as usize]
-            ),
+            (Some(_), false) => bail!("node {}: moments on a *TRANSFORMed node are not supported", model.node_ids[n as usize]),
             (None, _) => f[d as usize] += v,
         }
     }
-    Ok(StaticCase {
-        bcs: bcs.into_iter().collect(),
-        forces: forces.into_iter().collect(),
-    })
+    Ok(StaticCase { bcs: bcs.into_iter().collect(), forces: forces.into_iter().collect() })
 }
 
 pub fn run(args: SolveArgs) -> Result<Outcome, CliError> {
-    let (loaded, model) =
-        crate::fe_model::load_deck_and_model(&args.deck, &super::dialect::options(args.dialect, &args.deck, None, false))
-            .map_err(CliError::Input)?;
+    let (loaded, model) = crate::fe_model::load_deck_and_model(&args.deck, &super::dialect::options(args.dialect, &args.deck, None, false))
+        .map_err(CliError::Input)?;
     let path = args.output.clone().unwrap_or_else(|| args.deck.with_extension("dat"));
     let inputs: Vec<PathBuf> = loaded.write_files().into_iter().map(|(p, _)| p).collect();
-    crate::outdir::refuse_replacing_inputs(std::slice::from_ref(&path), &inputs)
-        .map_err(|e| CliError::Usage(anyhow!("{e}")))?;
+    crate::outdir::refuse_replacing_inputs(std::slice::from_ref(&path), &inputs).map_err(|e| CliError::Usage(anyhow!("{e}")))?;
     crate::fe_model::check_node_placement(&loaded, &model).map_err(CliError::Input)?;
     crate::fe_model::check_builtin_solvable(&loaded, &model).map_err(CliError::Input)?;
     let steps = read_steps(&loaded).map_err(CliError::Input)?;
     if steps.steps.is_empty() {
-        return Err(CliError::Input(anyhow!(
-            "{}: no *STEP … *END STEP to solve",
-            args.deck.display()
-        )));
+        return Err(CliError::Input(anyhow!("{}: no *STEP … *END STEP to solve", args.deck.display())));
     }
     let threads = super::limits::thread_count(args.threads)?;
     let mut engine = Engine::new(threads);
-    let sets: HashMap<String, &Vec<i64>> = loaded
-        .flat
-        .nsets
-        .iter()
-        .map(|(k, v)| (k.to_ascii_uppercase(), v))
-        .collect();
+    let sets: HashMap<String, &Vec<i64>> = loaded.flat.nsets.iter().map(|(k, v)| (k.to_ascii_uppercase(), v)).collect();
     let mut out = String::new();
     for (k, s) in steps.steps.iter().enumerate() {
         for i in &s.ignored {
-            eprintln!(
-                "warning: step {}: {i} ignored by the built-in solver",
-                k + 1
-            );
+            eprintln!("warning: step {}: {i} ignored by the built-in solver", k + 1);
         }
         let case = to_case(&model, &steps, s).map_err(CliError::Input)?;
-        let sol = engine.solve(&model, &case).map_err(|e| {
-            CliError::Solver(anyhow!("{}: step {}: {e}", args.deck.display(), k + 1))
-        })?;
+        let sol = engine.solve(&model, &case).map_err(|e| CliError::Solver(anyhow!("{}: step {}: {e}", args.deck.display(), k + 1)))?;
         let st = &sol.stats;
         eprintln!(
             "step {}: {} DOF, L {} values, assembly {:.3} s, symbolic {:.3} s{}, numeric {:.3} s, solve {:.3} s, {:.1} MB",
@@ -420,9 +327,9 @@ pub fn run(args: SolveArgs) -> Result<Outcome, CliError> {
             None
         };
         for p in &s.prints {
-            let ids = sets.get(&p.nset.to_ascii_uppercase()).ok_or_else(|| {
-                CliError::Input(anyhow!("*NODE PRINT: node set {} is not defined", p.nset))
-            })?;
+            let ids = sets
+                .get(&p.nset.to_ascii_uppercase())
+                .ok_or_else(|| CliError::Input(anyhow!("*NODE PRINT: node set {} is not defined", p.nset)))?;
             let mut ids: Vec<i64> = ids.to_vec();
             ids.sort_unstable();
             ids.dedup();
@@ -432,11 +339,7 @@ pub fn run(args: SolveArgs) -> Result<Outcome, CliError> {
                     .map(|(id, i)| {
                         let v = field[i];
                         match (p.global, steps.frames.get(&(i as u32))) {
-                            (false, Some(r)) => (
-                                id,
-                                std::array::from_fn(|a| (0..3).map(|b| r[a][b] * v[b]).sum()),
-                                true,
-                            ),
+                            (false, Some(r)) => (id, std::array::from_fn(|a| (0..3).map(|b| r[a][b] * v[b]).sum()), true),
                             _ => (id, [v[0], v[1], v[2]], false),
                         }
                     })
@@ -455,16 +358,12 @@ pub fn run(args: SolveArgs) -> Result<Outcome, CliError> {
                             dat::force_total(&mut out, &p.nset, time, total);
                         }
                     }
-                    _ => eprintln!(
-                        "warning: *NODE PRINT {}: {var} is not written by the built-in solver (U and RF are)",
-                        p.nset
-                    ),
+                    _ => eprintln!("warning: *NODE PRINT {}: {var} is not written by the built-in solver (U and RF are)", p.nset),
                 }
             }
         }
     }
-    crate::atomic::write_atomic(&path, out.as_bytes())
-        .map_err(|e| CliError::Output(anyhow!("{}: {e}", path.display())))?;
+    crate::atomic::write_atomic(&path, out.as_bytes()).map_err(|e| CliError::Output(anyhow!("{}: {e}", path.display())))?;
     eprintln!("wrote {}", path.display());
     Ok(Outcome::Ok)
 }
@@ -497,11 +396,7 @@ mod tests {
                 let f: Vec<&str> = line.split_whitespace().collect();
                 if f.len() >= 4 {
                     let v = |i: usize| f[i].parse::<f64>().unwrap();
-                    rows.push((
-                        f[0].parse().unwrap(),
-                        [v(1), v(2), v(3)],
-                        f.get(4) == Some(&"L"),
-                    ));
+                    rows.push((f[0].parse().unwrap(), [v(1), v(2), v(3)], f.get(4) == Some(&"L")));
                 }
             }
         }
@@ -550,19 +445,11 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let deck = dir.path().join("tiny.inp");
         std::fs::write(&deck, TINY).unwrap();
-        run(SolveArgs {
-            deck: deck.clone(),
-            output: None,
-            threads: Some(1),
-            dialect: Default::default(),
-        })
-        .unwrap();
+        run(SolveArgs { deck: deck.clone(), output: None, threads: Some(1), dialect: Default::default() }).unwrap();
         let dat = std::fs::read_to_string(dir.path().join("tiny.dat")).unwrap();
         let blocks = parse_blocks(&dat);
         assert_eq!(blocks.len(), 3);
-        assert!(blocks[0]
-            .0
-            .ends_with("for set NALL and time  0.1000000E+01"));
+        assert!(blocks[0].0.ends_with("for set NALL and time  0.1000000E+01"));
         assert!(blocks[2].0.ends_with("time  0.2000000E+01"));
         // local output of the transformed node: local x = global z, prescribed 0.05 exactly
         let n5 = blocks[0].1.iter().find(|r| r.0 == 5).unwrap();
@@ -573,10 +460,7 @@ mod tests {
             let rows = &blocks[if step == 1 { 1 } else { 2 }].1;
             let got = rows.iter().find(|r| r.0 == id).unwrap().1;
             for k in 0..3 {
-                assert!(
-                    (got[k] - want[k]).abs() < 5e-3 * umax,
-                    "step {step} node {id}: {got:?} vs ccx {want:?}"
-                );
+                assert!((got[k] - want[k]).abs() < 5e-3 * umax, "step {step} node {id}: {got:?} vs ccx {want:?}");
             }
             if id == 2 {
                 // the *EQUATION u3 + 0.1 u1 = 0.25 holds to output precision
@@ -589,25 +473,9 @@ mod tests {
     fn unsupported_step_content_is_refused() {
         let dir = tempfile::tempdir().unwrap();
         let deck = dir.path().join("d.inp");
-        std::fs::write(
-            &deck,
-            TINY.replace(
-                "*STATIC\n*BOUNDARY\nLEFT",
-                "*STATIC\n*DLOAD\nEALL, P, 1.\n*BOUNDARY\nLEFT",
-            ),
-        )
-        .unwrap();
-        let e = run(SolveArgs {
-            deck,
-            output: None,
-            threads: Some(1),
-            dialect: Default::default(),
-        })
-        .unwrap_err();
+        std::fs::write(&deck, TINY.replace("*STATIC\n*BOUNDARY\nLEFT", "*STATIC\n*DLOAD\nEALL, P, 1.\n*BOUNDARY\nLEFT")).unwrap();
+        let e = run(SolveArgs { deck, output: None, threads: Some(1), dialect: Default::default() }).unwrap_err();
         assert_eq!(e.exit_code(), 3);
-        assert!(
-            e.to_string().contains("*DLOAD") && e.to_string().contains("--solver calculix"),
-            "{e}"
-        );
+        assert!(e.to_string().contains("*DLOAD") && e.to_string().contains("--solver calculix"), "{e}");
     }
 }

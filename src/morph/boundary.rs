@@ -164,11 +164,7 @@ pub fn build(inp: &BoundaryInputs<'_>, stage: &StageValues) -> Boundary {
                 roles[i as usize] = NodeRole::Coarsened;
                 continue;
             }
-            let value = if c == 0 && stage.hold_class_a {
-                0.0
-            } else {
-                stage.weight.weight(b, inp.element_size) * b
-            };
+            let value = if c == 0 && stage.hold_class_a { 0.0 } else { stage.weight.weight(b, inp.element_size) * b };
             roles[i as usize] = role_of[c];
             values[i as usize] = value;
             load.prescribed.push((i, Prescribed::Normal { normal: inp.geometry.normals[i as usize], value }));
@@ -193,9 +189,7 @@ fn coarsen(list: &[(u32, f64)], n: usize, how: Coarsening, g: &NodeGeometry<'_>)
             }
             let mut order: Vec<usize> = (0..list.len()).collect();
             order.sort_by(|&a, &b| list[b].1.abs().total_cmp(&list[a].1.abs()).then(a.cmp(&b)));
-            let cell = |p: [f64; 3]| {
-                [(p[0] / max_sp).floor() as i64, (p[1] / max_sp).floor() as i64, (p[2] / max_sp).floor() as i64]
-            };
+            let cell = |p: [f64; 3]| [(p[0] / max_sp).floor() as i64, (p[1] / max_sp).floor() as i64, (p[2] / max_sp).floor() as i64];
             let mut grid: std::collections::HashMap<[i64; 3], Vec<u32>> = Default::default();
             let mut picked = vec![false; list.len()];
             for k in order {

@@ -10,7 +10,11 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, thiserror::Error)]
 pub enum CheckpointError {
     #[error("cannot write checkpoint {path}: {source}")]
-    Write { path: PathBuf, #[source] source: std::io::Error },
+    Write {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
     #[error("checkpoint {path} is unreadable: {message}")]
     Corrupt { path: PathBuf, message: String },
     #[error("refusing to resume: the inputs changed since the checkpoint in {dir} (model, scan, parameters or solver differ); use a new output directory or drop --resume")]
@@ -85,10 +89,8 @@ impl Checkpoint {
             best_rms: self.best_rms,
             records: self.records.clone(),
         };
-        let json = serde_json::to_vec_pretty(&state).map_err(|e| CheckpointError::Write {
-            path: dir.join("state.json"),
-            source: std::io::Error::other(e),
-        })?;
+        let json = serde_json::to_vec_pretty(&state)
+            .map_err(|e| CheckpointError::Write { path: dir.join("state.json"), source: std::io::Error::other(e) })?;
         write_atomic(&dir.join("state.json"), &json).map_err(werr(&dir.join("state.json")))?;
         if let Ok(entries) = std::fs::read_dir(dir) {
             for e in entries.flatten() {

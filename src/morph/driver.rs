@@ -63,9 +63,17 @@ pub enum MorphError {
     #[error("the scan covers only {covered} of {measured} measured nodes (within {search} mm, off its outline): the rest would move by the FE solution alone. Wrong scan, units or alignment? If only part of the model was scanned, name its element sets with --measured")]
     LowCoverage { covered: usize, measured: usize, search: f64 },
     #[error("solver failed in iteration {iteration} (iteration {} is kept; rerun with --resume): {source}", iteration - 1)]
-    Solver { iteration: usize, #[source] source: SolveError },
+    Solver {
+        iteration: usize,
+        #[source]
+        source: SolveError,
+    },
     #[error("cannot write {path}: {source}")]
-    Io { path: PathBuf, #[source] source: std::io::Error },
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
     #[error(transparent)]
     Checkpoint(#[from] CheckpointError),
     #[error("interrupted after iteration {after} (state kept; rerun with --resume)")]
@@ -270,11 +278,8 @@ pub async fn run<S: Solver>(
             })
             .collect();
         let near_perimeter = mesh_info::within_rows(&problem.fe_perimeter, stage.remove_rows, faces);
-        let near_outline = if stage.outline_rows > 0 {
-            mesh_info::within_rows(&uncovered, stage.outline_rows, faces)
-        } else {
-            vec![false; n]
-        };
+        let near_outline =
+            if stage.outline_rows > 0 { mesh_info::within_rows(&uncovered, stage.outline_rows, faces) } else { vec![false; n] };
         let blocked: Vec<bool> = (0..n).map(|i| near_perimeter[i] || near_outline[i]).collect();
 
         let perimeter: Vec<(u32, [f64; 3])> = problem
@@ -282,15 +287,12 @@ pub async fn run<S: Solver>(
             .iter()
             .map(|&(i, target)| {
                 let r = boundary::sub(target, coords[i as usize]);
-                let w = if params.perimeters.weighted {
-                    stage.weight.weight(boundary::dot(r, r).sqrt(), element_size)
-                } else {
-                    1.0
-                };
+                let w = if params.perimeters.weighted { stage.weight.weight(boundary::dot(r, r).sqrt(), element_size) } else { 1.0 };
                 (i, [r[0] * w, r[1] * w, r[2] * w])
             })
             .collect();
-        let perimeters_only = params.perimeters.perimeters_first && perimeters_lag(&perimeter, &current.matches, &problem.fe_perimeter, element_size);
+        let perimeters_only =
+            params.perimeters.perimeters_first && perimeters_lag(&perimeter, &current.matches, &problem.fe_perimeter, element_size);
         let nobody = vec![false; n];
         let inputs = BoundaryInputs {
             geometry: NodeGeometry { coords: &coords, normals: &normals, max_edge: &max_edge, mean_edge: &mean_edge },
@@ -332,11 +334,7 @@ pub async fn run<S: Solver>(
             let t = Instant::now();
             let u = solver.solve(&job).await.map_err(|source| MorphError::Solver { iteration, source })?;
             solver_seconds += t.elapsed().as_secs_f64();
-            let moved: Vec<[f64; 3]> = coords
-                .iter()
-                .zip(&u.u)
-                .map(|(x, d)| [x[0] + d[0], x[1] + d[1], x[2] + d[2]])
-                .collect();
+            let moved: Vec<[f64; 3]> = coords.iter().zip(&u.u).map(|(x, d)| [x[0] + d[0], x[1] + d[1], x[2] + d[2]]).collect();
             let failures = super::quality::table4_failures(&moved, faces);
             let new_failures = failures.iter().filter(|f| !nominal_failures.contains(f)).count();
             let inverted = twinmorph_geom::inverted_elements(&coords, &moved, faces);
@@ -403,14 +401,8 @@ pub async fn run<S: Solver>(
                 };
         }
         let signed = signed_distances(&current.matches, &coords, &normals, &mean_edge, cover);
-        let view = IterationView {
-            iteration,
-            coords: &coords,
-            normals: &normals,
-            signed_distance: &signed,
-            roles: &bc.roles,
-            values: &bc.values,
-        };
+        let view =
+            IterationView { iteration, coords: &coords, normals: &normals, signed_distance: &signed, roles: &bc.roles, values: &bc.values };
         let t_out = Instant::now();
         (opts.on_iteration)(&view).map_err(|e| MorphError::Io { path: opts.out_dir.join("iterations"), source: e })?;
         let mut record = record;
@@ -475,11 +467,25 @@ struct NominalView<'a> {
 
 impl NominalView<'_> {
     fn as_view(&self) -> IterationView<'_> {
-        IterationView { iteration: 0, coords: self.coords, normals: self.normals, signed_distance: &self.signed, roles: &self.roles, values: &self.values }
+        IterationView {
+            iteration: 0,
+            coords: self.coords,
+            normals: self.normals,
+            signed_distance: &self.signed,
+            roles: &self.roles,
+            values: &self.values,
+        }
     }
 }
 
-fn nominal_view<'a>(problem: &Problem<'_>, coords: &'a [[f64; 3]], normals: &'a [[f64; 3]], mean_edge: &[f64], m: &Matches, cover: f64) -> NominalView<'a> {
+fn nominal_view<'a>(
+    problem: &Problem<'_>,
+    coords: &'a [[f64; 3]],
+    normals: &'a [[f64; 3]],
+    mean_edge: &[f64],
+    m: &Matches,
+    cover: f64,
+) -> NominalView<'a> {
     let signed = signed_distances(&m.matches, coords, normals, mean_edge, cover);
     let roles = (0..coords.len())
         .map(|i| match (problem.measured[i], signed[i].is_finite()) {
@@ -526,12 +532,8 @@ fn scan_to_model(scan: &twinmorph_geom::TriMesh, coords: &[[f64; 3]], faces: &[V
 /// shift)? Max perimeter move > element size and > 2 × the median node-to-scan distance.
 fn perimeters_lag(perimeter: &[(u32, [f64; 3])], matches: &[Option<ScanMatch>], on_perimeter: &[bool], h: f64) -> bool {
     let max_move = perimeter.iter().map(|(_, v)| boundary::dot(*v, *v).sqrt()).fold(0.0, f64::max);
-    let mut d: Vec<f64> = matches
-        .iter()
-        .enumerate()
-        .filter(|(i, _)| !on_perimeter[*i])
-        .filter_map(|(_, m)| m.map(|m| m.distance))
-        .collect();
+    let mut d: Vec<f64> =
+        matches.iter().enumerate().filter(|(i, _)| !on_perimeter[*i]).filter_map(|(_, m)| m.map(|m| m.distance)).collect();
     if d.is_empty() || max_move <= h {
         return false;
     }

@@ -159,8 +159,7 @@ impl Stage {
         macro_rules! set {
             ($($f:ident),*) => { $( if let Some(x) = &self.$f { v.$f = x.clone(); } )* };
         }
-        set!(search_distance, normal_angle, remove_rows, outline_rows, class_a, class_b, class_c,
-             hold_class_a, coarsening, weight);
+        set!(search_distance, normal_angle, remove_rows, outline_rows, class_a, class_b, class_c, hold_class_a, coarsening, weight);
     }
 }
 

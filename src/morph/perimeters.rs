@@ -31,7 +31,8 @@ pub fn register(
     params: &PerimeterParams,
 ) -> Registered {
     let started = std::time::Instant::now();
-    let mut summary = PerimeterSummary { fe_perimeters: 0, scan_perimeters: 0, matched: 0, nodes_with_vectors: 0, details: vec![], seconds: 0.0 };
+    let mut summary =
+        PerimeterSummary { fe_perimeters: 0, scan_perimeters: 0, matched: 0, nodes_with_vectors: 0, details: vec![], seconds: 0.0 };
     if !params.enabled {
         summary.details.push("perimeter matching disabled".into());
         return Registered { targets: vec![], summary };
@@ -91,12 +92,8 @@ pub fn register(
                 let curve = &scan_pts[pair.scan];
                 let reach = mp.coverage_dist * part.matching.part_size;
                 let snapped: Vec<[f64; 3]> = r.targets.iter().map(|&t| closest_on_polyline(&curve.0, curve.1, t)).collect();
-                let moves: Vec<f64> = fe[pair.fe]
-                    .nodes
-                    .iter()
-                    .zip(&snapped)
-                    .map(|(&node, &t)| twinmorph_geom::vec::dist(coords[node as usize], t))
-                    .collect();
+                let moves: Vec<f64> =
+                    fe[pair.fe].nodes.iter().zip(&snapped).map(|(&node, &t)| twinmorph_geom::vec::dist(coords[node as usize], t)).collect();
                 let mut sorted = moves.clone();
                 sorted.sort_by(f64::total_cmp);
                 let typical = sorted[sorted.len() / 2];

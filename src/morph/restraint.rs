@@ -11,14 +11,10 @@ pub fn ensure_restrained(model: &FeModel, coords: &[[f64; 3]], load: &mut LoadCa
     if twinmorph_solver_api::checks::check_restrained(model, load).is_ok() {
         return 0;
     }
-    let mut slot: std::collections::HashMap<u32, usize> =
-        load.prescribed.iter().enumerate().map(|(k, (i, _))| (*i, k)).collect();
+    let mut slot: std::collections::HashMap<u32, usize> = load.prescribed.iter().enumerate().map(|(k, (i, _))| (*i, k)).collect();
     let mut converted = 0;
     for comp in model.components() {
-        let vectors = comp
-            .iter()
-            .filter(|i| slot.get(i).is_some_and(|&k| matches!(load.prescribed[k].1, Prescribed::Vector(_))))
-            .count();
+        let vectors = comp.iter().filter(|i| slot.get(i).is_some_and(|&k| matches!(load.prescribed[k].1, Prescribed::Vector(_)))).count();
         if vectors >= 3 {
             continue;
         }
@@ -53,10 +49,13 @@ fn spread_three(nodes: &[u32], coords: &[[f64; 3]]) -> Vec<u32> {
         }
     }
     let far = |from: [f64; 3]| {
-        *nodes.iter().max_by(|&&a, &&b| {
-            let (da, db) = (sub(p(a), from), sub(p(b), from));
-            dot(da, da).total_cmp(&dot(db, db))
-        }).unwrap_or(&nodes[0])
+        *nodes
+            .iter()
+            .max_by(|&&a, &&b| {
+                let (da, db) = (sub(p(a), from), sub(p(b), from));
+                dot(da, da).total_cmp(&dot(db, db))
+            })
+            .unwrap_or(&nodes[0])
     };
     let a = far(c);
     let b = far(p(a));

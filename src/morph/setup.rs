@@ -91,7 +91,10 @@ pub fn surface(model: &FeModel, measured_elements: &[bool], scan_vertices: usize
         Ok(mut surface) => {
             let report = surface.orient();
             if !report.flipped.is_empty() {
-                tracing::info!("{} shell elements are numbered against their neighbours; normals use the consistent orientation", report.flipped.len());
+                tracing::info!(
+                    "{} shell elements are numbered against their neighbours; normals use the consistent orientation",
+                    report.flipped.len()
+                );
             }
             for (component, face) in &report.inconsistent {
                 let id = model.elements[s.face_elements[*face as usize] as usize].id;

@@ -66,9 +66,7 @@ impl Deck {
     pub fn load(path: &Path, opts: &ParseOptions) -> Result<Deck, DeckError> {
         let spec = path.display().to_string();
         let canonical = include::check_regular_file(&spec, path).map_err(|k| match k {
-            ErrorKind::IncludeMissing { resolved, .. } => {
-                DeckError::bare(ErrorKind::Io(format!("{}: no such file", resolved.display())))
-            }
+            ErrorKind::IncludeMissing { resolved, .. } => DeckError::bare(ErrorKind::Io(format!("{}: no such file", resolved.display()))),
             ErrorKind::IncludeNotAFile { resolved, what, .. } => {
                 DeckError::bare(ErrorKind::Io(format!("{}: is a {what}, not a regular file", resolved.display())))
             }
@@ -84,14 +82,7 @@ impl Deck {
     }
 
     fn empty(opts: &ParseOptions, root_dir: Option<PathBuf>) -> Deck {
-        Deck {
-            files: Vec::new(),
-            canonical: Vec::new(),
-            includes: Vec::new(),
-            warnings: Vec::new(),
-            options: opts.clone(),
-            root_dir,
-        }
+        Deck { files: Vec::new(), canonical: Vec::new(), includes: Vec::new(), warnings: Vec::new(), options: opts.clone(), root_dir }
     }
 
     /// Parse a single in-memory file named `name`; an `*INCLUDE` is an error.
@@ -115,13 +106,7 @@ impl Deck {
         self.warnings.push(Warning { location: Some(self.location(first.file, first.line)), message });
     }
 
-    fn add_file(
-        &mut self,
-        named: &Path,
-        canonical: Option<PathBuf>,
-        bytes: &[u8],
-        stack: &mut Vec<PathBuf>,
-    ) -> Result<usize, DeckError> {
+    fn add_file(&mut self, named: &Path, canonical: Option<PathBuf>, bytes: &[u8], stack: &mut Vec<PathBuf>) -> Result<usize, DeckError> {
         let (file, warnings) = parse_source(named, bytes, &self.options)?;
         self.warnings.extend(warnings);
         let index = self.files.len();
@@ -171,8 +156,7 @@ impl Deck {
     /// Every keyword block in document order, descending into includes at their place
     /// (the `*INCLUDE` blocks themselves are left out).
     pub fn statements(&self) -> Vec<Stmt> {
-        let map: HashMap<(usize, usize), usize> =
-            self.includes.iter().map(|i| ((i.from, i.block), i.to)).collect();
+        let map: HashMap<(usize, usize), usize> = self.includes.iter().map(|i| ((i.from, i.block), i.to)).collect();
         let mut out = Vec::new();
         self.walk(0, &map, &mut out, 0);
         out
@@ -194,8 +178,7 @@ impl Deck {
     /// files are spliced in at their `*INCLUDE`, so an included file's leading data lines
     /// (and data after an `*INCLUDE` line) continue the block open there.
     pub fn read_order(&self) -> ReadOrder {
-        let map: HashMap<(usize, usize), usize> =
-            self.includes.iter().map(|i| ((i.from, i.block), i.to)).collect();
+        let map: HashMap<(usize, usize), usize> = self.includes.iter().map(|i| ((i.from, i.block), i.to)).collect();
         let mut out = ReadOrder::default();
         self.splice(0, &map, &mut out, 0);
         out

@@ -68,12 +68,7 @@ pub fn replace_field(line: &[u8], k: usize, new_text: &str) -> Vec<u8> {
 /// Set global coordinates of nodes: edits the deck lines (through the inverse instance
 /// transform for nodes written in a part or instance) and updates `flat`. Validates
 /// everything before changing anything. Returns the number of lines changed.
-pub fn set_coordinates(
-    deck: &mut Deck,
-    model: &Model,
-    flat: &mut FlatModel,
-    coords: &[(i64, [f64; 3])],
-) -> Result<usize, DeckError> {
+pub fn set_coordinates(deck: &mut Deck, model: &Model, flat: &mut FlatModel, coords: &[(i64, [f64; 3])]) -> Result<usize, DeckError> {
     set_coordinates_rounded(deck, model, flat, coords, None)
 }
 

@@ -109,7 +109,15 @@ pub fn flatten(deck: &Deck, model: &Model) -> Result<FlatModel, DeckError> {
         flat.instance_offsets.push((noff, eoff));
         let max_n = part.mesh.nodes.iter().chain(&inst.mesh.nodes).map(|n| n.id).max().unwrap_or(0);
         let max_e = part.mesh.elements.iter().chain(&inst.mesh.elements).map(|e| e.id).max().unwrap_or(0);
-        let sc = |mesh, part| Scope { mesh, prefix: prefix.clone(), node_off: noff, elem_off: eoff, transform: inst.transform, instance: Some(k), part };
+        let sc = |mesh, part| Scope {
+            mesh,
+            prefix: prefix.clone(),
+            node_off: noff,
+            elem_off: eoff,
+            transform: inst.transform,
+            instance: Some(k),
+            part,
+        };
         scopes.push(sc(&part.mesh, Some(pi)));
         scopes.push(sc(&inst.mesh, None));
         noff += max_n;
@@ -118,7 +126,15 @@ pub fn flatten(deck: &Deck, model: &Model) -> Result<FlatModel, DeckError> {
     let implicit = model.instances.is_empty() && model.assembly.is_none();
     if implicit {
         for (pi, p) in model.parts.iter().enumerate() {
-            scopes.push(Scope { mesh: &p.mesh, prefix: String::new(), node_off: 0, elem_off: 0, transform: Transform::default(), instance: None, part: Some(pi) });
+            scopes.push(Scope {
+                mesh: &p.mesh,
+                prefix: String::new(),
+                node_off: 0,
+                elem_off: 0,
+                transform: Transform::default(),
+                instance: None,
+                part: Some(pi),
+            });
         }
     }
     for (pi, p) in model.parts.iter().enumerate() {
@@ -129,7 +145,15 @@ pub fn flatten(deck: &Deck, model: &Model) -> Result<FlatModel, DeckError> {
             });
         }
     }
-    scopes.push(Scope { mesh: &model.top, prefix: String::new(), node_off: noff, elem_off: eoff, transform: Transform::default(), instance: None, part: None });
+    scopes.push(Scope {
+        mesh: &model.top,
+        prefix: String::new(),
+        node_off: noff,
+        elem_off: eoff,
+        transform: Transform::default(),
+        instance: None,
+        part: None,
+    });
     let asm_prefix = model.assembly.as_ref().filter(|a| !a.is_empty()).map(|a| format!("{a}."));
     let inst_offsets: HashMap<String, (i64, i64)> =
         model.instances.iter().zip(&flat.instance_offsets).map(|(i, &o)| (i.name.clone(), o)).collect();
@@ -199,7 +223,12 @@ pub fn flatten(deck: &Deck, model: &Model) -> Result<FlatModel, DeckError> {
     let elem_index: HashMap<i64, usize> = flat.elements.iter().enumerate().map(|(i, e)| (e.id, i)).collect();
     for sc in &scopes {
         for s in &sc.mesh.sections {
-            flat.sections.push(FlatSection { kind: s.kind.clone(), elset: qualify(&sc.prefix, &s.elset), material: s.material.clone(), src: s.src });
+            flat.sections.push(FlatSection {
+                kind: s.kind.clone(),
+                elset: qualify(&sc.prefix, &s.elset),
+                material: s.material.clone(),
+                src: s.src,
+            });
         }
         for s in &sc.mesh.surfaces {
             let mut faces = Vec::new();
@@ -229,7 +258,14 @@ pub fn flatten(deck: &Deck, model: &Model) -> Result<FlatModel, DeckError> {
             surfaces.insert(key, (s.node_based, faces));
         }
         for t in &sc.mesh.ties {
-            let mut tie = FlatTie { name: t.name.clone(), slave_nodes: vec![], master_faces: vec![], position_tolerance: t.position_tolerance, adjust: t.adjust, src: t.src };
+            let mut tie = FlatTie {
+                name: t.name.clone(),
+                slave_nodes: vec![],
+                master_faces: vec![],
+                position_tolerance: t.position_tolerance,
+                adjust: t.adjust,
+                src: t.src,
+            };
             for (slave, master) in &t.pairs {
                 let get = |n: &str| surfaces.get(&qualify(&sc.prefix, n)).or_else(|| surfaces.get(n));
                 match (get(slave), get(master)) {
@@ -249,7 +285,8 @@ pub fn flatten(deck: &Deck, model: &Model) -> Result<FlatModel, DeckError> {
             flat.ties.push(tie);
         }
         for eq in &sc.mesh.equations {
-            let terms: Option<Vec<_>> = eq.terms.iter().map(|(n, d, c)| global_node(&flat, sc, n, &inst_offsets).map(|g| (g, *d, *c))).collect();
+            let terms: Option<Vec<_>> =
+                eq.terms.iter().map(|(n, d, c)| global_node(&flat, sc, n, &inst_offsets).map(|g| (g, *d, *c))).collect();
             match terms {
                 Some(t) => flat.equations.push(t),
                 None => flat.warnings.push(unresolved(deck, eq.src, "*EQUATION")),
@@ -333,7 +370,10 @@ fn resolve_set(
         Some(i) => match inst.get(i) {
             Some(&(n, e)) => (format!("{i}."), if nodes { n } else { e }),
             None => {
-                flat.warnings.push(Warning { location: Some(deck.location(s.src.file, s.src.line)), message: format!("set {} refers to undefined instance {i}", s.name) });
+                flat.warnings.push(Warning {
+                    location: Some(deck.location(s.src.file, s.src.line)),
+                    message: format!("set {} refers to undefined instance {i}", s.name),
+                });
                 return;
             }
         },

@@ -142,7 +142,8 @@ pub fn generate_flat(deck: &Deck, flat: &FlatModel, leave_out: &[&str]) -> (Stri
     let _ = writeln!(out, "** Flat model definition of {} (parts and instances flattened)", deck.files[0].path.display());
     out.push_str("*NODE\n");
     for n in &flat.nodes {
-        let _ = writeln!(out, "{}, {}, {}, {}", n.id, format_like("0.", n.xyz[0]), format_like("0.", n.xyz[1]), format_like("0.", n.xyz[2]));
+        let _ =
+            writeln!(out, "{}, {}, {}, {}", n.id, format_like("0.", n.xyz[0]), format_like("0.", n.xyz[1]), format_like("0.", n.xyz[2]));
     }
     let mut i = 0;
     while i < flat.elements.len() {
@@ -194,8 +195,19 @@ pub fn generate_flat(deck: &Deck, flat: &FlatModel, leave_out: &[&str]) -> (Stri
     }
     // Blocks inside parts/instances/the assembly that are not regenerated above.
     const REGENERATED: &[&str] = &[
-        "NODE", "ELEMENT", "NSET", "ELSET", "EQUATION", "MPC", "NORMAL", "PART", "ENDPART", "INSTANCE",
-        "ENDINSTANCE", "ASSEMBLY", "ENDASSEMBLY",
+        "NODE",
+        "ELEMENT",
+        "NSET",
+        "ELSET",
+        "EQUATION",
+        "MPC",
+        "NORMAL",
+        "PART",
+        "ENDPART",
+        "INSTANCE",
+        "ENDINSTANCE",
+        "ASSEMBLY",
+        "ENDASSEMBLY",
     ];
     let mut depth = 0usize;
     let mut left_out: std::collections::BTreeMap<String, (usize, String)> = Default::default();

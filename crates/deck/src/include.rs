@@ -22,11 +22,7 @@ pub fn check_regular_file(spec: &str, path: &Path) -> Result<PathBuf, ErrorKind>
     };
     let ft = meta.file_type();
     if !ft.is_file() {
-        return Err(ErrorKind::IncludeNotAFile {
-            spec: spec.to_string(),
-            resolved: path.to_path_buf(),
-            what: describe(&ft),
-        });
+        return Err(ErrorKind::IncludeNotAFile { spec: spec.to_string(), resolved: path.to_path_buf(), what: describe(&ft) });
     }
     fs::canonicalize(path).map_err(|e| ErrorKind::Io(format!("{}: {e}", path.display())))
 }
@@ -66,13 +62,7 @@ pub struct Resolved {
 
 /// Resolve `spec` from an `*INCLUDE` at `site` in the file `including` (as named), with the
 /// model root directory `root` (canonical).
-pub fn resolve(
-    spec: &str,
-    including: &Path,
-    root: &Path,
-    allow_outside: bool,
-    site: &Location,
-) -> Result<Resolved, DeckError> {
+pub fn resolve(spec: &str, including: &Path, root: &Path, allow_outside: bool, site: &Location) -> Result<Resolved, DeckError> {
     let dir = including.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
     let canonical_dir = fs::canonicalize(dir).unwrap_or_else(|_| dir.to_path_buf());
     resolve_in(spec, including, &canonical_dir, root, allow_outside, site)
@@ -104,9 +94,7 @@ pub fn resolve_in(
         return Ok(Resolved { named, canonical });
     }
     let lexical = normalize(&target);
-    let outside = || {
-        err(ErrorKind::IncludeOutsideRoot { spec: spec.to_string(), resolved: lexical.clone(), root: root.to_path_buf() })
-    };
+    let outside = || err(ErrorKind::IncludeOutsideRoot { spec: spec.to_string(), resolved: lexical.clone(), root: root.to_path_buf() });
     if !lexical.starts_with(root) || !real_location_inside(&target, root) {
         return Err(outside());
     }

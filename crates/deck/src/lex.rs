@@ -47,8 +47,7 @@ fn segment(i: &str) -> IResult<&str, &str> {
 
 /// Comma-separated segments of a keyword line body (after `*`), commas inside quotes kept.
 pub fn keyword_segments(body: &str) -> Vec<&str> {
-    let parsed: IResult<&str, (&str, Vec<&str>)> =
-        (segment, many0(preceded(char(','), segment))).parse(body);
+    let parsed: IResult<&str, (&str, Vec<&str>)> = (segment, many0(preceded(char(','), segment))).parse(body);
     match parsed {
         Ok((_, (first, rest))) => std::iter::once(first).chain(rest).collect(),
         Err(_) => vec![body],
@@ -131,8 +130,7 @@ pub fn parse_real(field: &str) -> Result<f64, ErrorKind> {
     match fortran_real(field) {
         Ok(("", text)) => {
             let t: String = text.chars().map(|c| if c == 'd' || c == 'D' { 'e' } else { c }).collect();
-            t.parse::<f64>()
-                .map_err(|_| ErrorKind::BadNumber { field: field.to_string(), context: String::new() })
+            t.parse::<f64>().map_err(|_| ErrorKind::BadNumber { field: field.to_string(), context: String::new() })
         }
         _ => Err(ErrorKind::BadNumber { field: field.to_string(), context: String::new() }),
     }
@@ -144,9 +142,7 @@ pub fn parse_int(field: &str) -> Result<i64, ErrorKind> {
         return Err(ErrorKind::BlankInNumber { field: field.to_string() });
     }
     match integer(field) {
-        Ok(("", t)) => t
-            .parse::<i64>()
-            .map_err(|_| ErrorKind::BadInteger { field: field.to_string(), context: "too large".into() }),
+        Ok(("", t)) => t.parse::<i64>().map_err(|_| ErrorKind::BadInteger { field: field.to_string(), context: "too large".into() }),
         _ => Err(ErrorKind::BadInteger { field: field.to_string(), context: String::new() }),
     }
 }
@@ -165,12 +161,7 @@ mod tests {
         let l = split_lines(b"a\r\nb\n\nc");
         assert_eq!(
             l,
-            vec![
-                (&b"a"[..], LineEnding::CrLf),
-                (&b"b"[..], LineEnding::Lf),
-                (&b""[..], LineEnding::Lf),
-                (&b"c"[..], LineEnding::None)
-            ]
+            vec![(&b"a"[..], LineEnding::CrLf), (&b"b"[..], LineEnding::Lf), (&b""[..], LineEnding::Lf), (&b"c"[..], LineEnding::None)]
         );
         assert!(split_lines(b"").is_empty());
     }

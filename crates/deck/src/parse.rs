@@ -58,7 +58,9 @@ impl Dialect {
 fn continues_parameters(next: &[u8]) -> bool {
     let t = String::from_utf8_lossy(next);
     let name = t.split(',').next().unwrap_or("").split_once('=').map(|(n, _)| n.trim());
-    name.is_some_and(|n| n.chars().next().is_some_and(|c| c.is_ascii_alphabetic()) && n.chars().all(|c| c.is_ascii_alphanumeric() || c == ' ' || c == '_'))
+    name.is_some_and(|n| {
+        n.chars().next().is_some_and(|c| c.is_ascii_alphabetic()) && n.chars().all(|c| c.is_ascii_alphanumeric() || c == ' ' || c == '_')
+    })
 }
 
 fn comment_dialect(text: &[u8], line: usize) -> Option<DialectGuess> {
@@ -93,11 +95,7 @@ impl Default for ParseOptions {
 pub const MAX_LINE: usize = 256;
 
 /// Parse one file's bytes. `path` is used for messages and kept in the result.
-pub fn parse_source(
-    path: &Path,
-    bytes: &[u8],
-    opts: &ParseOptions,
-) -> Result<(SourceFile, Vec<Warning>), DeckError> {
+pub fn parse_source(path: &Path, bytes: &[u8], opts: &ParseOptions) -> Result<(SourceFile, Vec<Warning>), DeckError> {
     let loc = |i: usize| Location { file: path.to_path_buf(), line: i + 1 };
     let mut warnings = Vec::new();
     let bom = bytes.starts_with(crate::syntax::UTF8_BOM);
@@ -192,11 +190,7 @@ fn parse_params<'a>(segs: impl Iterator<Item = &'a str>) -> Vec<Param> {
                 Some(k) => (&seg[..k], Some(&seg[k + 1..])),
                 None => (seg, None),
             };
-            Param {
-                name: lex::squeeze(n).to_ascii_uppercase(),
-                value: v.map(lex::squeeze),
-                raw: seg.to_string(),
-            }
+            Param { name: lex::squeeze(n).to_ascii_uppercase(), value: v.map(lex::squeeze), raw: seg.to_string() }
         })
         .collect()
 }

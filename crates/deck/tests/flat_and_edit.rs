@@ -63,7 +63,11 @@ fn flat_deck_inlines_includes_and_drops_steps() {
     std::fs::write(dir.path().join("mesh.inp"), "** mesh\n*NODE\n1, 0., 0., 0.\n2, 1., 0., 0.\n3, 1., 1., 0.").unwrap();
     std::fs::write(dir.path().join("step.inp"), "*STATIC\n*BOUNDARY\n1, 1, 6\n").unwrap();
     let root = dir.path().join("m.inp");
-    std::fs::write(&root, "*INCLUDE, INPUT=mesh.inp\n*ELEMENT, TYPE=S3\n1, 1, 2, 3\n*STEP\n*INCLUDE, INPUT=step.inp\n*END STEP\n** after\n").unwrap();
+    std::fs::write(
+        &root,
+        "*INCLUDE, INPUT=mesh.inp\n*ELEMENT, TYPE=S3\n1, 1, 2, 3\n*STEP\n*INCLUDE, INPUT=step.inp\n*END STEP\n** after\n",
+    )
+    .unwrap();
     let mut d = LoadedDeck::load(&root, &ParseOptions::default()).unwrap();
     d.set_coordinates(&[(2, [1.0, 0.0, 0.125])]).unwrap();
     let (flat, _) = d.flat_model_deck();

@@ -86,7 +86,8 @@ fn redefined_labels_warn_naming_both_lines_and_the_last_wins() {
 fn an_instance_repeating_its_parts_nodes_warns_and_keeps_one_node() {
     let text = "*Part, name=P\n*Node\n1, 0., 0., 0.\n2, 1., 0., 0.\n*End Part\n*Assembly, name=A\n\
                 *Instance, name=I, part=P\n*Node\n2, 1., 0.5, 0.\n*End Instance\n*End Assembly\n";
-    let d = LoadedDeck::from_bytes(Path::new("t.inp"), text.as_bytes(), &ParseOptions { dialect: Dialect::Abaqus, ..Default::default() }).unwrap();
+    let d = LoadedDeck::from_bytes(Path::new("t.inp"), text.as_bytes(), &ParseOptions { dialect: Dialect::Abaqus, ..Default::default() })
+        .unwrap();
     assert_eq!(d.node_ids(), vec![1, 2]);
     assert_eq!(d.coords()[1], [1.0, 0.5, 0.0]);
     let w: Vec<String> = d.warnings().iter().map(|w| w.to_string()).collect();
@@ -132,7 +133,10 @@ fn non_finite_reals_are_refused_in_the_model_view_only() {
         let e = load(text).unwrap_err();
         assert_eq!(line_of(&e), line, "{e}");
         assert!(e.to_string().contains("not a finite number") || e.to_string().contains("not a number"), "{e}");
-        assert_eq!(Deck::parse_bytes(Path::new("t.inp"), text.as_bytes(), &ParseOptions::default()).unwrap().write_files()[0].1, text.as_bytes());
+        assert_eq!(
+            Deck::parse_bytes(Path::new("t.inp"), text.as_bytes(), &ParseOptions::default()).unwrap().write_files()[0].1,
+            text.as_bytes()
+        );
     }
 }
 

@@ -27,7 +27,9 @@ const TRI: &str = "*NODE\n1, 0., 0., 0.\n2, 1., 0., 0.\n3, 1., 1., 0.\n*ELEMENT,
 #[test]
 fn keyword_lines_indented_with_blanks_or_tabs_are_keywords() {
     let steps = "*STEP\n*STATIC\n    *END STEP\n".repeat(3);
-    let text = format!("{TRI}*NSET, NSET=FIX\n1, 2\n *BOUNDARY\nFIX, 1, 6\n*MATERIAL, NAME=M\n\t*ELASTIC\n210000., 0.3\n   ** still a comment\n{steps}");
+    let text = format!(
+        "{TRI}*NSET, NSET=FIX\n1, 2\n *BOUNDARY\nFIX, 1, 6\n*MATERIAL, NAME=M\n\t*ELASTIC\n210000., 0.3\n   ** still a comment\n{steps}"
+    );
     let d = load(&text).unwrap();
     assert_eq!(d.model.steps.len(), 3);
     assert!(d.model.steps.iter().all(|s| s.keywords == ["STATIC"]), "{:?}", d.model.steps);
@@ -44,11 +46,11 @@ fn keyword_lines_indented_with_blanks_or_tabs_are_keywords() {
 #[test]
 fn round_trip_is_a_text_operation_without_model_checks() {
     let decks = [
-        "*NODE\n0, 0., 0., 0.\n",                                          // node id 0
-        "*NODE\n1, 0., 0., 0.\n*ELEMENT, TYPE=S3\n1, 1, 2, 3\n",           // undefined nodes
+        "*NODE\n0, 0., 0., 0.\n",                                             // node id 0
+        "*NODE\n1, 0., 0., 0.\n*ELEMENT, TYPE=S3\n1, 1, 2, 3\n",              // undefined nodes
         "*NODE\n1, 0., 0., 0.\n2, 1., 0., 0.\n*ELEMENT, TYPE=B32\n1, 1, 2\n", // B32 with 2 nodes
-        "*ELSET, ELSET=E\n1, 2\n*BOUNDARY\nE, 1\n",                          // fragment, no nodes
-        "*RESTART, READ, STEP=1\n*STEP\n*STATIC\n*END STEP\n",               // restart, no *NODE
+        "*ELSET, ELSET=E\n1, 2\n*BOUNDARY\nE, 1\n",                           // fragment, no nodes
+        "*RESTART, READ, STEP=1\n*STEP\n*STATIC\n*END STEP\n",                // restart, no *NODE
     ];
     let dir = tempfile::tempdir().unwrap();
     for text in decks {

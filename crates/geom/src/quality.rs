@@ -111,11 +111,8 @@ pub fn failures(q: &ElementQuality, is_quad: bool, lim: &QualityLimits) -> u8 {
     if q.shape_factor.is_some_and(|s| s < lim.tri_shape_factor_min) {
         f |= fail::SHAPE_FACTOR;
     }
-    let (amin, amax) = if is_quad {
-        (lim.quad_angle_min_deg, lim.quad_angle_max_deg)
-    } else {
-        (lim.tri_angle_min_deg, lim.tri_angle_max_deg)
-    };
+    let (amin, amax) =
+        if is_quad { (lim.quad_angle_min_deg, lim.quad_angle_max_deg) } else { (lim.tri_angle_min_deg, lim.tri_angle_max_deg) };
     if q.min_angle_deg < amin {
         f |= fail::ANGLE_SMALL;
     }

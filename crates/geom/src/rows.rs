@@ -59,12 +59,7 @@ pub fn node_rows<F: AsRef<[u32]>>(elements: &[F], node_count: usize, seeds: &[u3
 
 /// Nodes within `k` element rows of the seeds, seeds included, sorted.
 pub fn nodes_within_rows<F: AsRef<[u32]>>(elements: &[F], node_count: usize, seeds: &[u32], k: u32) -> Vec<u32> {
-    node_rows(elements, node_count, seeds, k)
-        .iter()
-        .enumerate()
-        .filter(|(_, &r)| r != u32::MAX)
-        .map(|(i, _)| i as u32)
-        .collect()
+    node_rows(elements, node_count, seeds, k).iter().enumerate().filter(|(_, &r)| r != u32::MAX).map(|(i, _)| i as u32).collect()
 }
 
 #[cfg(test)]

@@ -82,7 +82,12 @@ pub fn write_vtu<W: Write, F: AsRef<[u32]>>(
     for (arrs, n, what) in [(point_data, np, "point"), (cell_data, cells.len(), "cell")] {
         for a in arrs {
             if a.components == 0 || a.values.len() != a.components * n {
-                return Err(bad(format!("{what} array {:?}: {} values for {n} {what}s × {} components", a.name, a.values.len(), a.components)));
+                return Err(bad(format!(
+                    "{what} array {:?}: {} values for {n} {what}s × {} components",
+                    a.name,
+                    a.values.len(),
+                    a.components
+                )));
             }
         }
     }
@@ -134,7 +139,13 @@ pub fn write_vtu<W: Write, F: AsRef<[u32]>>(
 }
 
 /// [`write_vtu`] to a file (buffered).
-pub fn write_vtu_file<F: AsRef<[u32]>>(path: &Path, points: &[V3], cells: &[F], point_data: &[DataArray], cell_data: &[DataArray]) -> io::Result<()> {
+pub fn write_vtu_file<F: AsRef<[u32]>>(
+    path: &Path,
+    points: &[V3],
+    cells: &[F],
+    point_data: &[DataArray],
+    cell_data: &[DataArray],
+) -> io::Result<()> {
     let mut w = io::BufWriter::new(std::fs::File::create(path)?);
     write_vtu(&mut w, points, cells, point_data, cell_data)?;
     w.flush()
@@ -206,7 +217,8 @@ mod tests {
     fn wrong_lengths_are_errors() {
         let pts = vec![[0.0; 3]; 3];
         let d = [1.0];
-        let err = write_vtu(&mut Vec::new(), &pts, &[[0u32, 1, 2]], &[DataArray { name: "d", components: 1, values: Values::F64(&d) }], &[]);
+        let err =
+            write_vtu(&mut Vec::new(), &pts, &[[0u32, 1, 2]], &[DataArray { name: "d", components: 1, values: Values::F64(&d) }], &[]);
         assert!(err.unwrap_err().to_string().contains("point array \"d\""));
         assert!(write_vtu(&mut Vec::new(), &pts, &[[0u32, 1, 7]], &[], &[]).is_err());
     }

@@ -167,11 +167,7 @@ proptest! {
 fn edge_hit_normal_is_tie_independent() {
     // two triangles folded along the edge (0,0,0)-(1,0,0); a point straight above the edge
     // ties both faces; the normal must be the average of the two edge vertex normals.
-    let m = TriMesh::new(
-        vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.5, 1.0, -0.2], [0.5, -1.0, -0.2]],
-        vec![[0, 1, 2], [1, 0, 3]],
-    )
-    .unwrap();
+    let m = TriMesh::new(vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.5, 1.0, -0.2], [0.5, -1.0, -0.2]], vec![[0, 1, 2], [1, 0, 3]]).unwrap();
     let idx = BvhIndex::build(&m);
     let h = idx.closest([0.5, 0.0, 1.0], &QueryOptions::default(), None).unwrap();
     assert!((h.distance - 1.0).abs() < 1e-12);

@@ -8,10 +8,7 @@ use twinmorph_geom::V3;
 
 /// Two triangles of a unit square plus, optionally, extra triangles.
 fn square() -> Vec<[V3; 3]> {
-    vec![
-        [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0]],
-        [[0.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]],
-    ]
+    vec![[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0]], [[0.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]]]
 }
 
 fn binary_stl(header: &[u8], tris: &[[V3; 3]]) -> Vec<u8> {

@@ -4,7 +4,7 @@
 use proptest::prelude::*;
 use std::collections::HashSet;
 use twinmorph_geom::normals::face_normal;
-use twinmorph_geom::{nodes_within_rows, node_rows, Face, FeSurface, V3};
+use twinmorph_geom::{node_rows, nodes_within_rows, Face, FeSurface, V3};
 
 /// nx × ny grid over a gently curved sheet; cells become a quad or two triangles, some are
 /// removed (holes), some reversed.

@@ -21,7 +21,11 @@ fn read(path: &Path) -> Result<Vec<[f64; 3]>, String> {
         .enumerate()
         .filter(|(_, l)| !l.trim().is_empty())
         .map(|(i, l)| {
-            let v: Vec<f64> = l.split_whitespace().map(|t| t.parse::<f64>()).collect::<Result<_, _>>().map_err(|e| format!("{}:{}: {e}", path.display(), i + 1))?;
+            let v: Vec<f64> = l
+                .split_whitespace()
+                .map(|t| t.parse::<f64>())
+                .collect::<Result<_, _>>()
+                .map_err(|e| format!("{}:{}: {e}", path.display(), i + 1))?;
             if v.len() != 3 {
                 return Err(format!("{}:{}: expected 3 numbers", path.display(), i + 1));
             }
@@ -49,11 +53,7 @@ fn generate(m: usize, n: usize) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
             let u = i as f64 / n as f64;
             let t = (u + 0.08 * (tau * u).sin()) * tau;
             let p = saddle(t);
-            let q = [
-                1.03 * p[0] + 6.0 * (p[1] / 40.0).sin(),
-                p[1] + 5.0 * (p[0] / 55.0).cos(),
-                p[2] + 4.0 * (p[0] / 70.0).sin(),
-            ];
+            let q = [1.03 * p[0] + 6.0 * (p[1] / 40.0).sin(), p[1] + 5.0 * (p[0] / 55.0).cos(), p[2] + 4.0 * (p[0] / 70.0).sin()];
             let r = [c * q[0] - s * q[1] + 3.6, s * q[0] + c * q[1], q[2]];
             let mut g = || {
                 let (a, b) = (unif().max(1e-300), unif());
@@ -102,7 +102,11 @@ fn main() -> Result<(), String> {
             if a.len() != b.len() {
                 return Err(format!("{} vs {} points", a.len(), b.len()));
             }
-            let d = a.iter().zip(&b).map(|(p, q)| ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt()).fold(0.0, f64::max);
+            let d = a
+                .iter()
+                .zip(&b)
+                .map(|(p, q)| ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt())
+                .fold(0.0, f64::max);
             println!("{d:.3e}");
         }
         "perimeter" => {

@@ -147,6 +147,8 @@ pub mod slip;
 pub use cpd::{cpd, CpdOutput, CpdParams, KernelSolve, Model, Normalisation, Normaliser, Transform};
 pub use error::{RegError, Side};
 pub use matching::{match_perimeters, Candidate, MatchParams, MatchReport, Pair, PerimeterStats, Unmatched};
-pub use perimeter::{register_part, register_perimeter, register_polylines, PartRegistration, PerimeterRegistration, PreAlign, RegParams, StageIterations};
+pub use perimeter::{
+    register_part, register_perimeter, register_polylines, PartRegistration, PerimeterRegistration, PreAlign, RegParams, StageIterations,
+};
 pub use polyline::Polyline;
 pub use slip::{max_element_length_change, SlipParams};

@@ -165,10 +165,7 @@ pub fn match_perimeters(fe: &[Polyline], scan: &[Polyline], p: &MatchParams) -> 
                     );
                 }
             } else {
-                reason = format!(
-                    "centroid distance {d:.3} (limit {ctol:.3}) / length ratio {r:.3} (limit 1 ± {})",
-                    p.length_tol
-                );
+                reason = format!("centroid distance {d:.3} (limit {ctol:.3}) / length ratio {r:.3} (limit 1 ± {})", p.length_tol);
             }
             let c = Candidate { other: j, centroid_distance: d, length_ratio: r, coverage };
             let better = |b: &Option<(Candidate, String)>| b.as_ref().is_none_or(|(o, _)| d < o.centroid_distance);
@@ -211,7 +208,13 @@ pub fn match_perimeters(fe: &[Polyline], scan: &[Polyline], p: &MatchParams) -> 
 impl std::fmt::Display for MatchReport {
     /// One line per pair and per unmatched perimeter, for logs and the CLI.
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        writeln!(f, "perimeter matching (part size {:.3}): {} pair(s), {} unmatched", self.part_size, self.pairs.len(), self.unmatched.len())?;
+        writeln!(
+            f,
+            "perimeter matching (part size {:.3}): {} pair(s), {} unmatched",
+            self.part_size,
+            self.pairs.len(),
+            self.unmatched.len()
+        )?;
         for p in &self.pairs {
             writeln!(
                 f,

@@ -145,7 +145,12 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 /// Registers one FE perimeter (its nodes as they are, not re-sampled) onto its scan perimeter
 /// (re-sampled densely by arc length), both open or both closed.
-pub fn register_perimeter(fe_points: &[[f64; 3]], scan_points: &[[f64; 3]], closed: bool, p: &RegParams) -> Result<PerimeterRegistration, RegError> {
+pub fn register_perimeter(
+    fe_points: &[[f64; 3]],
+    scan_points: &[[f64; 3]],
+    closed: bool,
+    p: &RegParams,
+) -> Result<PerimeterRegistration, RegError> {
     register_polylines(Polyline::new(fe_points, closed), Polyline::new(scan_points, closed), p)
 }
 

@@ -33,10 +33,12 @@ impl<'a> Polyline<'a> {
     }
     /// Segment lengths.
     pub fn segment_lengths(&self) -> Vec<f64> {
-        (0..self.n_segments()).map(|e| {
-            let (a, b) = self.segment(e);
-            dist(a, b)
-        }).collect()
+        (0..self.n_segments())
+            .map(|e| {
+                let (a, b) = self.segment(e);
+                dist(a, b)
+            })
+            .collect()
     }
     /// Total arc length.
     pub fn length(&self) -> f64 {
@@ -130,7 +132,13 @@ impl<'a> Polyline<'a> {
         if n == 0 || self.points.is_empty() {
             return Vec::new();
         }
-        let step = if self.closed { len / n as f64 } else if n > 1 { len / (n - 1) as f64 } else { 0.0 };
+        let step = if self.closed {
+            len / n as f64
+        } else if n > 1 {
+            len / (n - 1) as f64
+        } else {
+            0.0
+        };
         (0..n).map(|i| self.eval(&cum, len, i as f64 * step)).collect()
     }
     /// Distance from `p` to the nearest point of the curve.
@@ -318,11 +326,13 @@ mod tests {
     #[test]
     fn characteristic_length_ignores_zigzag_keeps_coarse_circles() {
         let circle = |n: usize, zig: f64| -> Vec<[f64; 3]> {
-            (0..n).map(|i| {
-                let t = i as f64 / n as f64 * std::f64::consts::TAU;
-                let r = 15.0 + if i % 2 == 0 { zig } else { -zig };
-                [r * t.cos(), r * t.sin(), 0.0]
-            }).collect()
+            (0..n)
+                .map(|i| {
+                    let t = i as f64 / n as f64 * std::f64::consts::TAU;
+                    let r = 15.0 + if i % 2 == 0 { zig } else { -zig };
+                    [r * t.cos(), r * t.sin(), 0.0]
+                })
+                .collect()
         };
         let exact = std::f64::consts::TAU * 15.0;
         let coarse = circle(24, 0.0);
@@ -341,10 +351,7 @@ mod tests {
         assert!(matches!(validate_points(&pts, Side::Fe, 3), Err(RegError::NonFinite { index: 2, .. })));
         let mut pts = square();
         pts.push([2.0, 0.0, 0.0]);
-        assert!(matches!(
-            validate_points(&pts, Side::Scan, 3),
-            Err(RegError::DuplicatePoints { first: 1, second: 4, .. })
-        ));
+        assert!(matches!(validate_points(&pts, Side::Scan, 3), Err(RegError::DuplicatePoints { first: 1, second: 4, .. })));
         let line: Vec<[f64; 3]> = (0..10).map(|i| [i as f64, 2.0 * i as f64, 1.0]).collect();
         assert!(matches!(validate_points(&line, Side::Fe, 3), Err(RegError::Collinear { .. })));
         assert!(matches!(validate_points(&square()[..2], Side::Fe, 3), Err(RegError::TooFewPoints { got: 2, .. })));

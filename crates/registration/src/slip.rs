@@ -62,7 +62,13 @@ fn corner_anchors(fe: &Polyline, s: &[f64], total: f64, p: &SlipParams) -> Vec<f
     }
     let mean_k = turn / total;
     let local = |i: usize| -> f64 {
-        let prev = if i > 0 { seg[i - 1] } else if fe.closed { seg[n - 1] } else { seg[0] };
+        let prev = if i > 0 {
+            seg[i - 1]
+        } else if fe.closed {
+            seg[n - 1]
+        } else {
+            seg[0]
+        };
         let next = if i < seg.len() { seg[i] } else { prev };
         theta[i] / (0.5 * (prev + next))
     };
@@ -141,7 +147,15 @@ pub(crate) fn reparametrise(fe: &Polyline, map: &PointMap, p: &SlipParams, cover
     let trusted = |x: f64| -> bool {
         let i = s.partition_point(|&v| v <= x).min(n);
         let prev = i.saturating_sub(1);
-        let next = if i == n { if fe.closed { 0 } else { n - 1 } } else { i };
+        let next = if i == n {
+            if fe.closed {
+                0
+            } else {
+                n - 1
+            }
+        } else {
+            i
+        };
         let dn = if i == n { total - x } else { s[next] - x };
         covered[if x - s[prev] <= dn { prev } else { next }]
     };
@@ -313,15 +327,21 @@ mod tests {
 
     #[test]
     fn corner_free_loop_keeps_mean_offset_and_open_chain_keeps_ends() {
-        let circ: Vec<[f64; 3]> = (0..30).map(|i| {
-            let t = i as f64 / 30.0 * std::f64::consts::TAU;
-            [10.0 * t.cos(), 10.0 * t.sin(), 0.0]
-        }).collect();
+        let circ: Vec<[f64; 3]> = (0..30)
+            .map(|i| {
+                let t = i as f64 / 30.0 * std::f64::consts::TAU;
+                [10.0 * t.cos(), 10.0 * t.sin(), 0.0]
+            })
+            .collect();
         let pl = Polyline::new(&circ, true);
-        let turn = |z: &[[f64; 3]]| z.iter().map(|p| {
-            let (c, s) = (0.05f64.cos(), 0.05f64.sin());
-            [c * p[0] - s * p[1], s * p[0] + c * p[1], p[2]]
-        }).collect::<Vec<_>>();
+        let turn = |z: &[[f64; 3]]| {
+            z.iter()
+                .map(|p| {
+                    let (c, s) = (0.05f64.cos(), 0.05f64.sin());
+                    [c * p[0] - s * p[1], s * p[0] + c * p[1], p[2]]
+                })
+                .collect::<Vec<_>>()
+        };
         let r = reparametrise(&pl, &turn, &SlipParams::default(), None);
         assert_eq!(r.anchors, 0);
         for (a, b) in r.positions.iter().zip(&turn(&circ)) {

@@ -58,7 +58,10 @@ fn agree(py: &std::path::Path, m: usize, n: usize, seed: u64) {
         let (theirs, iters) = run_pycpd(py, name, dir.path(), &p);
         let dmax = max_dist(&ours.points, &theirs);
         let moved = max_dist(&ours.points, &src_f);
-        eprintln!("M={m} N={n} {name}: iterations rust {} pycpd {iters}; max |rust − pycpd| = {dmax:.3e} mm (points moved up to {moved:.2} mm)", ours.iterations);
+        eprintln!(
+            "M={m} N={n} {name}: iterations rust {} pycpd {iters}; max |rust − pycpd| = {dmax:.3e} mm (points moved up to {moved:.2} mm)",
+            ours.iterations
+        );
         assert_eq!(ours.iterations, iters, "{name}: iteration counts differ");
         assert!(dmax < 1e-6, "{name}: rust and pycpd differ by {dmax} mm");
         assert!(moved > 1.0, "{name}: registration did nothing");

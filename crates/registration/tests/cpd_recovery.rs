@@ -51,7 +51,10 @@ fn rigid_recovers_rotation_translation_closed_and_open() {
         let e = rms(&out.points, &truth);
         let Transform::Similarity { s, r: rr, .. } = &out.transform else { panic!("not a similarity") };
         let rerr = (0..3).flat_map(|i| (0..3).map(move |j| (i, j))).map(|(i, j)| (rr[(i, j)] - r[i][j]).abs()).fold(0.0, f64::max);
-        eprintln!("rigid closed={closed}: σ² {:.3e} mm², RMS point error {e:.4} mm, scale {s:.6}, max |R−R*| {rerr:.2e}, {} it", out.sigma2_data, out.iterations);
+        eprintln!(
+            "rigid closed={closed}: σ² {:.3e} mm², RMS point error {e:.4} mm, scale {s:.6}, max |R−R*| {rerr:.2e}, {} it",
+            out.sigma2_data, out.iterations
+        );
         assert!(e < 0.1, "rigid point error {e}");
         assert!((s - 1.0).abs() < 1e-3 && rerr < 1e-3);
         // the returned transform reproduces the returned points
@@ -102,7 +105,10 @@ fn nonrigid_recovers_smooth_field_shape() {
         let p = CpdParams { w: 0.1, beta: 1.0, tolerance: 1e-8, max_iterations: 150, ..CpdParams::default() };
         let out = cpd(Model::NonRigid, &src, &tgt, &p).unwrap();
         let (e, emax) = shape_err(&out.points);
-        eprintln!("non-rigid closed={closed}: shape RMS {e0:.3} → {e:.3} mm (max {emax:.3}), σ² {:.3e} mm², {} it", out.sigma2_data, out.iterations);
+        eprintln!(
+            "non-rigid closed={closed}: shape RMS {e0:.3} → {e:.3} mm (max {emax:.3}), σ² {:.3e} mm², {} it",
+            out.sigma2_data, out.iterations
+        );
         assert!(e < 0.15 && emax < 0.6, "non-rigid shape error {e} / {emax}");
         assert!(max_dist(&out.transform.apply(&src), &out.points) < 1e-8);
     }
@@ -138,10 +144,7 @@ fn bad_input_is_a_typed_error() {
     assert!(matches!(cpd(Model::Affine, &good, &dup, &p), Err(RegError::DuplicatePoints { first: 3, second: 9, .. })));
     let line: Vec<[f64; 3]> = (0..20).map(|i| [i as f64, 0.5 * i as f64, -(i as f64)]).collect();
     assert!(matches!(cpd(Model::Rigid, &line, &good, &p), Err(RegError::Collinear { .. })));
-    assert!(matches!(
-        cpd(Model::Rigid, &good, &good, &CpdParams { w: 1.0, ..p }),
-        Err(RegError::InvalidParameter { name: "w", .. })
-    ));
+    assert!(matches!(cpd(Model::Rigid, &good, &good, &CpdParams { w: 1.0, ..p }), Err(RegError::InvalidParameter { name: "w", .. })));
     assert!(matches!(
         cpd(Model::NonRigid, &good, &good, &CpdParams { beta: -1.0, ..p }),
         Err(RegError::InvalidParameter { name: "beta", .. })
@@ -151,19 +154,23 @@ fn bad_input_is_a_typed_error() {
 #[test]
 fn affine_on_a_planar_source_keeps_the_plane_and_recovers_the_map() {
     // flat sheet perimeters are planar: YPY is singular in the normal direction
-    let src: Vec<[f64; 3]> = (0..120).map(|i| {
-        let t = i as f64 / 120.0 * std::f64::consts::TAU;
-        [100.0 * t.cos(), 60.0 * t.sin() + 10.0 * (2.0 * t).sin(), 5.0]
-    }).collect();
+    let src: Vec<[f64; 3]> = (0..120)
+        .map(|i| {
+            let t = i as f64 / 120.0 * std::f64::consts::TAU;
+            [100.0 * t.cos(), 60.0 * t.sin() + 10.0 * (2.0 * t).sin(), 5.0]
+        })
+        .collect();
     let r = rot([0.1, 0.2, 1.0], 0.2);
     let f = |p: [f64; 3]| {
         let q = mat_apply(&r, [1.02 * p[0], 0.99 * p[1], p[2]]);
         [q[0] + 3.0, q[1] - 2.0, q[2] + 1.0]
     };
-    let tgt: Vec<[f64; 3]> = (0..1500).map(|i| {
-        let t = (i as f64 + 0.3) / 1500.0 * std::f64::consts::TAU;
-        f([100.0 * t.cos(), 60.0 * t.sin() + 10.0 * (2.0 * t).sin(), 5.0])
-    }).collect();
+    let tgt: Vec<[f64; 3]> = (0..1500)
+        .map(|i| {
+            let t = (i as f64 + 0.3) / 1500.0 * std::f64::consts::TAU;
+            f([100.0 * t.cos(), 60.0 * t.sin() + 10.0 * (2.0 * t).sin(), 5.0])
+        })
+        .collect();
     let p = CpdParams { w: 0.0, tolerance: 1e-9, max_iterations: 300, ..CpdParams::default() };
     let out = cpd(Model::Affine, &src, &tgt, &p).unwrap();
     let truth: Vec<[f64; 3]> = src.iter().map(|q| f(*q)).collect();

@@ -24,7 +24,8 @@ fn outline(spacing: f64, start_frac: f64, reverse: bool) -> Vec<[f64; 3]> {
     let n = (total / spacing).round() as usize;
     let at = |s: f64| -> [f64; 3] {
         let mut s = s.rem_euclid(total);
-        let corners = [(a, -b, -std::f64::consts::FRAC_PI_2), (a, b, 0.0), (-a, b, std::f64::consts::FRAC_PI_2), (-a, -b, std::f64::consts::PI)];
+        let corners =
+            [(a, -b, -std::f64::consts::FRAC_PI_2), (a, b, 0.0), (-a, b, std::f64::consts::FRAC_PI_2), (-a, -b, std::f64::consts::PI)];
         let starts = [(-a, -H / 2.0, [1.0, 0.0]), (W / 2.0, -b, [0.0, 1.0]), (a, H / 2.0, [-1.0, 0.0]), (-W / 2.0, b, [0.0, -1.0])];
         for k in 0..4 {
             let l = segs[2 * k];
@@ -69,10 +70,12 @@ fn field(p: [f64; 3]) -> [f64; 3] {
 }
 
 fn moved(pts: &[[f64; 3]]) -> Vec<[f64; 3]> {
-    pts.iter().map(|p| {
-        let d = field(*p);
-        [p[0] + d[0], p[1] + d[1], p[2] + d[2]]
-    }).collect()
+    pts.iter()
+        .map(|p| {
+            let d = field(*p);
+            [p[0] + d[0], p[1] + d[1], p[2] + d[2]]
+        })
+        .collect()
 }
 
 #[test]
@@ -104,7 +107,11 @@ fn part_outline_and_hole_get_the_known_displacements() {
     assert!(lines[0].starts_with("perimeter matching (part size 233.5") && lines[0].ends_with("2 pair(s), 2 unmatched"), "{}", lines[0]);
     assert!(lines[1].starts_with("  FE 0 ↔ scan 3: centroid distance ") && lines[1].ends_with("coverage 100 %"), "{}", lines[1]);
     assert!(lines[2].starts_with("  FE 1 ↔ scan 1: "), "{}", lines[2]);
-    assert!(lines[3].starts_with("  unmatched scan (target) perimeter 0: centroid distance 47.558 (limit 11.677), length ratio 0.091"), "{}", lines[3]);
+    assert!(
+        lines[3].starts_with("  unmatched scan (target) perimeter 0: centroid distance 47.558 (limit 11.677), length ratio 0.091"),
+        "{}",
+        lines[3]
+    );
     assert!(lines[4].contains("perimeter 2:") && lines[4].contains("hole or noise loop"), "{}", lines[4]);
     for (pair, r) in &part.perimeters {
         eprintln!("FE {} ↔ scan {}: {}", pair.fe, pair.scan, r.as_ref().unwrap());
@@ -114,10 +121,10 @@ fn part_outline_and_hole_get_the_known_displacements() {
     assert_eq!(m.unmatched.len(), 2);
     assert!(m.unmatched.iter().all(|u| u.side == Side::Scan && (u.index == 0 || u.index == 2)));
 
-    let true_strain = |fe_pts: &[[f64; 3]]| {
-        twinmorph_registration::max_element_length_change(&Polyline::new(fe_pts, true), &moved(fe_pts))
-    };
-    for ((pair, reg), (fe_pts, name, rms_bound, max_bound)) in part.perimeters.iter().zip([(&fe_outline, "outline", 0.25, 0.6), (&fe_hole, "hole", 0.25, 0.5)]) {
+    let true_strain = |fe_pts: &[[f64; 3]]| twinmorph_registration::max_element_length_change(&Polyline::new(fe_pts, true), &moved(fe_pts));
+    for ((pair, reg), (fe_pts, name, rms_bound, max_bound)) in
+        part.perimeters.iter().zip([(&fe_outline, "outline", 0.25, 0.6), (&fe_hole, "hole", 0.25, 0.5)])
+    {
         let reg = reg.as_ref().unwrap();
         let truth = moved(fe_pts);
         let err: Vec<f64> = reg.targets.iter().zip(&truth).map(|(a, b)| dist(*a, *b)).collect();
@@ -176,11 +183,15 @@ fn zigzag_scan_boundary_still_matches() {
     // triangulated scans have zig-zag boundary loops: raw length +20 %, characteristic length not
     let fe_outline = outline(4.0, 0.0, false);
     let base = moved(&outline(0.7, 0.2, true));
-    let zig: Vec<[f64; 3]> = base.iter().enumerate().map(|(i, p)| {
-        let o = if i % 2 == 0 { 0.25 } else { -0.25 };
-        let r = (p[0] * p[0] + p[1] * p[1]).sqrt();
-        [p[0] + o * p[0] / r, p[1] + o * p[1] / r, p[2]]
-    }).collect();
+    let zig: Vec<[f64; 3]> = base
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let o = if i % 2 == 0 { 0.25 } else { -0.25 };
+            let r = (p[0] * p[0] + p[1] * p[1]).sqrt();
+            [p[0] + o * p[0] / r, p[1] + o * p[1] / r, p[2]]
+        })
+        .collect();
     let fe = [Polyline::new(&fe_outline, true)];
     let scan = [Polyline::new(&zig, true)];
     let raw_ratio = scan[0].length() / fe[0].length();
@@ -241,7 +252,11 @@ fn partial_pair_is_registered_against_an_open_scan_chain() {
     let err: Vec<f64> = reg.targets.iter().zip(&truth).map(|(a, b)| dist(*a, *b)).collect();
     let (mut ec, mut eu) = (Vec::new(), Vec::new());
     for (e, c) in err.iter().zip(&covered) {
-        if *c { ec.push(*e) } else { eu.push(*e) }
+        if *c {
+            ec.push(*e)
+        } else {
+            eu.push(*e)
+        }
     }
     let rmsv = |v: &[f64]| (v.iter().map(|e| e * e).sum::<f64>() / v.len().max(1) as f64).sqrt();
     let du: Vec<f64> = reg.scan_distance.iter().zip(&covered).filter(|(_, c)| !**c).map(|(d, _)| *d).collect();

@@ -13,8 +13,8 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 use twinmorph_calculix::deck as idiom;
 use twinmorph_solver_api::{
-    check_physics, check_restrained, resolve_launcher, CancelToken, Capabilities, Displacements, Finished,
-    Invocation, Launcher, LauncherSpec, PhysicsTolerance, ProcessRunner, RunOptions, SolveError, SolveJob, Solver,
+    check_physics, check_restrained, resolve_launcher, CancelToken, Capabilities, Displacements, Finished, Invocation, Launcher,
+    LauncherSpec, PhysicsTolerance, ProcessRunner, RunOptions, SolveError, SolveJob, Solver,
 };
 
 /// Environment variable naming the Abaqus command (e.g. `/opt/SIMULIA/Commands/abq2023`).
@@ -37,12 +37,7 @@ pub fn full_deck(job: &SolveJob<'_>) -> Result<String, SolveError> {
 }
 
 pub fn launcher_spec(configured: Option<Vec<String>>) -> LauncherSpec {
-    LauncherSpec {
-        adapter: "abaqus".into(),
-        env_var: ENV_VAR.into(),
-        default_program: "abaqus".into(),
-        configured,
-    }
+    LauncherSpec { adapter: "abaqus".into(), env_var: ENV_VAR.into(), default_program: "abaqus".into(), configured }
 }
 
 /// `abaqus job=J input=J.inp cpus=N scratch=<job dir> ask_delete=OFF interactive`.
@@ -152,8 +147,11 @@ pub fn collect(job: &SolveJob<'_>, fin: &Finished) -> Result<Displacements, Solv
         None => {
             let dat_path = job.workdir.join(format!("{}.dat", job.name));
             let text = logs.dat.as_deref().ok_or(SolveError::ResultsMissing { path: dat_path.clone() })?;
-            displacements_from_dat(job.model.node_ids.as_slice(), text)
-                .map_err(|(line, message)| SolveError::ResultsInvalid { path: dat_path, line, message })?
+            displacements_from_dat(job.model.node_ids.as_slice(), text).map_err(|(line, message)| SolveError::ResultsInvalid {
+                path: dat_path,
+                line,
+                message,
+            })?
         }
     };
     check_physics(job.load, &u, &PhysicsTolerance::default())?;
@@ -282,10 +280,7 @@ impl Solver for AbaqusSolver {
         Ok(Capabilities { version: "Abaqus (version not queried)".into(), program: Some(l.program), in_process: false })
     }
 
-    fn solve(
-        &mut self,
-        job: &SolveJob<'_>,
-    ) -> impl std::future::Future<Output = Result<Displacements, SolveError>> + Send {
+    fn solve(&mut self, job: &SolveJob<'_>) -> impl std::future::Future<Output = Result<Displacements, SolveError>> + Send {
         let this = self.clone();
         let job = *job;
         async move { this.run_job(&job).await }

@@ -78,10 +78,7 @@ pub fn licence_problem(logs: &AbaqusLogs) -> Option<SolveError> {
 
 /// Number before `ERROR MESSAGES` in the `.msg` analysis summary (`0  ERROR MESSAGES`).
 pub fn error_message_count(msg: &str) -> Option<u64> {
-    msg.lines()
-        .rev()
-        .filter(|l| l.trim_end().ends_with("ERROR MESSAGES"))
-        .find_map(|l| l.split_whitespace().next()?.parse().ok())
+    msg.lines().rev().filter(|l| l.trim_end().ends_with("ERROR MESSAGES")).find_map(|l| l.split_whitespace().next()?.parse().ok())
 }
 
 /// Apply the rules; `Ok` only when every success marker is present and no error marker is.

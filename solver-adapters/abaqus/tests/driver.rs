@@ -8,8 +8,7 @@ use std::time::{Duration, Instant};
 use twinmorph_abaqus::{invocation, terminate_invocation, AbaqusSolver, LicencePolicy};
 use twinmorph_solver_api::runner::group_alive;
 use twinmorph_solver_api::{
-    CancelToken, Element, ElementFamily, FeModel, Launcher, LauncherSource, Limits, LoadCase, Prescribed, SolveError,
-    SolveJob,
+    CancelToken, Element, ElementFamily, FeModel, Launcher, LauncherSource, Limits, LoadCase, Prescribed, SolveError, SolveJob,
 };
 
 /// 2 × 2 S4R plate, node ids 1..9; perimeter fixed, centre node pushed by `d` along z.
@@ -30,8 +29,7 @@ fn plate(d: f64) -> (FeModel, LoadCase, String) {
             property: None,
         });
     }
-    let mut prescribed: Vec<(u32, Prescribed)> =
-        [0u32, 1, 2, 3, 5, 6, 7, 8].iter().map(|&k| (k, Prescribed::Vector([0.0; 3]))).collect();
+    let mut prescribed: Vec<(u32, Prescribed)> = [0u32, 1, 2, 3, 5, 6, 7, 8].iter().map(|&k| (k, Prescribed::Vector([0.0; 3]))).collect();
     prescribed.push((4, Prescribed::Normal { normal: [0.0, 0.0, 1.0], value: d }));
     let deck = "*NODE, NSET=NALL\n1, 0., 0., 0.\n**(…)\n".to_string();
     (m, LoadCase { prescribed }, deck)
@@ -116,7 +114,12 @@ fn stand_in_success_reads_the_dat_with_omitted_zero_rows() {
     // Results older than the deck (a run that left them behind) are refused by collect.
     let j = job(&work, &m, &load, &deck, 10_000);
     let fin = twinmorph_solver_api::Finished {
-        exit_code: Some(0), signal: None, wall: Duration::ZERO, stdout_tail: vec![], stderr_tail: vec![], timed_out: false,
+        exit_code: Some(0),
+        signal: None,
+        wall: Duration::ZERO,
+        stdout_tail: vec![],
+        stderr_tail: vec![],
+        timed_out: false,
     };
     twinmorph_abaqus::collect(&j, &fin).unwrap();
     std::thread::sleep(Duration::from_millis(20));

@@ -27,8 +27,14 @@ fn hex_fil_all_records_and_coordinates_match_the_deck() {
     // Record 107 (COORD) against the *Node block of hex_C3D8.inp.
     let coords = fil::nodal_by_increment(&r, 107).unwrap();
     let deck: [(i64, [f64; 3]); 8] = [
-        (1, [0.0, 0.0, 0.0]), (2, [10.0, 0.0, 0.0]), (3, [0.0, 20.0, 0.0]), (4, [10.0, 20.0, 0.0]),
-        (5, [0.0, 0.0, 30.0]), (6, [10.0, 0.0, 30.0]), (7, [0.0, 20.0, 30.0]), (8, [10.0, 20.0, 30.0]),
+        (1, [0.0, 0.0, 0.0]),
+        (2, [10.0, 0.0, 0.0]),
+        (3, [0.0, 20.0, 0.0]),
+        (4, [10.0, 20.0, 0.0]),
+        (5, [0.0, 0.0, 30.0]),
+        (6, [10.0, 0.0, 30.0]),
+        (7, [0.0, 20.0, 30.0]),
+        (8, [10.0, 20.0, 30.0]),
     ];
     for (n, x) in deck {
         assert_eq!(coords[0].values[&n], x.to_vec(), "node {n}");
@@ -137,10 +143,7 @@ fn edited_copies_fail_for_the_right_reason() {
     assert!(check(&l, &fin()).unwrap_err().to_string().contains("2 error messages"));
 
     let mut l = logs();
-    l.msg = Some(MSG.replace(
-        "          THE ANALYSIS HAS BEEN COMPLETED",
-        " ***ERROR: TOO MANY ATTEMPTS MADE FOR THIS INCREMENT",
-    ));
+    l.msg = Some(MSG.replace("          THE ANALYSIS HAS BEEN COMPLETED", " ***ERROR: TOO MANY ATTEMPTS MADE FOR THIS INCREMENT"));
     let e = check(&l, &fin()).unwrap_err();
     assert!(matches!(&e, SolveError::Reported { message, .. } if message.contains("TOO MANY ATTEMPTS")), "{e}");
 

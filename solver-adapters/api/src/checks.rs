@@ -28,9 +28,9 @@ pub fn check_restrained(model: &FeModel, load: &LoadCase) -> Result<(), SolveErr
     let n = model.node_count();
     let mut prescribed: Vec<Option<&Prescribed>> = vec![None; n];
     for (i, p) in &load.prescribed {
-        let slot = prescribed.get_mut(*i as usize).ok_or_else(|| {
-            SolveError::ModelRefused(format!("load case names node index {i}, model has {n} nodes"))
-        })?;
+        let slot = prescribed
+            .get_mut(*i as usize)
+            .ok_or_else(|| SolveError::ModelRefused(format!("load case names node index {i}, model has {n} nodes")))?;
         *slot = Some(p);
     }
     let mut in_element = vec![false; n];
@@ -50,8 +50,7 @@ pub fn check_restrained(model: &FeModel, load: &LoadCase) -> Result<(), SolveErr
         }
         let free = free_rigid_modes(model, comp, &prescribed);
         if !free.is_empty() {
-            let ids: Vec<String> =
-                comp.iter().take(5).map(|&k| model.node_ids[k as usize].to_string()).collect();
+            let ids: Vec<String> = comp.iter().take(5).map(|&k| model.node_ids[k as usize].to_string()).collect();
             problems.push(format!(
                 "mesh component {} of {total} ({} nodes, node ids {}{}) is not held: {} rigid-body \
                  mode(s) free ({}); prescribe full vectors on at least 3 non-collinear nodes of it",
@@ -167,9 +166,7 @@ pub fn check_physics(load: &LoadCase, u: &Displacements, tol: &PhysicsTolerance)
     }
     let mut worst = (0.0f64, 0u32);
     for (i, p) in &load.prescribed {
-        let ui = *u.u.get(*i as usize).ok_or_else(|| {
-            SolveError::PhysicsCheck(format!("no displacement for prescribed node index {i}"))
-        })?;
+        let ui = *u.u.get(*i as usize).ok_or_else(|| SolveError::PhysicsCheck(format!("no displacement for prescribed node index {i}")))?;
         let err = match p {
             Prescribed::Normal { normal, value } => {
                 let l = norm(*normal);
@@ -187,12 +184,7 @@ pub fn check_physics(load: &LoadCase, u: &Displacements, tol: &PhysicsTolerance)
             worst.1, worst.0, t
         )));
     }
-    let (umax, imax) = u
-        .u
-        .iter()
-        .enumerate()
-        .map(|(i, v)| (norm(*v), i))
-        .fold((0.0, 0), |a, b| if b.0 > a.0 { b } else { a });
+    let (umax, imax) = u.u.iter().enumerate().map(|(i, v)| (norm(*v), i)).fold((0.0, 0), |a, b| if b.0 > a.0 { b } else { a });
     let bound = tol.growth * maxp.max(t);
     if umax > bound {
         return Err(SolveError::PhysicsCheck(format!(
@@ -235,9 +227,7 @@ mod tests {
 
     fn normal_z(m: &FeModel) -> LoadCase {
         LoadCase {
-            prescribed: (0..m.node_count() as u32)
-                .map(|i| (i, Prescribed::Normal { normal: [0.0, 0.0, 1.0], value: 0.0 }))
-                .collect(),
+            prescribed: (0..m.node_count() as u32).map(|i| (i, Prescribed::Normal { normal: [0.0, 0.0, 1.0], value: 0.0 })).collect(),
         }
     }
 
@@ -294,9 +284,7 @@ mod tests {
             *x = [u.sin() * v.cos(), v.sin(), u.cos() * v.cos()];
         }
         let lc = LoadCase {
-            prescribed: m.coords.iter().enumerate()
-                .map(|(i, &x)| (i as u32, Prescribed::Normal { normal: x, value: 0.0 }))
-                .collect(),
+            prescribed: m.coords.iter().enumerate().map(|(i, &x)| (i as u32, Prescribed::Normal { normal: x, value: 0.0 })).collect(),
         };
         let e = check_restrained(&m, &lc).unwrap_err().to_string();
         assert!(e.contains("3 rigid-body mode(s)") && !e.contains("translation"), "{e}");
@@ -311,10 +299,7 @@ mod tests {
     #[test]
     fn physics_check_accepts_exact_and_rejects_violations() {
         let lc = LoadCase {
-            prescribed: vec![
-                (0, Prescribed::Normal { normal: [0.0, 0.6, 0.8], value: 1.0 }),
-                (1, Prescribed::Vector([0.5, 0.0, 0.0])),
-            ],
+            prescribed: vec![(0, Prescribed::Normal { normal: [0.0, 0.6, 0.8], value: 1.0 }), (1, Prescribed::Vector([0.5, 0.0, 0.0]))],
         };
         let tol = PhysicsTolerance::default();
         let good = Displacements { u: vec![[3.0, 0.6, 0.8], [0.5, 0.0, 0.0], [1.0, 1.0, 1.0]] };

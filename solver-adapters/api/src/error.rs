@@ -28,7 +28,11 @@ pub enum SolveError {
     #[error("solver executable not found: {what}")]
     NotFound { what: String },
     #[error("failed to start {program}: {source}")]
-    Spawn { program: String, #[source] source: std::io::Error },
+    Spawn {
+        program: String,
+        #[source]
+        source: std::io::Error,
+    },
     #[error("solver licence unavailable: {message}\n{log}")]
     Licence { message: String, log: SolverLogExcerpt },
     #[error("solver reported an error: {message}\n{log}")]
@@ -48,7 +52,11 @@ pub enum SolveError {
     #[error("physics check failed: {0}")]
     PhysicsCheck(String),
     #[error("i/o error on {path}: {source}")]
-    Io { path: PathBuf, #[source] source: std::io::Error },
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
 }
 
 impl SolveError {

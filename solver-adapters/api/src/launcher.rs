@@ -56,11 +56,8 @@ impl LauncherEnv {
             Some(base) if p.is_relative() => base.join(p),
             _ => p,
         };
-        let roots = std::env::var_os("TWINMORPH_WRAPPER_DIR")
-            .filter(|d| !d.is_empty())
-            .map(|d| absolute(PathBuf::from(d)))
-            .into_iter()
-            .collect();
+        let roots =
+            std::env::var_os("TWINMORPH_WRAPPER_DIR").filter(|d| !d.is_empty()).map(|d| absolute(PathBuf::from(d))).into_iter().collect();
         let env_value = std::env::var(&spec.env_var).ok().filter(|v| !v.trim().is_empty()).map(|v| {
             let mut words: Vec<String> = v.split_whitespace().map(String::from).collect();
             if words[0].contains('/') {
@@ -81,37 +78,24 @@ pub fn resolve_launcher(spec: &LauncherSpec) -> Result<Launcher, SolveError> {
 /// `<root>/<adapter>/run`, then `default_program` in PATH.
 pub fn resolve_launcher_in(spec: &LauncherSpec, env: &LauncherEnv) -> Result<Launcher, SolveError> {
     if let Some(words) = spec.configured.as_ref().filter(|w| !w.is_empty()) {
-        let program = find_program(&words[0], env.path_var.as_deref())
-            .ok_or_else(|| not_found(&words[0], "configured solver command"))?;
+        let program = find_program(&words[0], env.path_var.as_deref()).ok_or_else(|| not_found(&words[0], "configured solver command"))?;
         return Ok(Launcher { program, args: words[1..].to_vec(), source: LauncherSource::Configured });
     }
     if let Some(value) = &env.env_value {
         let words: Vec<String> = value.split_whitespace().map(String::from).collect();
         if let Some(first) = words.first() {
-            let program = find_program(first, env.path_var.as_deref())
-                .ok_or_else(|| not_found(first, &format!("${}", spec.env_var)))?;
-            return Ok(Launcher {
-                program,
-                args: words[1..].to_vec(),
-                source: LauncherSource::EnvVar(spec.env_var.clone()),
-            });
+            let program = find_program(first, env.path_var.as_deref()).ok_or_else(|| not_found(first, &format!("${}", spec.env_var)))?;
+            return Ok(Launcher { program, args: words[1..].to_vec(), source: LauncherSource::EnvVar(spec.env_var.clone()) });
         }
     }
     for root in &env.wrapper_roots {
         let candidate = root.join(&spec.adapter).join("run");
         if is_executable(&candidate) {
-            return Ok(Launcher {
-                program: candidate.clone(),
-                args: Vec::new(),
-                source: LauncherSource::Wrapper(candidate),
-            });
+            return Ok(Launcher { program: candidate.clone(), args: Vec::new(), source: LauncherSource::Wrapper(candidate) });
         }
     }
     let program = find_program(&spec.default_program, env.path_var.as_deref()).ok_or_else(|| {
-        not_found(
-            &spec.default_program,
-            &format!("PATH (set ${} or $TWINMORPH_WRAPPER_DIR with {}/run)", spec.env_var, spec.adapter),
-        )
+        not_found(&spec.default_program, &format!("PATH (set ${} or $TWINMORPH_WRAPPER_DIR with {}/run)", spec.env_var, spec.adapter))
     })?;
     Ok(Launcher { program, args: Vec::new(), source: LauncherSource::SearchPath })
 }
@@ -127,10 +111,7 @@ pub fn find_program(word: &str, path_var: Option<&std::ffi::OsStr>) -> Option<Pa
         let p = PathBuf::from(word);
         return is_executable(&p).then_some(p);
     }
-    std::env::split_paths(path_var?)
-        .filter(|dir| dir.is_absolute())
-        .map(|dir| dir.join(word))
-        .find(|p| is_executable(p))
+    std::env::split_paths(path_var?).filter(|dir| dir.is_absolute()).map(|dir| dir.join(word)).find(|p| is_executable(p))
 }
 
 fn is_executable(p: &Path) -> bool {
@@ -150,12 +131,7 @@ mod tests {
     }
 
     fn spec(configured: Option<Vec<String>>) -> LauncherSpec {
-        LauncherSpec {
-            adapter: "calculix".into(),
-            env_var: "TWINMORPH_CCX".into(),
-            default_program: "ccx".into(),
-            configured,
-        }
+        LauncherSpec { adapter: "calculix".into(), env_var: "TWINMORPH_CCX".into(), default_program: "ccx".into(), configured }
     }
 
     #[test]
@@ -165,11 +141,7 @@ mod tests {
         exe(&bin.join("ccx"));
         exe(&bin.join("srun"));
         let roots = d.path().join("adapters");
-        let mut env = LauncherEnv {
-            env_value: None,
-            wrapper_roots: vec![roots.clone()],
-            path_var: Some(bin.clone().into_os_string()),
-        };
+        let mut env = LauncherEnv { env_value: None, wrapper_roots: vec![roots.clone()], path_var: Some(bin.clone().into_os_string()) };
         let l = resolve_launcher_in(&spec(None), &env).unwrap();
         assert_eq!((l.program, l.source), (bin.join("ccx"), LauncherSource::SearchPath));
 

@@ -13,10 +13,10 @@ pub mod runner;
 
 mod error;
 
-pub use error::{SolveError, SolverLogExcerpt};
-pub use model::*;
 pub use checks::{check_physics, check_restrained, PhysicsTolerance};
+pub use error::{SolveError, SolverLogExcerpt};
 pub use launcher::{resolve_launcher, Launcher, LauncherSource, LauncherSpec};
+pub use model::*;
 pub use runner::{forward_termination_signals, CancelToken, Finished, Invocation, ProcessRunner, RunOptions};
 
 use std::future::Future;
@@ -126,10 +126,7 @@ pub trait Solver: Send {
     fn probe(&self) -> Result<Capabilities, SolveError>;
 
     /// Solve the load case on the model; displacements for every node of the model.
-    fn solve(
-        &mut self,
-        job: &SolveJob<'_>,
-    ) -> impl Future<Output = Result<Displacements, SolveError>> + Send;
+    fn solve(&mut self, job: &SolveJob<'_>) -> impl Future<Output = Result<Displacements, SolveError>> + Send;
 }
 
 #[cfg(test)]
@@ -139,10 +136,7 @@ mod tests {
     #[test]
     fn max_magnitude_covers_both_kinds() {
         let lc = LoadCase {
-            prescribed: vec![
-                (0, Prescribed::Normal { normal: [0.0, 0.0, 1.0], value: -2.0 }),
-                (1, Prescribed::Vector([1.0, 1.0, 1.0])),
-            ],
+            prescribed: vec![(0, Prescribed::Normal { normal: [0.0, 0.0, 1.0], value: -2.0 }), (1, Prescribed::Vector([1.0, 1.0, 1.0]))],
         };
         assert!((lc.max_magnitude() - 2.0).abs() < 1e-15);
         assert_eq!(LoadCase::default().max_magnitude(), 0.0);

@@ -102,10 +102,17 @@ pub struct LinearConstraint {
 #[derive(Debug, Clone, PartialEq)]
 pub enum Mpc {
     /// BEAM: rigid link between two nodes (second follows the first).
-    Beam { nodes: [u32; 2] },
+    Beam {
+        nodes: [u32; 2],
+    },
     /// TIE: all DOFs of the listed nodes equal to the first.
-    Tie { nodes: Vec<u32> },
-    Other { kind: String, nodes: Vec<u32> },
+    Tie {
+        nodes: Vec<u32>,
+    },
+    Other {
+        kind: String,
+        nodes: Vec<u32>,
+    },
 }
 
 /// `*TIE` node-to-surface: slave nodes tied to master faces.
@@ -236,13 +243,7 @@ mod tests {
 
     #[test]
     fn components_join_through_elements_and_mpcs() {
-        let el = |id, nodes: Vec<u32>| Element {
-            id,
-            type_name: "S3".into(),
-            family: ElementFamily::Shell3,
-            nodes,
-            property: None,
-        };
+        let el = |id, nodes: Vec<u32>| Element { id, type_name: "S3".into(), family: ElementFamily::Shell3, nodes, property: None };
         let m = FeModel {
             node_ids: (1..=7).collect(),
             coords: vec![[0.0; 3]; 7],

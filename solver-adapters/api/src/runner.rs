@@ -94,21 +94,13 @@ impl ProcessRunner {
     /// On return no process of the group is left (as far as SIGKILL can ensure).
     /// Cancellation returns [`SolveError::Interrupted`]; a timeout returns
     /// `Finished { timed_out: true, .. }` so that the adapter can attach its own logs.
-    pub async fn run_with(
-        &self,
-        inv: &Invocation,
-        limits: &Limits,
-        opts: &RunOptions,
-    ) -> Result<Finished, SolveError> {
+    pub async fn run_with(&self, inv: &Invocation, limits: &Limits, opts: &RunOptions) -> Result<Finished, SolveError> {
         let cancel = opts.cancel.clone().unwrap_or_else(|| CancelToken::global().clone());
         if cancel.is_cancelled() {
             return Err(SolveError::Interrupted);
         }
         if !inv.cwd.is_dir() {
-            return Err(SolveError::io(
-                &inv.cwd,
-                std::io::Error::new(std::io::ErrorKind::NotFound, "job directory does not exist"),
-            ));
+            return Err(SolveError::io(&inv.cwd, std::io::Error::new(std::io::ErrorKind::NotFound, "job directory does not exist")));
         }
         for (name, text) in &inv.files {
             let path = inv.cwd.join(name);
@@ -176,14 +168,9 @@ impl ProcessRunner {
                 stderr_tail,
                 timed_out: true,
             }),
-            Outcome::Exited(st) => Ok(Finished {
-                exit_code: st.code(),
-                signal: st.signal(),
-                wall,
-                stdout_tail,
-                stderr_tail,
-                timed_out: false,
-            }),
+            Outcome::Exited(st) => {
+                Ok(Finished { exit_code: st.code(), signal: st.signal(), wall, stdout_tail, stderr_tail, timed_out: false })
+            }
         }
     }
 }
@@ -198,11 +185,7 @@ fn spawn_error(program: &std::path::Path, e: std::io::Error) -> SolveError {
 
 /// SIGTERM to the group, wait up to `grace` for the leader and every member to go, then
 /// SIGKILL and reap. Returns the leader's status if it could be reaped.
-async fn stop_group(
-    child: &mut tokio::process::Child,
-    pgid: u32,
-    grace: Duration,
-) -> Option<std::process::ExitStatus> {
+async fn stop_group(child: &mut tokio::process::Child, pgid: u32, grace: Duration) -> Option<std::process::ExitStatus> {
     let mut status = child.try_wait().ok().flatten();
     pgroup::terminate(pgid);
     let deadline = Instant::now() + grace;
@@ -263,10 +246,7 @@ async fn run_terminate_helper(inv: &Invocation, grace: Duration) {
     }
 }
 
-async fn join_capture(
-    task: Option<tokio::task::JoinHandle<std::io::Result<Vec<String>>>>,
-    wait: Duration,
-) -> Vec<String> {
+async fn join_capture(task: Option<tokio::task::JoinHandle<std::io::Result<Vec<String>>>>, wait: Duration) -> Vec<String> {
     let Some(mut task) = task else { return Vec::new() };
     match tokio::time::timeout(wait, &mut task).await {
         Ok(Ok(Ok(tail))) => tail,

@@ -13,52 +13,24 @@ use twinmorph_solver_api::{LoadCase, Prescribed};
 fn peak_rss_mb() -> f64 {
     std::fs::read_to_string("/proc/self/status")
         .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("VmHWM:"))
-                .and_then(|l| l.split_whitespace().nth(1)?.parse::<f64>().ok())
-        })
+        .and_then(|s| s.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| l.split_whitespace().nth(1)?.parse::<f64>().ok()))
         .map(|kb| kb / 1024.0)
         .unwrap_or(f64::NAN)
 }
 
 fn main() {
-    let sizes: Vec<usize> = std::env::args()
-        .skip(1)
-        .filter_map(|a| a.trim_end_matches('k').parse::<usize>().ok())
-        .collect();
-    let sizes = if sizes.is_empty() {
-        vec![10, 50, 150]
-    } else {
-        sizes
-    };
-    let threads = std::thread::available_parallelism()
-        .map(|n| n.get())
-        .unwrap_or(1);
+    let sizes: Vec<usize> = std::env::args().skip(1).filter_map(|a| a.trim_end_matches('k').parse::<usize>().ok()).collect();
+    let sizes = if sizes.is_empty() { vec![10, 50, 150] } else { sizes };
+    let threads = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
     println!("elements  DOF        iter  assembly  symbolic  numeric  solve   total   nnz(L)      engine MB  peak RSS MB");
     for k in sizes {
         let n = ((k * 1000) as f64).sqrt().round() as usize; // n×n S4R elements
-        let spec = GridSpec {
-            nx: n,
-            ny: n,
-            triangles: false,
-            young: 210e3,
-            poisson: 0.3,
-            thickness: 1.0,
-        };
+        let spec = GridSpec { nx: n, ny: n, triangles: false, young: 210e3, poisson: 0.3, thickness: 1.0 };
         let (len, r) = (2.0 * n as f64, 2000.0);
         let place = |p: [f64; 3]| {
             let (a, b) = (0.3f64, -0.5f64);
-            let y = [
-                p[0],
-                a.cos() * p[1] - a.sin() * p[2],
-                a.sin() * p[1] + a.cos() * p[2],
-            ];
-            [
-                b.cos() * y[0] + b.sin() * y[2],
-                y[1],
-                -b.sin() * y[0] + b.cos() * y[2],
-            ]
+            let y = [p[0], a.cos() * p[1] - a.sin() * p[2], a.sin() * p[1] + a.cos() * p[2]];
+            [b.cos() * y[0] + b.sin() * y[2], y[1], -b.sin() * y[0] + b.cos() * y[2]]
         };
         let map = |u: f64, v: f64| {
             let t = len * (v - 0.5) / r;
@@ -79,8 +51,7 @@ fn main() {
                     let id = (j * (n + 1) + i) as u32;
                     let p = model.coords[id as usize];
                     if i == 0 || j == 0 || i == n || j == n {
-                        lc.prescribed
-                            .push((id, Prescribed::Vector([0.1, -0.05, 0.02 * (p[0] / len)])));
+                        lc.prescribed.push((id, Prescribed::Vector([0.1, -0.05, 0.02 * (p[0] / len)])));
                     } else if i % step == 0 && j % step == 0 {
                         let t = len * (j as f64 / n as f64 - 0.5) / r;
                         let o = place([0.0, 0.0, 0.0]);
@@ -88,10 +59,7 @@ fn main() {
                         let nrm = [e[0] - o[0], e[1] - o[1], e[2] - o[2]];
                         lc.prescribed.push((
                             id,
-                            Prescribed::Normal {
-                                normal: nrm,
-                                value: 0.5 * (std::f64::consts::PI * i as f64 / n as f64).sin(),
-                            },
+                            Prescribed::Normal { normal: nrm, value: 0.5 * (std::f64::consts::PI * i as f64 / n as f64).sin() },
                         ));
                     }
                 }

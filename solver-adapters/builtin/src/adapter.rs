@@ -20,10 +20,7 @@ impl BuiltinSolver {
 }
 
 pub fn version() -> String {
-    format!(
-        "twinmorph built-in {} (MITC4 quads, DKT+OPT triangles, B31 beams, faer LLT)",
-        env!("CARGO_PKG_VERSION")
-    )
+    format!("twinmorph built-in {} (MITC4 quads, DKT+OPT triangles, B31 beams, faer LLT)", env!("CARGO_PKG_VERSION"))
 }
 
 impl Solver for BuiltinSolver {
@@ -32,11 +29,7 @@ impl Solver for BuiltinSolver {
     }
 
     fn probe(&self) -> Result<Capabilities, SolveError> {
-        Ok(Capabilities {
-            version: version(),
-            program: None,
-            in_process: true,
-        })
+        Ok(Capabilities { version: version(), program: None, in_process: true })
     }
 
     async fn solve(&mut self, job: &SolveJob<'_>) -> Result<Displacements, SolveError> {
@@ -53,16 +46,10 @@ impl Solver for BuiltinSolver {
             Err(_) => {
                 // the blocking task cannot be cancelled; it finishes in the background and its
                 // engine is dropped, so the next solve starts with a fresh symbolic analysis
-                return Err(SolveError::TimedOut {
-                    after: job.limits.timeout,
-                    log: Default::default(),
-                });
+                return Err(SolveError::TimedOut { after: job.limits.timeout, log: Default::default() });
             }
             Ok(Err(join)) => {
-                return Err(SolveError::Reported {
-                    message: format!("built-in solver task failed: {join}"),
-                    log: Default::default(),
-                })
+                return Err(SolveError::Reported { message: format!("built-in solver task failed: {join}"), log: Default::default() })
             }
             Ok(Ok(v)) => v,
         };
@@ -83,8 +70,6 @@ impl Solver for BuiltinSolver {
             "built-in solve"
         );
         self.last_stats = Some(sol.stats.clone());
-        Ok(Displacements {
-            u: sol.translations(),
-        })
+        Ok(Displacements { u: sol.translations() })
     }
 }

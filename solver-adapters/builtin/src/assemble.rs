@@ -14,14 +14,7 @@ use rayon::prelude::*;
 pub type Frames = Vec<Option<[[f64; 3]; 3]>>;
 
 /// Global DOF (node, 0..6) → reduced DOFs with coefficients, appended to `out`.
-pub fn expand(
-    layout: &Layout,
-    deps: &Dependencies,
-    frames: &Frames,
-    node: u32,
-    dof: u8,
-    out: &mut Vec<(u32, f64)>,
-) {
+pub fn expand(layout: &Layout, deps: &Dependencies, frames: &Frames, node: u32, dof: u8, out: &mut Vec<(u32, f64)>) {
     match deps.rows.get(&(node, dof)) {
         Some(row) => {
             for &((m, e), c) in row {
@@ -36,13 +29,7 @@ pub fn expand(
     }
 }
 
-fn expand_independent(
-    layout: &Layout,
-    frames: &Frames,
-    node: u32,
-    dof: u8,
-    out: &mut Vec<(u32, f64)>,
-) {
+fn expand_independent(layout: &Layout, frames: &Frames, node: u32, dof: u8, out: &mut Vec<(u32, f64)>) {
     let base = layout.node_start[node as usize];
     let loc = &layout.local[node as usize];
     match (&frames[node as usize], dof < 3) {
@@ -62,16 +49,7 @@ pub fn element_matrix(kind: &ElemKind, x: &[[f64; 3]]) -> Result<DMatrix<f64>, E
     match kind {
         ElemKind::Quad { nodes, sec } => quad::stiffness(&nodes.map(|n| x[n as usize]), sec),
         ElemKind::Tri { nodes, sec } => tri::stiffness(&nodes.map(|n| x[n as usize]), sec),
-        ElemKind::Beam {
-            nodes,
-            sec,
-            orientation,
-        } => beam::stiffness(
-            &x[nodes[0] as usize],
-            &x[nodes[1] as usize],
-            *orientation,
-            sec,
-        ),
+        ElemKind::Beam { nodes, sec, orientation } => beam::stiffness(&x[nodes[0] as usize], &x[nodes[1] as usize], *orientation, sec),
     }
 }
 
@@ -190,12 +168,7 @@ fn scatter_plain(layout: &Layout, frames: &Frames, nodes: &[u32], mut ke: DMatri
 }
 
 /// Reduced load vector Tᵀ·f from global nodal forces/moments.
-pub fn load_vector(
-    layout: &Layout,
-    deps: &Dependencies,
-    frames: &Frames,
-    forces: &[(u32, [f64; 6])],
-) -> Vec<f64> {
+pub fn load_vector(layout: &Layout, deps: &Dependencies, frames: &Frames, forces: &[(u32, [f64; 6])]) -> Vec<f64> {
     let mut f = vec![0.0; layout.ndof()];
     let mut exp = Vec::new();
     for &(n, fv) in forces {
@@ -214,12 +187,7 @@ pub fn load_vector(
 
 /// Eliminates prescribed reduced DOFs exactly: K_fp·v moves to the RHS, rows and columns are
 /// zeroed and the diagonal keeps its value (identity row scaled) so the pattern is unchanged.
-pub fn apply_dirichlet(
-    layout: &Layout,
-    values: &mut [f64],
-    rhs: &mut [f64],
-    fixed: &[Option<f64>],
-) {
+pub fn apply_dirichlet(layout: &Layout, values: &mut [f64], rhs: &mut [f64], fixed: &[Option<f64>]) {
     for c in 0..layout.ndof() {
         let (a, b) = (layout.col_ptr[c] as usize, layout.col_ptr[c + 1] as usize);
         for p in a..b {

@@ -31,11 +31,7 @@ fn add_row(
     if raw.contains_key(&dep) {
         return Err(BuiltinError::Constraint {
             what: what(),
-            message: format!(
-                "DOF {} of node index {} is already eliminated by another constraint",
-                dep.1 + 1,
-                dep.0
-            ),
+            message: format!("DOF {} of node index {} is already eliminated by another constraint", dep.1 + 1, dep.0),
         });
     }
     raw.insert(dep, terms);
@@ -61,17 +57,10 @@ pub fn project(face: &[[f64; 3]], p: [f64; 3]) -> (Vec<f64>, f64) {
     };
     if face.len() == 3 {
         // least squares in the plane, then clamp by testing edges if outside
-        let (e1, e2, r) = (
-            sub(face[1], face[0]),
-            sub(face[2], face[0]),
-            sub(p, face[0]),
-        );
+        let (e1, e2, r) = (sub(face[1], face[0]), sub(face[2], face[0]), sub(p, face[0]));
         let (a, b, c) = (dot(e1, e1), dot(e1, e2), dot(e2, e2));
         let det = a * c - b * b;
-        let (s, t) = (
-            (c * dot(r, e1) - b * dot(r, e2)) / det,
-            (a * dot(r, e2) - b * dot(r, e1)) / det,
-        );
+        let (s, t) = ((c * dot(r, e1) - b * dot(r, e2)) / det, (a * dot(r, e2) - b * dot(r, e1)) / det);
         if s >= 0.0 && t >= 0.0 && s + t <= 1.0 {
             let n = vec![1.0 - s - t, s, t];
             let d = dist(&n);
@@ -105,13 +94,10 @@ pub fn project(face: &[[f64; 3]], p: [f64; 3]) -> (Vec<f64>, f64) {
         let x = eval(&shape(xi, eta));
         let r = sub(x, p);
         let gxi: [f64; 3] = std::array::from_fn(|k| {
-            0.25 * (-(1.0 - eta) * face[0][k] + (1.0 - eta) * face[1][k] + (1.0 + eta) * face[2][k]
-                - (1.0 + eta) * face[3][k])
+            0.25 * (-(1.0 - eta) * face[0][k] + (1.0 - eta) * face[1][k] + (1.0 + eta) * face[2][k] - (1.0 + eta) * face[3][k])
         });
         let geta: [f64; 3] = std::array::from_fn(|k| {
-            0.25 * (-(1.0 - xi) * face[0][k] - (1.0 + xi) * face[1][k]
-                + (1.0 + xi) * face[2][k]
-                + (1.0 - xi) * face[3][k])
+            0.25 * (-(1.0 - xi) * face[0][k] - (1.0 + xi) * face[1][k] + (1.0 + xi) * face[2][k] + (1.0 - xi) * face[3][k])
         });
         let (a, b, c) = (dot(gxi, gxi), dot(gxi, geta), dot(geta, geta));
         let det = a * c - b * b;
@@ -132,27 +118,13 @@ pub fn project(face: &[[f64; 3]], p: [f64; 3]) -> (Vec<f64>, f64) {
     (n, d)
 }
 
-fn tie_rows(
-    model: &FeModel,
-    tie: &Tie,
-    raw: &mut BTreeMap<Dof, Vec<(Dof, f64)>>,
-    untied: &mut Vec<u32>,
-) -> Result<(), BuiltinError> {
+fn tie_rows(model: &FeModel, tie: &Tie, raw: &mut BTreeMap<Dof, Vec<(Dof, f64)>>, untied: &mut Vec<u32>) -> Result<(), BuiltinError> {
     let what = || format!("*TIE {}", tie.name);
     let xs = &model.coords;
     let n = xs.len();
-    let faces: Vec<&Vec<u32>> = tie
-        .master_faces
-        .iter()
-        .filter(|f| f.len() == 3 || f.len() == 4)
-        .collect();
-    if faces.len() != tie.master_faces.len()
-        || faces.iter().any(|f| f.iter().any(|&i| i as usize >= n))
-    {
-        return Err(BuiltinError::Constraint {
-            what: what(),
-            message: "master faces must have 3 or 4 valid nodes".into(),
-        });
+    let faces: Vec<&Vec<u32>> = tie.master_faces.iter().filter(|f| f.len() == 3 || f.len() == 4).collect();
+    if faces.len() != tie.master_faces.len() || faces.iter().any(|f| f.iter().any(|&i| i as usize >= n)) {
+        return Err(BuiltinError::Constraint { what: what(), message: "master faces must have 3 or 4 valid nodes".into() });
     }
     let diag = |f: &Vec<u32>| {
         let (a, b) = (xs[f[0] as usize], xs[f[f.len() / 2] as usize]);
@@ -161,14 +133,10 @@ fn tie_rows(
     let typical = faces.iter().map(|f| diag(f)).sum::<f64>() / faces.len().max(1) as f64;
     // Abaqus' default position tolerance: 5 % of the typical master facet diagonal
     let tol = tie.position_tolerance.unwrap_or(0.05 * typical);
-    let master_nodes: std::collections::HashSet<u32> =
-        faces.iter().flat_map(|f| f.iter().copied()).collect();
+    let master_nodes: std::collections::HashSet<u32> = faces.iter().flat_map(|f| f.iter().copied()).collect();
     for &s in &tie.slave_nodes {
         if s as usize >= n {
-            return Err(BuiltinError::Constraint {
-                what: what(),
-                message: format!("slave node index {s} out of range"),
-            });
+            return Err(BuiltinError::Constraint { what: what(), message: format!("slave node index {s} out of range") });
         }
         if master_nodes.contains(&s) {
             continue;
@@ -198,12 +166,7 @@ fn tie_rows(
             None => untied.push(s),
             Some((fi, w, _)) => {
                 for dof in 0..6u8 {
-                    let terms = faces[fi]
-                        .iter()
-                        .zip(&w)
-                        .filter(|(_, &c)| c != 0.0)
-                        .map(|(&m, &c)| ((m, dof), c))
-                        .collect();
+                    let terms = faces[fi].iter().zip(&w).filter(|(_, &c)| c != 0.0).map(|(&m, &c)| ((m, dof), c)).collect();
                     add_row(raw, (s, dof), terms, &what)?;
                 }
             }
@@ -221,10 +184,7 @@ pub fn build(model: &FeModel) -> Result<Dependencies, BuiltinError> {
         let mut terms: Vec<(Dof, f64)> = Vec::new();
         for &(node, dof, c) in &eq.terms {
             if node >= n || !(1..=6).contains(&dof) {
-                return Err(BuiltinError::Constraint {
-                    what: what(),
-                    message: format!("invalid term (node index {node}, DOF {dof})"),
-                });
+                return Err(BuiltinError::Constraint { what: what(), message: format!("invalid term (node index {node}, DOF {dof})") });
             }
             let d = (node, dof - 1);
             match terms.iter_mut().find(|t| t.0 == d) {
@@ -250,10 +210,7 @@ pub fn build(model: &FeModel) -> Result<Dependencies, BuiltinError> {
         match m {
             Mpc::Beam { nodes: [a, b] } => {
                 if *a >= n || *b >= n {
-                    return Err(BuiltinError::Constraint {
-                        what: what(),
-                        message: "node index out of range".into(),
-                    });
+                    return Err(BuiltinError::Constraint { what: what(), message: "node index out of range".into() });
                 }
                 let (xa, xb) = (model.coords[*a as usize], model.coords[*b as usize]);
                 let d = [xb[0] - xa[0], xb[1] - xa[1], xb[2] - xa[2]];
@@ -264,12 +221,7 @@ pub fn build(model: &FeModel) -> Result<Dependencies, BuiltinError> {
                     vec![((*a, 2), 1.0), ((*a, 3), d[1]), ((*a, 4), -d[0])],
                 ];
                 for (k, r) in rows.into_iter().enumerate() {
-                    add_row(
-                        &mut raw,
-                        (*b, k as u8),
-                        r.into_iter().filter(|t| t.1 != 0.0).collect(),
-                        &what,
-                    )?;
+                    add_row(&mut raw, (*b, k as u8), r.into_iter().filter(|t| t.1 != 0.0).collect(), &what)?;
                 }
                 for k in 3..6u8 {
                     add_row(&mut raw, (*b, k), vec![((*a, k), 1.0)], &what)?;
@@ -277,10 +229,7 @@ pub fn build(model: &FeModel) -> Result<Dependencies, BuiltinError> {
             }
             Mpc::Tie { nodes } => {
                 if nodes.iter().any(|&i| i >= n) {
-                    return Err(BuiltinError::Constraint {
-                        what: what(),
-                        message: "node index out of range".into(),
-                    });
+                    return Err(BuiltinError::Constraint { what: what(), message: "node index out of range".into() });
                 }
                 if let Some((&first, rest)) = nodes.split_first() {
                     for &s in rest.iter().filter(|&&s| s != first) {
@@ -291,9 +240,7 @@ pub fn build(model: &FeModel) -> Result<Dependencies, BuiltinError> {
                 }
             }
             Mpc::Other { kind, .. } => {
-                return Err(BuiltinError::Unsupported {
-                    what: format!("*MPC type {kind}"),
-                });
+                return Err(BuiltinError::Unsupported { what: format!("*MPC type {kind}") });
             }
         }
     }
@@ -331,36 +278,21 @@ mod tests {
 
     #[test]
     fn cascades_resolve_and_cycles_are_refused() {
-        let mut m = FeModel {
-            coords: vec![[0.0; 3]; 3],
-            node_ids: vec![1, 2, 3],
-            ..Default::default()
-        };
+        let mut m = FeModel { coords: vec![[0.0; 3]; 3], node_ids: vec![1, 2, 3], ..Default::default() };
         m.equations = vec![
-            LinearConstraint {
-                terms: vec![(0, 1, 1.0), (1, 1, -2.0)],
-            }, // u0 = 2 u1
-            LinearConstraint {
-                terms: vec![(1, 1, 1.0), (2, 3, -0.5)],
-            }, // u1 = 0.5 w2
+            LinearConstraint { terms: vec![(0, 1, 1.0), (1, 1, -2.0)] }, // u0 = 2 u1
+            LinearConstraint { terms: vec![(1, 1, 1.0), (2, 3, -0.5)] }, // u1 = 0.5 w2
         ];
         let d = build(&m).unwrap();
         assert_eq!(d.rows[&(0, 0)], vec![((2, 2), 1.0)]);
-        m.equations.push(LinearConstraint {
-            terms: vec![(2, 3, 1.0), (0, 1, -1.0)],
-        });
+        m.equations.push(LinearConstraint { terms: vec![(2, 3, 1.0), (0, 1, -1.0)] });
         // third equation's first DOF is free, so it closes a cycle
         assert!(build(&m).is_err());
     }
 
     #[test]
     fn projection_on_quad_and_triangle() {
-        let q = [
-            [0.0, 0.0, 0.0],
-            [2.0, 0.0, 0.0],
-            [2.0, 1.0, 0.0],
-            [0.0, 1.0, 0.0],
-        ];
+        let q = [[0.0, 0.0, 0.0], [2.0, 0.0, 0.0], [2.0, 1.0, 0.0], [0.0, 1.0, 0.0]];
         let (w, d) = project(&q, [1.5, 0.25, 0.1]);
         assert!((d - 0.1).abs() < 1e-12);
         let x: f64 = w.iter().zip(&q).map(|(w, p)| w * p[0]).sum();

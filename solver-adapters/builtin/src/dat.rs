@@ -6,14 +6,7 @@ use std::fmt::Write;
 /// Fortran `1p,e13.6` field: `-9.138602E-03`, width 13; a 3-digit exponent drops the `E`.
 pub fn fortran_e(v: f64) -> String {
     if v == 0.0 || !v.is_finite() {
-        return format!(
-            "{:>13}",
-            if v.is_finite() {
-                "0.000000E+00".to_string()
-            } else {
-                "NaN".to_string()
-            }
-        );
+        return format!("{:>13}", if v.is_finite() { "0.000000E+00".to_string() } else { "NaN".to_string() });
     }
     let s = format!("{:.6E}", v); // e.g. -9.138602E-3
     let (mant, exp) = s.split_once('E').unwrap_or((&s, "0"));
@@ -40,41 +33,17 @@ pub fn force_block(out: &mut String, set: &str, time: f64, rows: &[(i64, [f64; 3
 /// The `TOTALS=YES|ONLY` line of an RF print: the sum over the set, `(7x,1p,3(e13.6,1x))` without the last blank.
 pub fn force_total(out: &mut String, set: &str, time: f64, total: [f64; 3]) {
     let _ = writeln!(out);
-    let _ = writeln!(
-        out,
-        " total force (fx,fy,fz) for set {} and time {}",
-        set.to_ascii_uppercase(),
-        fortran_e14(time)
-    );
+    let _ = writeln!(out, " total force (fx,fy,fz) for set {} and time {}", set.to_ascii_uppercase(), fortran_e14(time));
     let _ = writeln!(out);
-    let _ = writeln!(
-        out,
-        "       {} {} {}",
-        fortran_e(total[0]),
-        fortran_e(total[1]),
-        fortran_e(total[2])
-    );
+    let _ = writeln!(out, "       {} {} {}", fortran_e(total[0]), fortran_e(total[1]), fortran_e(total[2]));
 }
 
 fn node_block(out: &mut String, what: &str, set: &str, time: f64, rows: &[(i64, [f64; 3], bool)]) {
     let _ = writeln!(out);
-    let _ = writeln!(
-        out,
-        " {what} for set {} and time {}",
-        set.to_ascii_uppercase(),
-        fortran_e14(time)
-    );
+    let _ = writeln!(out, " {what} for set {} and time {}", set.to_ascii_uppercase(), fortran_e14(time));
     let _ = writeln!(out);
     for (id, u, local) in rows {
-        let _ = writeln!(
-            out,
-            "{:>10} {} {} {}{}",
-            id,
-            fortran_e(u[0]),
-            fortran_e(u[1]),
-            fortran_e(u[2]),
-            if *local { " L" } else { "" }
-        );
+        let _ = writeln!(out, "{:>10} {} {} {}{}", id, fortran_e(u[0]), fortran_e(u[1]), fortran_e(u[2]), if *local { " L" } else { "" });
     }
 }
 
@@ -92,16 +61,7 @@ pub fn fortran_e14(v: f64) -> String {
     }
     let ms = format!("{:.7}", m.abs());
     let ms = ms.trim_start_matches('0');
-    format!(
-        "{:>14}",
-        format!(
-            "{}0{}E{}{:02}",
-            if v < 0.0 { "-" } else { "" },
-            ms,
-            if e < 0 { '-' } else { '+' },
-            e.abs()
-        )
-    )
+    format!("{:>14}", format!("{}0{}E{}{:02}", if v < 0.0 { "-" } else { "" }, ms, if e < 0 { '-' } else { '+' }, e.abs()))
 }
 
 #[cfg(test)]
@@ -125,7 +85,12 @@ mod tests {
         assert_eq!(s, want);
         // RF with TOTALS=YES, as ccx 2.20 printed it for a clamped two-element S4 strip
         let mut s = String::new();
-        force_block(&mut s, "LEFT", 1.0, &[(1, [-2.385920e2, 4.031912, -1.399394e1], false), (4, [-1.218653e2, 5.690076e1, -1.264030e1], false)]);
+        force_block(
+            &mut s,
+            "LEFT",
+            1.0,
+            &[(1, [-2.385920e2, 4.031912, -1.399394e1], false), (4, [-1.218653e2, 5.690076e1, -1.264030e1], false)],
+        );
         force_total(&mut s, "LEFT", 1.0, [-3.604573e2, 6.093267e1, -2.663425e1]);
         let want = "\n forces (fx,fy,fz) for set LEFT and time  0.1000000E+01\n\n         1 -2.385920E+02  4.031912E+00 -1.399394E+01\n         4 -1.218653E+02  5.690076E+01 -1.264030E+01\n\n total force (fx,fy,fz) for set LEFT and time  0.1000000E+01\n\n       -3.604573E+02  6.093267E+01 -2.663425E+01\n";
         assert_eq!(s, want);

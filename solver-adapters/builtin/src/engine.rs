@@ -62,10 +62,7 @@ pub struct Engine {
 
 impl std::fmt::Debug for Engine {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Engine")
-            .field("threads", &self.threads)
-            .field("cached", &self.cache.is_some())
-            .finish()
+        f.debug_struct("Engine").field("threads", &self.threads).field("cached", &self.cache.is_some()).finish()
     }
 }
 
@@ -75,11 +72,7 @@ fn topology_key(n: usize, prep: &Prepared, deps: &Dependencies) -> u64 {
     for (_, e) in &prep.elements {
         e.nodes().hash(&mut h);
     }
-    let mut rows: Vec<(&(u32, u8), Vec<(u32, u8)>)> = deps
-        .rows
-        .iter()
-        .map(|(k, r)| (k, r.iter().map(|t| t.0).collect()))
-        .collect();
+    let mut rows: Vec<(&(u32, u8), Vec<(u32, u8)>)> = deps.rows.iter().map(|(k, r)| (k, r.iter().map(|t| t.0).collect())).collect();
     rows.sort();
     rows.hash(&mut h);
     h.finish()
@@ -93,16 +86,8 @@ impl Engine {
     /// faer's own `Par::rayon(2)` measured slower than one thread).
     pub fn new(threads: usize) -> Engine {
         let threads = threads.max(1);
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .ok();
-        Engine {
-            threads,
-            pool,
-            cache: None,
-            values: Vec::new(),
-        }
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().ok();
+        Engine { threads, pool, cache: None, values: Vec::new() }
     }
 
     pub fn solve(&mut self, model: &FeModel, case: &StaticCase) -> Result<Solution, BuiltinError> {
@@ -130,17 +115,10 @@ impl Engine {
             let layout = Layout::build(n, &refs, &deps)?;
             let factor = Factor::symbolic(&layout, &model.coords, self.threads)?;
             stats.symbolic = t0.elapsed();
-            self.cache = Some(Cached {
-                key,
-                layout,
-                factor,
-            });
+            self.cache = Some(Cached { key, layout, factor });
         }
         stats.symbolic_reused = reuse;
-        let cached = self
-            .cache
-            .as_mut()
-            .ok_or_else(|| BuiltinError::Numeric("no layout".into()))?;
+        let cached = self.cache.as_mut().ok_or_else(|| BuiltinError::Numeric("no layout".into()))?;
         let layout = &cached.layout;
         let ndof = layout.ndof();
 
@@ -149,34 +127,26 @@ impl Engine {
         let mut fixed: Vec<Option<f64>> = vec![None; ndof];
         let mut seen = vec![false; n];
         for &(node, bc) in &case.bcs {
-            let id = *model
-                .node_ids
-                .get(node as usize)
-                .ok_or_else(|| BuiltinError::LoadCase(format!("node index {node} out of range")))?;
+            let id = *model.node_ids.get(node as usize).ok_or_else(|| BuiltinError::LoadCase(format!("node index {node} out of range")))?;
             if std::mem::replace(&mut seen[node as usize], true) {
-                return Err(BuiltinError::LoadCase(format!(
-                    "node {id} is prescribed twice"
-                )));
+                return Err(BuiltinError::LoadCase(format!("node {id} is prescribed twice")));
             }
             let loc = &layout.local[node as usize];
             let start = layout.node_start[node as usize];
             for (k, v) in bc.fixed.iter().enumerate() {
                 let Some(v) = v else { continue };
-                let bad = if bc.frame.is_some() && k < 3 {
-                    loc[..3].iter().any(|&l| l < 0)
-                } else {
-                    loc[k] < 0
-                };
+                let bad = if bc.frame.is_some() && k < 3 { loc[..3].iter().any(|&l| l < 0) } else { loc[k] < 0 };
                 if bad {
                     return Err(BuiltinError::Conflict {
                         node: id,
-                        message: format!("{} is prescribed but also eliminated by a constraint (*EQUATION/*MPC/*TIE dependent)", DOF_NAMES[k]),
+                        message: format!(
+                            "{} is prescribed but also eliminated by a constraint (*EQUATION/*MPC/*TIE dependent)",
+                            DOF_NAMES[k]
+                        ),
                     });
                 }
                 if !v.is_finite() {
-                    return Err(BuiltinError::LoadCase(format!(
-                        "node {id}: non-finite prescribed value"
-                    )));
+                    return Err(BuiltinError::LoadCase(format!("node {id}: non-finite prescribed value")));
                 }
                 fixed[(start + loc[k] as u32) as usize] = Some(*v);
             }
@@ -209,10 +179,7 @@ impl Engine {
             if !(d > 0.0) {
                 let node = layout.dof_node[c];
                 return Err(BuiltinError::Mechanism {
-                    description: format!(
-                        "node {} has a non-positive diagonal stiffness",
-                        model.node_ids[node as usize]
-                    ),
+                    description: format!("node {} has a non-positive diagonal stiffness", model.node_ids[node as usize]),
                     nodes: vec![model.node_ids[node as usize]],
                 });
             }
@@ -230,13 +197,13 @@ impl Engine {
         let factor = &mut cached.factor;
         match factor.numeric(layout, values)? {
             Numeric::Ok => {}
-            Numeric::Singular(pinned) => {
-                return Err(mechanism_report(model, layout, factor, &scale, &pinned))
-            }
+            Numeric::Singular(pinned) => return Err(mechanism_report(model, layout, factor, &scale, &pinned)),
             Numeric::Failed(dof) => {
                 let node = model.node_ids[layout.dof_node[dof as usize] as usize];
                 return Err(BuiltinError::Mechanism {
-                    description: format!("the factorisation met a non-positive pivot near node {node}: the model can move without strain there"),
+                    description: format!(
+                        "the factorisation met a non-positive pivot near node {node}: the model can move without strain there"
+                    ),
                     nodes: vec![node],
                 });
             }
@@ -257,9 +224,7 @@ impl Engine {
         stats.solve = t0.elapsed();
         stats.residual = eta;
         if !(eta < 1e-9) {
-            return Err(BuiltinError::Numeric(format!(
-                "solution failed the backward-error check ({eta:.2e}): near-singular stiffness"
-            )));
+            return Err(BuiltinError::Numeric(format!("solution failed the backward-error check ({eta:.2e}): near-singular stiffness")));
         }
         let q: Vec<f64> = rhs.iter().zip(&scale).map(|(y, s)| y * s).collect();
         let mut u = vec![[0.0; 6]; n];
@@ -299,11 +264,7 @@ fn floating_check(model: &FeModel, prep: &Prepared, case: &StaticCase) -> Result
     }
     for comp in model.components() {
         if comp.iter().any(|&i| has_el[i as usize]) && !comp.iter().any(|&i| held[i as usize]) {
-            let ids: Vec<i64> = comp
-                .iter()
-                .take(12)
-                .map(|&i| model.node_ids[i as usize])
-                .collect();
+            let ids: Vec<i64> = comp.iter().take(12).map(|&i| model.node_ids[i as usize]).collect();
             return Err(BuiltinError::Mechanism {
                 description: format!(
                     "a part of {} nodes (node ids {:?}{}) has no prescribed displacement and can move freely",
@@ -341,13 +302,7 @@ fn residual(layout: &Layout, values: &[f64], y: &[f64], b: &[f64]) -> (Vec<f64>,
 }
 
 /// The free motion behind a pinned pivot: solve with the pinned DOF's unit vector.
-fn mechanism_report(
-    model: &FeModel,
-    layout: &Layout,
-    factor: &mut Factor,
-    scale: &[f64],
-    pinned: &[u32],
-) -> BuiltinError {
+fn mechanism_report(model: &FeModel, layout: &Layout, factor: &mut Factor, scale: &[f64], pinned: &[u32]) -> BuiltinError {
     let mut x = vec![0.0; layout.ndof()];
     x[pinned[0] as usize] = 1.0;
     factor.solve(&mut x);
@@ -357,24 +312,12 @@ fn mechanism_report(
         per_node[node] = per_node[node].max((v * scale[c]).abs());
     }
     let max = per_node.iter().cloned().fold(0.0, f64::max);
-    let mut moving: Vec<(usize, f64)> = per_node
-        .iter()
-        .enumerate()
-        .filter(|(_, &m)| m > 1e-2 * max)
-        .map(|(i, &m)| (i, m))
-        .collect();
+    let mut moving: Vec<(usize, f64)> = per_node.iter().enumerate().filter(|(_, &m)| m > 1e-2 * max).map(|(i, &m)| (i, m)).collect();
     moving.sort_by(|a, b| b.1.total_cmp(&a.1));
     let p = pinned[0] as usize;
     let node = layout.dof_node[p] as usize;
-    let d = layout.local[node]
-        .iter()
-        .position(|&l| l >= 0 && layout.node_start[node] + l as u32 == p as u32)
-        .unwrap_or(0);
-    let ids: Vec<i64> = moving
-        .iter()
-        .take(12)
-        .map(|&(i, _)| model.node_ids[i])
-        .collect();
+    let d = layout.local[node].iter().position(|&l| l >= 0 && layout.node_start[node] + l as u32 == p as u32).unwrap_or(0);
+    let ids: Vec<i64> = moving.iter().take(12).map(|&(i, _)| model.node_ids[i]).collect();
     BuiltinError::Mechanism {
         description: format!(
             "{} free DOF(s), first at node {} {}; the free motion involves {} nodes, largest at node ids {:?}. Add boundary conditions or connections that hold this part",

@@ -13,11 +13,7 @@ pub enum BuiltinError {
     Unsupported { what: String },
     /// Section, material or geometry data missing or invalid.
     #[error("element {id} ({type_name}): {message}")]
-    Element {
-        id: i64,
-        type_name: String,
-        message: String,
-    },
+    Element { id: i64, type_name: String, message: String },
     #[error("constraint {what}: {message}")]
     Constraint { what: String, message: String },
     /// A node is prescribed and also eliminated by a constraint.
@@ -28,10 +24,7 @@ pub enum BuiltinError {
     LoadCase(String),
     /// Singular or near-singular stiffness: a part of the model can move without strain.
     #[error("stiffness is singular (mechanism): {description}")]
-    Mechanism {
-        description: String,
-        nodes: Vec<i64>,
-    },
+    Mechanism { description: String, nodes: Vec<i64> },
     #[error("linear algebra failure: {0}")]
     Numeric(String),
 }
@@ -39,9 +32,7 @@ pub enum BuiltinError {
 impl From<BuiltinError> for SolveError {
     fn from(e: BuiltinError) -> SolveError {
         match e {
-            BuiltinError::Mechanism { .. } | BuiltinError::Numeric(_) => {
-                SolveError::PhysicsCheck(e.to_string())
-            }
+            BuiltinError::Mechanism { .. } | BuiltinError::Numeric(_) => SolveError::PhysicsCheck(e.to_string()),
             other => SolveError::ModelRefused(other.to_string()),
         }
     }

@@ -10,8 +10,7 @@ use crate::split::{self, SplitFactor};
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::sparse::linalg::cholesky::{
-    factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky,
-    SymbolicCholeskyRaw, SymmetricOrdering,
+    factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering,
 };
 use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
@@ -35,10 +34,7 @@ pub struct Factor {
 
 impl std::fmt::Debug for Factor {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Factor")
-            .field("split", &self.split.is_some())
-            .field("single", &self.single)
-            .finish()
+        f.debug_struct("Factor").field("split", &self.split.is_some()).field("single", &self.single).finish()
     }
 }
 
@@ -106,10 +102,7 @@ pub(crate) fn supernodal_symbolic(
     perm_inv: &[u32],
 ) -> Result<SymbolicCholesky<u32>, BuiltinError> {
     let perm = faer::perm::PermRef::new_checked(perm_fwd, perm_inv, a.nrows());
-    let params = CholeskySymbolicParams {
-        supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
-        ..Default::default()
-    };
+    let params = CholeskySymbolicParams { supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL, ..Default::default() };
     factorize_symbolic_cholesky(a, Side::Lower, SymmetricOrdering::Custom(perm), params)
         .map_err(|e| BuiltinError::Numeric(format!("symbolic factorisation failed: {e:?}")))
 }
@@ -124,17 +117,9 @@ pub(crate) fn numeric_llt(
     mem: &mut MemBuffer,
 ) -> Result<(), faer::linalg::cholesky::llt::factor::LltError> {
     let n = col_ptr.len() - 1;
-    let a = SparseColMatRef::new(
-        SymbolicSparseColMatRef::new_checked(n, n, col_ptr, None, row_idx),
-        values,
-    );
-    let reg = LltRegularization {
-        dynamic_regularization_delta: PIN,
-        dynamic_regularization_epsilon: PIVOT_TOL,
-    };
-    symbolic
-        .factorize_numeric_llt(l_values, a, Side::Lower, reg, par, MemStack::new(mem), Default::default())
-        .map(|_| ())
+    let a = SparseColMatRef::new(SymbolicSparseColMatRef::new_checked(n, n, col_ptr, None, row_idx), values);
+    let reg = LltRegularization { dynamic_regularization_delta: PIN, dynamic_regularization_epsilon: PIVOT_TOL };
+    symbolic.factorize_numeric_llt(l_values, a, Side::Lower, reg, par, MemStack::new(mem), Default::default()).map(|_| ())
 }
 
 /// Whether a diagonal entry of L is a pinned or tiny pivot (the DOF is free).
@@ -163,10 +148,7 @@ struct Single {
 
 impl std::fmt::Debug for Single {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Single")
-            .field("n", &self.symbolic.nrows())
-            .field("len_val", &self.l_values.len())
-            .finish()
+        f.debug_struct("Single").field("n", &self.symbolic.nrows()).field("len_val", &self.l_values.len()).finish()
     }
 }
 
@@ -186,32 +168,15 @@ impl Single {
         let a = SymbolicSparseColMatRef::new_checked(n, n, &layout.col_ptr, None, &layout.row_idx);
         let (perm_fwd, perm_inv) = layout.amd_dof_order()?;
         let symbolic = supernodal_symbolic(a, &perm_fwd, &perm_inv)?;
-        let par = if threads > 1 {
-            Par::rayon(threads)
-        } else {
-            Par::Seq
-        };
-        let req = symbolic
-            .factorize_numeric_llt_scratch::<f64>(par, Default::default())
-            .or(symbolic.solve_in_place_scratch::<f64>(1, par));
+        let par = if threads > 1 { Par::rayon(threads) } else { Par::Seq };
+        let req = symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default()).or(symbolic.solve_in_place_scratch::<f64>(1, par));
         let scratch_bytes = req.unaligned_bytes_required();
-        let mem = MemBuffer::try_new(req).map_err(|_| {
-            BuiltinError::Numeric("out of memory for the factorisation workspace".into())
-        })?;
+        let mem = MemBuffer::try_new(req).map_err(|_| BuiltinError::Numeric("out of memory for the factorisation workspace".into()))?;
         let len = symbolic.len_val();
         let mut l_values = Vec::new();
-        l_values
-            .try_reserve_exact(len)
-            .map_err(|_| BuiltinError::Numeric(format!("out of memory for L ({len} values)")))?;
+        l_values.try_reserve_exact(len).map_err(|_| BuiltinError::Numeric(format!("out of memory for L ({len} values)")))?;
         l_values.resize(len, 0.0);
-        Ok(Single {
-            perm_fwd,
-            symbolic,
-            l_values,
-            mem,
-            scratch_bytes,
-            par,
-        })
+        Ok(Single { perm_fwd, symbolic, l_values, mem, scratch_bytes, par })
     }
 
     /// Non-zeros stored for L (faer counts the dense supernode blocks).
@@ -225,31 +190,18 @@ impl Single {
 
     /// Numeric LLᵀ of the scaled matrix (unit diagonal expected) into the reused buffer.
     fn numeric(&mut self, layout: &Layout, values: &[f64]) -> Result<Numeric, BuiltinError> {
-        let res = numeric_llt(
-            &self.symbolic,
-            &mut self.l_values,
-            (&layout.col_ptr, &layout.row_idx, values),
-            self.par,
-            &mut self.mem,
-        );
+        let res = numeric_llt(&self.symbolic, &mut self.l_values, (&layout.col_ptr, &layout.row_idx, values), self.par, &mut self.mem);
         match res {
             Ok(_) => {}
             Err(faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot { index }) => {
-                return Ok(Numeric::Failed(
-                    self.perm_fwd.get(index).copied().unwrap_or(0),
-                ));
+                return Ok(Numeric::Failed(self.perm_fwd.get(index).copied().unwrap_or(0)));
             }
         }
         // a pinned pivot shows as L_ii² = PIN; ordinary pivots of a unit-diagonal matrix are ≤ 1
         let SymbolicCholeskyRaw::Supernodal(s) = self.symbolic.raw() else {
-            return Err(BuiltinError::Numeric(
-                "expected a supernodal factorisation".into(),
-            ));
+            return Err(BuiltinError::Numeric("expected a supernodal factorisation".into()));
         };
-        let llt = faer::sparse::linalg::cholesky::supernodal::SupernodalLltRef::<u32, f64>::new(
-            s,
-            &self.l_values,
-        );
+        let llt = faer::sparse::linalg::cholesky::supernodal::SupernodalLltRef::<u32, f64>::new(s, &self.l_values);
         let fwd = &self.perm_fwd;
         let mut pinned = Vec::new();
         let mut min_piv = f64::INFINITY;
@@ -266,22 +218,13 @@ impl Single {
             }
         }
         tracing::debug!(min_pivot = min_piv, "numeric LLT");
-        Ok(if pinned.is_empty() {
-            Numeric::Ok
-        } else {
-            Numeric::Singular(pinned)
-        })
+        Ok(if pinned.is_empty() { Numeric::Ok } else { Numeric::Singular(pinned) })
     }
 
     fn solve(&mut self, rhs: &mut [f64]) {
         let n = rhs.len();
         let llt = LltRef::<u32, f64>::new(&self.symbolic, &self.l_values);
         let stack = MemStack::new(&mut self.mem);
-        llt.solve_in_place_with_conj(
-            Conj::No,
-            MatMut::from_column_major_slice_mut(rhs, n, 1),
-            self.par,
-            stack,
-        );
+        llt.solve_in_place_with_conj(Conj::No, MatMut::from_column_major_slice_mut(rhs, n, 1), self.par, stack);
     }
 }

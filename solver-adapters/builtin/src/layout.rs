@@ -66,22 +66,13 @@ impl Layout {
     #[inline]
     pub fn block_pos(&self, i: u32, j: u32, lj: u32) -> usize {
         let c = (self.node_start[j as usize] + lj) as usize;
-        let (a, b) = (
-            self.nb_ptr[j as usize] as usize,
-            self.nb_ptr[j as usize + 1] as usize,
-        );
-        let k = a + self.nb[a..b]
-            .binary_search(&i)
-            .expect("entry outside the sparsity pattern");
+        let (a, b) = (self.nb_ptr[j as usize] as usize, self.nb_ptr[j as usize + 1] as usize);
+        let k = a + self.nb[a..b].binary_search(&i).expect("entry outside the sparsity pattern");
         self.col_ptr[c] as usize + (self.node_ndof(j) - lj) as usize + self.nb_off[k] as usize
     }
 
     /// Builds the layout from element connectivity (node lists) and the dependencies.
-    pub fn build(
-        n_nodes: usize,
-        elements: &[&[u32]],
-        deps: &Dependencies,
-    ) -> Result<Layout, BuiltinError> {
+    pub fn build(n_nodes: usize, elements: &[&[u32]], deps: &Dependencies) -> Result<Layout, BuiltinError> {
         let mut local = vec![[0i8; 6]; n_nodes];
         let mut node_start = vec![0u32; n_nodes + 1];
         for n in 0..n_nodes {
@@ -98,20 +89,11 @@ impl Layout {
         }
         let ndof = node_start[n_nodes] as usize;
         if ndof > u32::MAX as usize / 2 {
-            return Err(BuiltinError::Numeric(format!(
-                "{ndof} DOFs exceed the index range"
-            )));
+            return Err(BuiltinError::Numeric(format!("{ndof} DOFs exceed the index range")));
         }
         // carriers: the nodes whose reduced DOFs a node's global DOFs expand into
-        let mut carriers: Vec<Vec<u32>> = (0..n_nodes as u32)
-            .map(|n| {
-                if node_start[n as usize + 1] > node_start[n as usize] {
-                    vec![n]
-                } else {
-                    vec![]
-                }
-            })
-            .collect();
+        let mut carriers: Vec<Vec<u32>> =
+            (0..n_nodes as u32).map(|n| if node_start[n as usize + 1] > node_start[n as usize] { vec![n] } else { vec![] }).collect();
         let mut attached = vec![false; n_nodes];
         for (&(n, _), row) in &deps.rows {
             attached[n as usize] = true;
@@ -177,24 +159,12 @@ impl Layout {
                     row_idx.extend(node_start[i as usize]..node_start[i as usize + 1]);
                 }
                 if row_idx.len() > u32::MAX as usize {
-                    return Err(BuiltinError::Numeric(
-                        "matrix too large for 32-bit indices".into(),
-                    ));
+                    return Err(BuiltinError::Numeric("matrix too large for 32-bit indices".into()));
                 }
                 col_ptr.push(row_idx.len() as u32);
             }
         }
-        Ok(Layout {
-            node_start,
-            local,
-            dof_node,
-            col_ptr,
-            row_idx,
-            nb_ptr,
-            nb,
-            nb_off,
-            attached,
-        })
+        Ok(Layout { node_start, local, dof_node, col_ptr, row_idx, nb_ptr, nb, nb_off, attached })
     }
 
     /// Fill-reducing permutation of the reduced DOFs (forward: new → old, inverse: old → new):
@@ -216,12 +186,7 @@ impl Layout {
 }
 
 /// AMD on the node graph (faer), expanded to the DOFs of each node in order.
-fn node_ordering(
-    n: usize,
-    nb_ptr: &[u32],
-    nb: &[u32],
-    node_start: &[u32],
-) -> Result<(Vec<u32>, Vec<u32>), BuiltinError> {
+fn node_ordering(n: usize, nb_ptr: &[u32], nb: &[u32], node_start: &[u32]) -> Result<(Vec<u32>, Vec<u32>), BuiltinError> {
     let ndof = node_start[n] as usize;
     // full symmetric node graph (AMD uses the pattern of A + Aᵀ)
     let mut cols: Vec<Vec<u32>> = vec![Vec::new(); n];
@@ -260,17 +225,10 @@ pub(crate) fn amd_order(n: usize, cp: &[u32], ri: &[u32]) -> Result<Vec<u32>, Bu
     let mut inv = vec![0u32; n];
     if n > 0 {
         let a = SymbolicSparseColMatRef::new_checked(n, n, cp, None, ri);
-        let mut mem =
-            MemBuffer::try_new(faer::sparse::linalg::amd::order_scratch::<u32>(n, ri.len()))
-                .map_err(|_| BuiltinError::Numeric("out of memory for the ordering".into()))?;
-        faer::sparse::linalg::amd::order(
-            &mut fwd,
-            &mut inv,
-            a,
-            Default::default(),
-            MemStack::new(&mut mem),
-        )
-        .map_err(|e| BuiltinError::Numeric(format!("AMD ordering failed: {e:?}")))?;
+        let mut mem = MemBuffer::try_new(faer::sparse::linalg::amd::order_scratch::<u32>(n, ri.len()))
+            .map_err(|_| BuiltinError::Numeric("out of memory for the ordering".into()))?;
+        faer::sparse::linalg::amd::order(&mut fwd, &mut inv, a, Default::default(), MemStack::new(&mut mem))
+            .map_err(|e| BuiltinError::Numeric(format!("AMD ordering failed: {e:?}")))?;
     }
     Ok(fwd)
 }
@@ -291,17 +249,11 @@ mod tests {
         for c in 0..l.ndof() as u32 {
             for r in c..l.ndof() as u32 {
                 let (i, j) = (l.dof_node[r as usize], l.dof_node[c as usize]);
-                let coupled = i == j
-                    || els.iter().any(|e| e.contains(&i) && e.contains(&j))
-                    || [i, j] == [4, 0]
-                    || [i, j] == [0, 4];
+                let coupled = i == j || els.iter().any(|e| e.contains(&i) && e.contains(&j)) || [i, j] == [4, 0] || [i, j] == [0, 4];
                 if coupled {
                     let p = l.pos(r, c);
                     assert_eq!(l.row_idx[p], r);
-                    assert!(
-                        p >= l.col_ptr[c as usize] as usize
-                            && p < l.col_ptr[c as usize + 1] as usize
-                    );
+                    assert!(p >= l.col_ptr[c as usize] as usize && p < l.col_ptr[c as usize + 1] as usize);
                     assert!(seen.insert(p));
                 }
             }

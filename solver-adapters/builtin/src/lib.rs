@@ -10,11 +10,7 @@
 //! 1 is the normal, and that local DOF is eliminated like any Dirichlet DOF.
 
 // `!(x > 0.0)` is deliberate: it also rejects NaN. Index loops mirror the CSC formulas.
-#![allow(
-    clippy::neg_cmp_op_on_partial_ord,
-    clippy::needless_range_loop,
-    clippy::type_complexity
-)]
+#![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop, clippy::type_complexity)]
 
 pub mod adapter;
 pub mod assemble;

@@ -20,11 +20,7 @@ pub fn node(spec: &GridSpec, i: usize, j: usize) -> u32 {
 
 /// A grid mapped by `f(u, v)`; `uv` optionally moves interior grid points in parameter space
 /// (distorted meshes). Node ids are index + 1, one shell section, one material.
-pub fn grid(
-    spec: &GridSpec,
-    f: impl Fn(f64, f64) -> [f64; 3],
-    uv: impl Fn(usize, usize, f64, f64) -> (f64, f64),
-) -> FeModel {
+pub fn grid(spec: &GridSpec, f: impl Fn(f64, f64) -> [f64; 3], uv: impl Fn(usize, usize, f64, f64) -> (f64, f64)) -> FeModel {
     let mut coords = Vec::with_capacity((spec.nx + 1) * (spec.ny + 1));
     for j in 0..=spec.ny {
         for i in 0..=spec.nx {
@@ -36,20 +32,9 @@ pub fn grid(
     let mut id = 1;
     for j in 0..spec.ny {
         for i in 0..spec.nx {
-            let q = [
-                node(spec, i, j),
-                node(spec, i + 1, j),
-                node(spec, i + 1, j + 1),
-                node(spec, i, j + 1),
-            ];
+            let q = [node(spec, i, j), node(spec, i + 1, j), node(spec, i + 1, j + 1), node(spec, i, j + 1)];
             let mut push = |nodes: Vec<u32>, ty: &str, fam| {
-                elements.push(Element {
-                    id,
-                    type_name: ty.into(),
-                    family: fam,
-                    nodes,
-                    property: Some(0),
-                });
+                elements.push(Element { id, type_name: ty.into(), family: fam, nodes, property: Some(0) });
                 id += 1;
             };
             if spec.triangles {
@@ -77,12 +62,7 @@ pub fn grid(
             opaque: false,
             elset: "EALL".into(),
         }],
-        materials: vec![Material {
-            name: "MAT".into(),
-            young: Some(spec.young),
-            poisson: Some(spec.poisson),
-            other_behaviours: vec![],
-        }],
+        materials: vec![Material { name: "MAT".into(), young: Some(spec.young), poisson: Some(spec.poisson), other_behaviours: vec![] }],
         ..Default::default()
     }
 }
@@ -99,10 +79,7 @@ pub fn distorted(spec: GridSpec, amp: f64) -> impl Fn(usize, usize, f64, f64) ->
             return (u, v);
         }
         let h = (i * 7 + j * 13) as f64;
-        (
-            u + amp / spec.nx as f64 * (h * 0.7).sin(),
-            v + amp / spec.ny as f64 * (h * 1.3).cos(),
-        )
+        (u + amp / spec.nx as f64 * (h * 0.7).sin(), v + amp / spec.ny as f64 * (h * 1.3).cos())
     }
 }
 
@@ -112,22 +89,11 @@ pub fn surface_load(model: &FeModel, q: [f64; 3]) -> Vec<(u32, [f64; 6])> {
     for e in &model.elements {
         let x: Vec<[f64; 3]> = e.nodes.iter().map(|&n| model.coords[n as usize]).collect();
         let tri_area = |a: [f64; 3], b: [f64; 3], c: [f64; 3]| {
-            let (u, v) = (
-                [b[0] - a[0], b[1] - a[1], b[2] - a[2]],
-                [c[0] - a[0], c[1] - a[1], c[2] - a[2]],
-            );
-            let w = [
-                u[1] * v[2] - u[2] * v[1],
-                u[2] * v[0] - u[0] * v[2],
-                u[0] * v[1] - u[1] * v[0],
-            ];
+            let (u, v) = ([b[0] - a[0], b[1] - a[1], b[2] - a[2]], [c[0] - a[0], c[1] - a[1], c[2] - a[2]]);
+            let w = [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]];
             0.5 * (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt()
         };
-        let area = if x.len() == 4 {
-            tri_area(x[0], x[1], x[2]) + tri_area(x[0], x[2], x[3])
-        } else {
-            tri_area(x[0], x[1], x[2])
-        };
+        let area = if x.len() == 4 { tri_area(x[0], x[1], x[2]) + tri_area(x[0], x[2], x[3]) } else { tri_area(x[0], x[1], x[2]) };
         let share = area / x.len() as f64;
         for &n in &e.nodes {
             for k in 0..3 {
@@ -135,8 +101,5 @@ pub fn surface_load(model: &FeModel, q: [f64; 3]) -> Vec<(u32, [f64; 6])> {
             }
         }
     }
-    f.into_iter()
-        .enumerate()
-        .map(|(i, v)| (i as u32, v))
-        .collect()
+    f.into_iter().enumerate().map(|(i, v)| (i as u32, v)).collect()
 }

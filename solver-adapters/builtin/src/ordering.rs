@@ -44,13 +44,7 @@ pub fn dissect(layout: &Layout, coords: &[[f64; 3]]) -> Result<Dissection, Built
             next[i as usize] += 1;
         }
     }
-    let mut d = Dissector {
-        coords,
-        adj_ptr,
-        adj,
-        mark: vec![NONE; n],
-        local: vec![u32::MAX; n],
-    };
+    let mut d = Dissector { coords, adj_ptr, adj, mark: vec![NONE; n], local: vec![u32::MAX; n] };
     let nodes: Vec<u32> = (0..n as u32).filter(|&j| layout.node_ndof(j) > 0).collect();
     let mut order = Vec::with_capacity(nodes.len());
     let top = d.piece(nodes, &mut order)?;
@@ -74,11 +68,7 @@ impl Dissector<'_> {
     }
 
     /// Appends the piece's nodes to `order`; returns its cut's sizes when it was cut.
-    fn piece(
-        &mut self,
-        nodes: Vec<u32>,
-        order: &mut Vec<u32>,
-    ) -> Result<Option<[usize; 3]>, BuiltinError> {
+    fn piece(&mut self, nodes: Vec<u32>, order: &mut Vec<u32>) -> Result<Option<[usize; 3]>, BuiltinError> {
         if nodes.len() > LEAF_NODES {
             if let Some([a, b, s]) = self.cut(&nodes) {
                 let sizes = [a.len(), b.len(), s.len()];
@@ -106,10 +96,7 @@ impl Dissector<'_> {
         let eig = cov.symmetric_eigen();
         let mut axes: Vec<usize> = (0..3).collect();
         axes.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
-        let (e1, e2) = (
-            eig.eigenvectors.column(axes[0]).into_owned(),
-            eig.eigenvectors.column(axes[1]).into_owned(),
-        );
+        let (e1, e2) = (eig.eigenvectors.column(axes[0]).into_owned(), eig.eigenvectors.column(axes[1]).into_owned());
         let mut best: Option<(usize, Vector3<f64>, u8)> = None;
         let mut proj: Vec<(f64, u32)> = Vec::with_capacity(nodes.len());
         for k in 0..DIRECTIONS {
@@ -127,11 +114,7 @@ impl Dissector<'_> {
             return None;
         }
         // the separator comes out of one side: move the cut so that both halves keep as many
-        let mid = if from == 0 {
-            (nodes.len() + s) / 2
-        } else {
-            (nodes.len() - s) / 2
-        };
+        let mid = if from == 0 { (nodes.len() + s) / 2 } else { (nodes.len() - s) / 2 };
         self.split_along(nodes, &dir, mid, Some(from), &mut proj);
         let mut parts: [Vec<u32>; 3] = Default::default();
         for &j in nodes {
@@ -147,20 +130,9 @@ impl Dissector<'_> {
     /// Marks the nodes by a plane normal to `dir` with `mid` nodes below it: side 0, side 1
     /// and separator 2, the nodes of side `from` (by default the side giving fewer) that are
     /// coupled to the other side. Returns the separator's size and side.
-    fn split_along(
-        &mut self,
-        nodes: &[u32],
-        dir: &Vector3<f64>,
-        mid: usize,
-        from: Option<u8>,
-        proj: &mut Vec<(f64, u32)>,
-    ) -> (usize, u8) {
+    fn split_along(&mut self, nodes: &[u32], dir: &Vector3<f64>, mid: usize, from: Option<u8>, proj: &mut Vec<(f64, u32)>) -> (usize, u8) {
         proj.clear();
-        proj.extend(
-            nodes
-                .iter()
-                .map(|&j| (Vector3::from(self.coords[j as usize]).dot(dir), j)),
-        );
+        proj.extend(nodes.iter().map(|&j| (Vector3::from(self.coords[j as usize]).dot(dir), j)));
         let mid = mid.min(proj.len() - 1);
         proj.select_nth_unstable_by(mid, |a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         for (i, &(_, j)) in proj.iter().enumerate() {
@@ -179,11 +151,7 @@ impl Dissector<'_> {
             }
             u8::from(count[1] < count[0])
         });
-        let sep: Vec<u32> = nodes
-            .iter()
-            .copied()
-            .filter(|&j| self.mark[j as usize] == from && on_boundary(self, j))
-            .collect();
+        let sep: Vec<u32> = nodes.iter().copied().filter(|&j| self.mark[j as usize] == from && on_boundary(self, j)).collect();
         for &j in &sep {
             self.mark[j as usize] = 2;
         }
@@ -206,12 +174,7 @@ impl Dissector<'_> {
         for (i, &j) in nodes.iter().enumerate() {
             let start = ri.len();
             ri.push(i as u32);
-            ri.extend(
-                self.neighbours(j)
-                    .iter()
-                    .map(|&m| self.local[m as usize])
-                    .filter(|&l| l != u32::MAX),
-            );
+            ri.extend(self.neighbours(j).iter().map(|&m| self.local[m as usize]).filter(|&l| l != u32::MAX));
             ri[start..].sort_unstable();
             cp.push(ri.len() as u32);
         }
@@ -233,25 +196,8 @@ mod tests {
     #[test]
     fn the_top_cut_separates_and_the_order_is_a_permutation() {
         // a 90×40 sheet, tilted so that no cut is along a coordinate axis
-        let spec = GridSpec {
-            nx: 90,
-            ny: 40,
-            triangles: false,
-            young: 1.0,
-            poisson: 0.3,
-            thickness: 1.0,
-        };
-        let m = grid(
-            &spec,
-            |u, v| {
-                [
-                    90.0 * u * 0.8 - 40.0 * v * 0.6,
-                    90.0 * u * 0.6 + 40.0 * v * 0.8,
-                    3.0 * u * v,
-                ]
-            },
-            regular,
-        );
+        let spec = GridSpec { nx: 90, ny: 40, triangles: false, young: 1.0, poisson: 0.3, thickness: 1.0 };
+        let m = grid(&spec, |u, v| [90.0 * u * 0.8 - 40.0 * v * 0.6, 90.0 * u * 0.6 + 40.0 * v * 0.8, 3.0 * u * v], regular);
         let els: Vec<&[u32]> = m.elements.iter().map(|e| e.nodes.as_slice()).collect();
         let layout = Layout::build(m.coords.len(), &els, &Dependencies::default()).unwrap();
         let d = dissect(&layout, &m.coords).unwrap();
@@ -273,10 +219,7 @@ mod tests {
         for j in 0..m.coords.len() as u32 {
             for &i in layout.upper_neighbours(j) {
                 let pair = [part[j as usize], part[i as usize]];
-                assert!(
-                    pair != [0, 1] && pair != [1, 0],
-                    "nodes {j} and {i} couple the halves"
-                );
+                assert!(pair != [0, 1] && pair != [1, 0], "nodes {j} and {i} couple the halves");
             }
         }
     }

@@ -8,19 +8,9 @@ use twinmorph_solver_api::{BeamProfile, Element, ElementFamily, FeModel, Materia
 
 #[derive(Debug, Clone, PartialEq)]
 pub enum ElemKind {
-    Quad {
-        nodes: [u32; 4],
-        sec: ShellSection,
-    },
-    Tri {
-        nodes: [u32; 3],
-        sec: ShellSection,
-    },
-    Beam {
-        nodes: [u32; 2],
-        sec: BeamSection,
-        orientation: Option<[f64; 3]>,
-    },
+    Quad { nodes: [u32; 4], sec: ShellSection },
+    Tri { nodes: [u32; 3], sec: ShellSection },
+    Beam { nodes: [u32; 2], sec: BeamSection, orientation: Option<[f64; 3]> },
 }
 
 impl ElemKind {
@@ -48,29 +38,20 @@ fn elastic(m: &Material, el: &Element) -> Result<(f64, f64), BuiltinError> {
         _ => Err(BuiltinError::Element {
             id: el.id,
             type_name: el.type_name.clone(),
-            message: format!(
-                "material {} has no valid isotropic *ELASTIC (E > 0, −1 < ν < 0.5)",
-                m.name
-            ),
+            message: format!("material {} has no valid isotropic *ELASTIC (E > 0, −1 < ν < 0.5)", m.name),
         }),
     }
 }
 
 pub fn prepare(model: &FeModel) -> Result<Prepared, BuiltinError> {
     if let Some(u) = model.unsupported.first() {
-        return Err(BuiltinError::Unsupported {
-            what: format!("{} (at {})", u.keyword, u.location),
-        });
+        return Err(BuiltinError::Unsupported { what: format!("{} (at {})", u.keyword, u.location) });
     }
     let n = model.coords.len();
     let mut out = Vec::with_capacity(model.elements.len());
     let mut ignored: Vec<String> = Vec::new();
     for el in &model.elements {
-        let fail = |message: String| BuiltinError::Element {
-            id: el.id,
-            type_name: el.type_name.clone(),
-            message,
-        };
+        let fail = |message: String| BuiltinError::Element { id: el.id, type_name: el.type_name.clone(), message };
         if let Some(&bad) = el.nodes.iter().find(|&&i| i as usize >= n) {
             return Err(fail(format!("node index {bad} out of range")));
         }
@@ -79,24 +60,12 @@ pub fn prepare(model: &FeModel) -> Result<Prepared, BuiltinError> {
             None => return Err(fail("no section covers this element".into())),
         };
         let material = |mi: &Option<u32>| -> Result<&Material, BuiltinError> {
-            mi.and_then(|i| model.materials.get(i as usize))
-                .ok_or_else(|| fail("section has no material".into()))
+            mi.and_then(|i| model.materials.get(i as usize)).ok_or_else(|| fail("section has no material".into()))
         };
         let kind = match (el.family, prop) {
-            (
-                ElementFamily::Shell3 | ElementFamily::Shell4,
-                Property::Shell {
-                    thickness,
-                    material: mi,
-                    offset,
-                    opaque,
-                    elset,
-                },
-            ) => {
+            (ElementFamily::Shell3 | ElementFamily::Shell4, Property::Shell { thickness, material: mi, offset, opaque, elset }) => {
                 if *opaque {
-                    return Err(BuiltinError::Unsupported {
-                        what: format!("the composite/opaque shell section on elset {elset}"),
-                    });
+                    return Err(BuiltinError::Unsupported { what: format!("the composite/opaque shell section on elset {elset}") });
                 }
                 let m = material(mi)?;
                 for b in &m.other_behaviours {
@@ -107,11 +76,7 @@ pub fn prepare(model: &FeModel) -> Result<Prepared, BuiltinError> {
                 let (young, poisson) = elastic(m, el)?;
                 let mut t = *thickness;
                 if let Some(nt) = &model.nodal_thickness {
-                    let vals: Option<Vec<f64>> = el
-                        .nodes
-                        .iter()
-                        .map(|&i| nt.get(i as usize).copied().flatten())
-                        .collect();
+                    let vals: Option<Vec<f64>> = el.nodes.iter().map(|&i| nt.get(i as usize).copied().flatten()).collect();
                     if let Some(v) = vals {
                         t = v.iter().sum::<f64>() / v.len() as f64;
                     }
@@ -119,66 +84,28 @@ pub fn prepare(model: &FeModel) -> Result<Prepared, BuiltinError> {
                 if !(t > 0.0) {
                     return Err(fail(format!("non-positive shell thickness {t}")));
                 }
-                let sec = ShellSection {
-                    young,
-                    poisson,
-                    thickness: t,
-                    offset: *offset,
-                };
+                let sec = ShellSection { young, poisson, thickness: t, offset: *offset };
                 match (el.family, el.nodes.as_slice()) {
-                    (ElementFamily::Shell4, &[a, b, c, d]) => ElemKind::Quad {
-                        nodes: [a, b, c, d],
-                        sec,
-                    },
-                    (ElementFamily::Shell3, &[a, b, c]) => ElemKind::Tri {
-                        nodes: [a, b, c],
-                        sec,
-                    },
+                    (ElementFamily::Shell4, &[a, b, c, d]) => ElemKind::Quad { nodes: [a, b, c, d], sec },
+                    (ElementFamily::Shell3, &[a, b, c]) => ElemKind::Tri { nodes: [a, b, c], sec },
                     _ => return Err(fail(format!("{} nodes given", el.nodes.len()))),
                 }
             }
-            (
-                ElementFamily::Beam2,
-                Property::Beam {
-                    profile,
-                    material: mi,
-                    orientation,
-                    ..
-                },
-            ) => {
+            (ElementFamily::Beam2, Property::Beam { profile, material: mi, orientation, .. }) => {
                 let m = material(mi)?;
                 let (young, poisson) = elastic(m, el)?;
                 let sec = match profile {
                     BeamProfile::Rect { a, b } => BeamSection::rect(young, poisson, *a, *b),
                     BeamProfile::Circ { r } => BeamSection::circ(young, poisson, *r),
-                    BeamProfile::General {
-                        area,
-                        i11,
-                        i12,
-                        i22,
-                        j,
-                    } => BeamSection {
-                        young,
-                        poisson,
-                        area: *area,
-                        i11: *i11,
-                        i22: *i22,
-                        i12: *i12,
-                        j: *j,
-                        shear_factor: 0.0,
-                    },
+                    BeamProfile::General { area, i11, i12, i22, j } => {
+                        BeamSection { young, poisson, area: *area, i11: *i11, i22: *i22, i12: *i12, j: *j, shear_factor: 0.0 }
+                    }
                     BeamProfile::Other(name) => {
-                        return Err(BuiltinError::Unsupported {
-                            what: format!("beam section {name} on element {}", el.id),
-                        })
+                        return Err(BuiltinError::Unsupported { what: format!("beam section {name} on element {}", el.id) })
                     }
                 };
                 match el.nodes.as_slice() {
-                    &[a, b] => ElemKind::Beam {
-                        nodes: [a, b],
-                        sec,
-                        orientation: *orientation,
-                    },
+                    &[a, b] => ElemKind::Beam { nodes: [a, b], sec, orientation: *orientation },
                     _ => return Err(fail(format!("{} nodes given", el.nodes.len()))),
                 }
             }
@@ -187,20 +114,13 @@ pub fn prepare(model: &FeModel) -> Result<Prepared, BuiltinError> {
                     Property::Other { keyword, .. } => keyword.clone(),
                     _ => "a mismatched section".into(),
                 };
-                return Err(BuiltinError::Unsupported {
-                    what: format!("element {} ({}) with {kw}", el.id, el.type_name),
-                });
+                return Err(BuiltinError::Unsupported { what: format!("element {} ({}) with {kw}", el.id, el.type_name) });
             }
             (ElementFamily::Membrane | ElementFamily::Other, _) => {
-                return Err(BuiltinError::Unsupported {
-                    what: format!("element type {} (element {})", el.type_name, el.id),
-                })
+                return Err(BuiltinError::Unsupported { what: format!("element type {} (element {})", el.type_name, el.id) })
             }
         };
         out.push((el.id, kind));
     }
-    Ok(Prepared {
-        elements: out,
-        ignored_behaviours: ignored,
-    })
+    Ok(Prepared { elements: out, ignored_behaviours: ignored })
 }

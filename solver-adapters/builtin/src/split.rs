@@ -13,14 +13,10 @@ use crate::factor::{numeric_llt, pinned_pivot, supernodal_symbolic, PIVOT_TOL};
 use crate::layout::Layout;
 use crate::ordering::Dissection;
 use faer::dyn_stack::{MemBuffer, MemStack};
-use faer::linalg::cholesky::llt::factor::{
-    cholesky_in_place, cholesky_in_place_scratch, LltRegularization,
-};
+use faer::linalg::cholesky::llt::factor::{cholesky_in_place, cholesky_in_place_scratch, LltRegularization};
 use faer::linalg::matmul::matmul as dense_matmul;
 use faer::linalg::matmul::triangular::{matmul, BlockStructure};
-use faer::linalg::triangular_solve::{
-    solve_lower_triangular_in_place, solve_upper_triangular_in_place,
-};
+use faer::linalg::triangular_solve::{solve_lower_triangular_in_place, solve_upper_triangular_in_place};
 use faer::sparse::linalg::cholesky::supernodal::{SupernodalLltRef, SymbolicSupernodalCholesky};
 use faer::sparse::linalg::cholesky::{SymbolicCholesky, SymbolicCholeskyRaw};
 use faer::sparse::SymbolicSparseColMatRef;
@@ -66,35 +62,17 @@ impl SplitFactor {
     /// Symbolic analysis of both domains of the dissection's top cut; `None` when there is
     /// none, it is lopsided or its separator is large, or faer's structure is not supernodal.
     /// With `threads` ≥ 4 each domain's supernode kernels get half of them.
-    pub fn new(
-        layout: &Layout,
-        dissection: &Dissection,
-        threads: usize,
-    ) -> Result<Option<SplitFactor>, BuiltinError> {
-        let par = if threads >= 4 {
-            Par::rayon(threads / 2)
-        } else {
-            Par::Seq
-        };
+    pub fn new(layout: &Layout, dissection: &Dissection, threads: usize) -> Result<Option<SplitFactor>, BuiltinError> {
+        let par = if threads >= 4 { Par::rayon(threads / 2) } else { Par::Seq };
         let ndof = layout.ndof();
         let Some([a, b, _]) = dissection.top else {
             return Ok(None);
         };
         let order = &dissection.order;
-        let dofs = |nodes: &[u32]| -> Vec<u32> {
-            nodes.iter().flat_map(|&j| node_dofs(layout, j)).collect()
-        };
-        let (dofs0, dofs1, sep) = (
-            dofs(&order[..a]),
-            dofs(&order[a..a + b]),
-            dofs(&order[a + b..]),
-        );
+        let dofs = |nodes: &[u32]| -> Vec<u32> { nodes.iter().flat_map(|&j| node_dofs(layout, j)).collect() };
+        let (dofs0, dofs1, sep) = (dofs(&order[..a]), dofs(&order[a..a + b]), dofs(&order[a + b..]));
         let ns = sep.len();
-        if ns == 0
-            || ns > MAX_SEPARATOR_DOF
-            || 20 * ns > ndof
-            || 4 * dofs0.len().min(dofs1.len()) < ndof
-        {
+        if ns == 0 || ns > MAX_SEPARATOR_DOF || 20 * ns > ndof || 4 * dofs0.len().min(dofs1.len()) < ndof {
             return Ok(None);
         }
         let mut sep_index = vec![u32::MAX; ndof];
@@ -115,27 +93,14 @@ impl SplitFactor {
         tracing::debug!(interior = ?[dofs0.len(), dofs1.len()], separator = ns, "two-domain factorisation");
         let (d0, d1) = std::thread::scope(|sc| {
             let h = sc.spawn(|| Domain::new(layout, dofs1, &sep, par));
-            (
-                Domain::new(layout, dofs0, &sep, par),
-                h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)),
-            )
+            (Domain::new(layout, dofs0, &sep, par), h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
         });
         let (Some(d0), Some(d1)) = (d0?, d1?) else {
             return Ok(None);
         };
-        let dense_mem = MemBuffer::try_new(cholesky_in_place_scratch::<f64>(
-            ns,
-            Par::Seq,
-            Default::default(),
-        ))
-        .map_err(|_| oom("the separator"))?;
-        Ok(Some(SplitFactor {
-            domains: [d0, d1],
-            sep,
-            c_entries,
-            schur: Mat::zeros(ns, ns),
-            dense_mem,
-        }))
+        let dense_mem =
+            MemBuffer::try_new(cholesky_in_place_scratch::<f64>(ns, Par::Seq, Default::default())).map_err(|_| oom("the separator"))?;
+        Ok(Some(SplitFactor { domains: [d0, d1], sep, c_entries, schur: Mat::zeros(ns, ns), dense_mem }))
     }
 
     pub fn l_len(&self) -> usize {
@@ -146,11 +111,7 @@ impl SplitFactor {
         let s2 = self.sep.len().pow(2);
         self.domains
             .iter()
-            .map(|d| {
-                8 * (d.l_values.len() + d.values.len() + 2 * s2)
-                    + 4 * (d.src.len() + d.row_idx.len())
-                    + d.mem_bytes
-            })
+            .map(|d| 8 * (d.l_values.len() + d.values.len() + 2 * s2) + 4 * (d.src.len() + d.row_idx.len()) + d.mem_bytes)
             .sum::<usize>()
             + 8 * s2
             + 12 * self.c_entries.len()
@@ -178,15 +139,7 @@ impl SplitFactor {
             self.schur[(i as usize, j as usize)] -= values[p as usize];
         }
         let stack = MemStack::new(&mut self.dense_mem);
-        if cholesky_in_place(
-            self.schur.as_mut(),
-            LltRegularization::default(),
-            Par::Seq,
-            stack,
-            Default::default(),
-        )
-        .is_err()
-        {
+        if cholesky_in_place(self.schur.as_mut(), LltRegularization::default(), Par::Seq, stack, Default::default()).is_err() {
             return false;
         }
         (0..s).all(|j| self.schur[(j, j)].powi(2) >= PIVOT_TOL)
@@ -197,10 +150,7 @@ impl SplitFactor {
         let s = self.sep.len();
         let [d0, d1] = &self.domains;
         let gather = |d: &Domain| -> Vec<f64> {
-            let mut x: Vec<f64> = d.dofs[..d.interior]
-                .iter()
-                .map(|&g| rhs[g as usize])
-                .collect();
+            let mut x: Vec<f64> = d.dofs[..d.interior].iter().map(|&g| rhs[g as usize]).collect();
             x.resize(d.dofs.len(), 0.0);
             d.forward_interior(&mut x);
             x
@@ -208,26 +158,13 @@ impl SplitFactor {
         let (mut x0, mut x1) = std::thread::scope(|sc| {
             let h = sc.spawn(|| gather(d1));
             let x0 = gather(d0);
-            (
-                x0,
-                h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)),
-            )
+            (x0, h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
         });
         // separator: the interior sweeps left −BᵢLᵢ⁻¹bᵢ in the trailing entries
-        let mut t: Vec<f64> = (0..s)
-            .map(|j| rhs[self.sep[j] as usize] + x0[d0.interior + j] + x1[d1.interior + j])
-            .collect();
+        let mut t: Vec<f64> = (0..s).map(|j| rhs[self.sep[j] as usize] + x0[d0.interior + j] + x1[d1.interior + j]).collect();
         let l = self.schur.as_ref();
-        solve_lower_triangular_in_place(
-            l,
-            MatMut::from_column_major_slice_mut(&mut t, s, 1),
-            Par::Seq,
-        );
-        solve_upper_triangular_in_place(
-            l.transpose(),
-            MatMut::from_column_major_slice_mut(&mut t, s, 1),
-            Par::Seq,
-        );
+        solve_lower_triangular_in_place(l, MatMut::from_column_major_slice_mut(&mut t, s, 1), Par::Seq);
+        solve_upper_triangular_in_place(l.transpose(), MatMut::from_column_major_slice_mut(&mut t, s, 1), Par::Seq);
         x0[d0.interior..].copy_from_slice(&t);
         x1[d1.interior..].copy_from_slice(&t);
         std::thread::scope(|sc| {
@@ -256,12 +193,7 @@ fn oom(what: &str) -> BuiltinError {
 
 impl Domain {
     /// The principal submatrix of K on `dofs` (in elimination order) and then `sep`.
-    fn new(
-        layout: &Layout,
-        mut dofs: Vec<u32>,
-        sep: &[u32],
-        par: Par,
-    ) -> Result<Option<Domain>, BuiltinError> {
+    fn new(layout: &Layout, mut dofs: Vec<u32>, sep: &[u32], par: Par) -> Result<Option<Domain>, BuiltinError> {
         let interior = dofs.len();
         dofs.extend_from_slice(sep);
         let n = dofs.len();
@@ -309,9 +241,7 @@ impl Domain {
         let mem_bytes = req.unaligned_bytes_required();
         let mem = MemBuffer::try_new(req).map_err(|_| oom("the factorisation workspace"))?;
         let mut l_values = Vec::new();
-        l_values
-            .try_reserve_exact(symbolic.len_val())
-            .map_err(|_| oom("L"))?;
+        l_values.try_reserve_exact(symbolic.len_val()).map_err(|_| oom("L"))?;
         l_values.resize(symbolic.len_val(), 0.0);
         let s = sep.len();
         if let SymbolicCholeskyRaw::Supernodal(sn) = symbolic.raw() {
@@ -365,20 +295,8 @@ impl Domain {
         for (v, &p) in self.values.iter_mut().zip(&self.src) {
             *v = k_values[p as usize];
         }
-        let pattern = (
-            self.col_ptr.as_slice(),
-            self.row_idx.as_slice(),
-            self.values.as_slice(),
-        );
-        if numeric_llt(
-            &self.symbolic,
-            &mut self.l_values,
-            pattern,
-            self.par,
-            &mut self.mem,
-        )
-        .is_err()
-        {
+        let pattern = (self.col_ptr.as_slice(), self.row_idx.as_slice(), self.values.as_slice());
+        if numeric_llt(&self.symbolic, &mut self.l_values, pattern, self.par, &mut self.mem).is_err() {
             return false;
         }
         let k = self.interior;

@@ -32,25 +32,14 @@ fn e(v: f64) -> String {
 fn ccx_deck(m: &FeModel, lc: &LoadCase, shell_type: &str) -> String {
     let mut s = String::from("*NODE, NSET=NALL\n");
     for (i, c) in m.coords.iter().enumerate() {
-        let _ = writeln!(
-            s,
-            "{}, {}, {}, {}",
-            m.node_ids[i],
-            e(c[0]),
-            e(c[1]),
-            e(c[2])
-        );
+        let _ = writeln!(s, "{}, {}, {}, {}", m.node_ids[i], e(c[0]), e(c[1]), e(c[2]));
     }
     let dummy = 999_001;
     let _ = writeln!(s, "*NODE\n{dummy}, 0., 0., 0.");
     let mut shells = String::new();
     let mut beams = String::new();
     for el in &m.elements {
-        let ids: Vec<String> = el
-            .nodes
-            .iter()
-            .map(|&n| m.node_ids[n as usize].to_string())
-            .collect();
+        let ids: Vec<String> = el.nodes.iter().map(|&n| m.node_ids[n as usize].to_string()).collect();
         let line = format!("{}, {}\n", el.id, ids.join(", "));
         if el.family == ElementFamily::Beam2 {
             beams.push_str(&line)
@@ -62,30 +51,15 @@ fn ccx_deck(m: &FeModel, lc: &LoadCase, shell_type: &str) -> String {
     if !beams.is_empty() {
         let _ = write!(s, "*ELEMENT, TYPE=B31, ELSET=EBEAM\n{beams}");
     }
-    let (young, nu) = (
-        m.materials[0].young.unwrap(),
-        m.materials[0].poisson.unwrap(),
-    );
+    let (young, nu) = (m.materials[0].young.unwrap(), m.materials[0].poisson.unwrap());
     let _ = writeln!(s, "*MATERIAL, NAME=STEEL\n*ELASTIC\n{young}, {nu}");
     if let Property::Shell { thickness, .. } = &m.properties[0] {
-        let _ = writeln!(
-            s,
-            "*SHELL SECTION, ELSET=ESHELL, MATERIAL=STEEL\n{thickness}"
-        );
+        let _ = writeln!(s, "*SHELL SECTION, ELSET=ESHELL, MATERIAL=STEEL\n{thickness}");
     }
-    if let Some(Property::Beam {
-        profile: BeamProfile::Rect { a, b },
-        orientation,
-        ..
-    }) = m.properties.get(1)
-    {
+    if let Some(Property::Beam { profile: BeamProfile::Rect { a, b }, orientation, .. }) = m.properties.get(1) {
         // ccx 2.20 accepts CIRC only on quadratic beams, so the welds are square
         let o = orientation.unwrap_or([1.0, 0.0, 0.0]);
-        let _ = writeln!(
-            s,
-            "*BEAM SECTION, ELSET=EBEAM, MATERIAL=STEEL, SECTION=RECT\n{a}, {b}\n{}, {}, {}",
-            o[0], o[1], o[2]
-        );
+        let _ = writeln!(s, "*BEAM SECTION, ELSET=EBEAM, MATERIAL=STEEL, SECTION=RECT\n{a}, {b}\n{}, {}, {}", o[0], o[1], o[2]);
     }
     let mut eq = String::new();
     let mut bc = String::new();
@@ -100,10 +74,7 @@ fn ccx_deck(m: &FeModel, lc: &LoadCase, shell_type: &str) -> String {
             Prescribed::Normal { normal, value } => {
                 let mut order = [0usize, 1, 2];
                 order.sort_by(|&a, &b| normal[b].abs().total_cmp(&normal[a].abs()));
-                let mut terms: Vec<String> = order
-                    .iter()
-                    .map(|&k| format!("{id}, {}, {}", k + 1, e(normal[k])))
-                    .collect();
+                let mut terms: Vec<String> = order.iter().map(|&k| format!("{id}, {}, {}", k + 1, e(normal[k]))).collect();
                 if value != 0.0 {
                     terms.push(format!("{dummy}, 1, {}", e(-value)));
                 }
@@ -126,22 +97,11 @@ fn ccx_deck(m: &FeModel, lc: &LoadCase, shell_type: &str) -> String {
 
 fn run_ccx(dir: &Path, name: &str, deck: &str, n: usize) -> Vec<[f64; 3]> {
     std::fs::write(dir.join(format!("{name}.inp")), deck).unwrap();
-    let out = Command::new("ccx")
-        .arg("-i")
-        .arg(name)
-        .current_dir(dir)
-        .env("OMP_NUM_THREADS", "1")
-        .output()
-        .unwrap();
+    let out = Command::new("ccx").arg("-i").arg(name).current_dir(dir).env("OMP_NUM_THREADS", "1").output().unwrap();
     assert!(
         out.status.success(),
         "ccx failed: {}",
-        String::from_utf8_lossy(&out.stdout)
-            .lines()
-            .rev()
-            .take(15)
-            .collect::<Vec<_>>()
-            .join("\n")
+        String::from_utf8_lossy(&out.stdout).lines().rev().take(15).collect::<Vec<_>>().join("\n")
     );
     let dat = std::fs::read_to_string(dir.join(format!("{name}.dat"))).unwrap();
     let mut u = vec![[f64::NAN; 3]; n];
@@ -150,48 +110,27 @@ fn run_ccx(dir: &Path, name: &str, deck: &str, n: usize) -> Vec<[f64; 3]> {
         if f.len() == 4 {
             if let Ok(id) = f[0].parse::<usize>() {
                 if (1..=n).contains(&id) {
-                    u[id - 1] = [
-                        f[1].parse().unwrap(),
-                        f[2].parse().unwrap(),
-                        f[3].parse().unwrap(),
-                    ];
+                    u[id - 1] = [f[1].parse().unwrap(), f[2].parse().unwrap(), f[3].parse().unwrap()];
                 }
             }
         }
     }
-    assert!(
-        u.iter().flatten().all(|v| v.is_finite()),
-        "ccx .dat incomplete"
-    );
+    assert!(u.iter().flatten().all(|v| v.is_finite()), "ccx .dat incomplete");
     u
 }
 
 fn max_diff(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
-    a.iter()
-        .zip(b)
-        .map(|(a, b)| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt())
-        .fold(0.0, f64::max)
+    a.iter().zip(b).map(|(a, b)| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()).fold(0.0, f64::max)
 }
 
 /// max |u_builtin − u_ccx| / max |u_ccx| against ccx S4 and S4R, and ccx S4 against its S4R.
 fn compare(dir: &Path, name: &str, m: &FeModel, lc: &LoadCase) -> (f64, f64, f64) {
-    let ours = Engine::new(1)
-        .solve(m, &StaticCase::from_load_case(lc))
-        .unwrap()
-        .translations();
+    let ours = Engine::new(1).solve(m, &StaticCase::from_load_case(lc)).unwrap().translations();
     let mut res = [0.0; 2];
     let mut ccx = Vec::new();
     for (k, ty) in ["S4", "S4R"].iter().enumerate() {
-        let theirs = run_ccx(
-            dir,
-            &format!("{name}_{}", ty.to_lowercase()),
-            &ccx_deck(m, lc, ty),
-            m.coords.len(),
-        );
-        let umax = theirs
-            .iter()
-            .map(|u| (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt())
-            .fold(0.0, f64::max);
+        let theirs = run_ccx(dir, &format!("{name}_{}", ty.to_lowercase()), &ccx_deck(m, lc, ty), m.coords.len());
+        let umax = theirs.iter().map(|u| (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt()).fold(0.0, f64::max);
         let diff = max_diff(&ours, &theirs);
         res[k] = diff / umax;
         eprintln!("{name}: builtin vs ccx {ty}: max |Δu| = {diff:.3e} mm = {:.3} % of max |u| {umax:.3e} mm", 100.0 * res[k]);
@@ -213,14 +152,7 @@ fn cylindrical_patch_and_bent_sheet_agree_with_ccx() {
     }
     let dir = tempfile::tempdir().unwrap();
     // cylindrical patch R = 200, 100 mm × 60°, 16×16
-    let spec = GridSpec {
-        nx: 16,
-        ny: 16,
-        triangles: false,
-        young: 210e3,
-        poisson: 0.3,
-        thickness: 1.0,
-    };
+    let spec = GridSpec { nx: 16, ny: 16, triangles: false, young: 210e3, poisson: 0.3, thickness: 1.0 };
     let r = 200.0;
     let arc = 60f64.to_radians();
     let m = grid(
@@ -239,29 +171,16 @@ fn cylindrical_patch_and_bent_sheet_agree_with_ccx() {
             let len = (p[1] * p[1] + p[2] * p[2]).sqrt();
             let nrm = [0.0, p[1] / len, p[2] / len];
             if i == 0 || j == 0 || i == 16 || j == 16 {
-                lc.prescribed.push((
-                    n,
-                    Prescribed::Vector([0.05 * p[1] / 50.0, 0.02, 0.1 * bump(p)]),
-                ));
+                lc.prescribed.push((n, Prescribed::Vector([0.05 * p[1] / 50.0, 0.02, 0.1 * bump(p)])));
             } else {
                 // normals on every interior node: sparse point BCs make both solvers' coarse
                 // answers mesh-dependent (point constraints on a shell converge slowly)
-                lc.prescribed.push((
-                    n,
-                    Prescribed::Normal {
-                        normal: nrm,
-                        value: bump(p),
-                    },
-                ));
+                lc.prescribed.push((n, Prescribed::Normal { normal: nrm, value: bump(p) }));
             }
         }
     }
     let (s4, _, _) = compare(dir.path(), "cyl", &m, &lc);
-    assert!(
-        s4 < 0.02,
-        "cylindrical patch: {:.2} % off ccx S4",
-        100.0 * s4
-    );
+    assert!(s4 < 0.02, "cylindrical patch: {:.2} % off ccx S4", 100.0 * s4);
 
     // bent sheet: 30 mm flange, 90° bend R = 3 (6 elements), 30 mm flange, 40 mm wide
     let (l1, rb) = (30.0, 3.0);
@@ -275,20 +194,10 @@ fn cylindrical_patch_and_bent_sheet_agree_with_ccx() {
             let t = (arcl * (i - n1) as f64 / nb as f64) / rb;
             ([l1 + rb * t.sin(), rb - rb * t.cos()], [-t.sin(), t.cos()])
         } else {
-            (
-                [l1 + rb, rb + 30.0 * (i - n1 - nb) as f64 / n1 as f64],
-                [-1.0, 0.0],
-            )
+            ([l1 + rb, rb + 30.0 * (i - n1 - nb) as f64 / n1 as f64], [-1.0, 0.0])
         }
     };
-    let spec = GridSpec {
-        nx,
-        ny: 8,
-        triangles: false,
-        young: 210e3,
-        poisson: 0.3,
-        thickness: 1.0,
-    };
+    let spec = GridSpec { nx, ny: 8, triangles: false, young: 210e3, poisson: 0.3, thickness: 1.0 };
     let m = grid(
         &spec,
         |u, v| {
@@ -305,16 +214,9 @@ fn cylindrical_patch_and_bent_sheet_agree_with_ccx() {
             let (_, nv) = prof(i);
             if i == 0 || j == 0 || j == 8 || i == nx {
                 let w = if i == nx { 0.5 } else { 0.0 };
-                lc.prescribed
-                    .push((n, Prescribed::Vector([w * 0.2, 0.0, w * (p[1] / 40.0)])));
+                lc.prescribed.push((n, Prescribed::Vector([w * 0.2, 0.0, w * (p[1] / 40.0)])));
             } else {
-                lc.prescribed.push((
-                    n,
-                    Prescribed::Normal {
-                        normal: [nv[0], 0.0, nv[1]],
-                        value: 0.3 * (p[1] / 40.0 * 3.0).sin(),
-                    },
-                ));
+                lc.prescribed.push((n, Prescribed::Normal { normal: [nv[0], 0.0, nv[1]], value: 0.3 * (p[1] / 40.0 * 3.0).sin() }));
             }
         }
     }
@@ -329,14 +231,7 @@ fn cylindrical_patch_and_bent_sheet_agree_with_ccx() {
 /// morph load case: each part's perimeter is matched); otherwise only the left edge held and
 /// the right edge moved, the long edges free.
 fn welded_sheets(perimeter: bool) -> (FeModel, LoadCase) {
-    let spec = GridSpec {
-        nx: 12,
-        ny: 6,
-        triangles: false,
-        young: 210e3,
-        poisson: 0.3,
-        thickness: 1.0,
-    };
+    let spec = GridSpec { nx: 12, ny: 6, triangles: false, young: 210e3, poisson: 0.3, thickness: 1.0 };
     let mut m = grid(&spec, |u, v| [60.0 * u, 30.0 * v, 0.0], regular);
     let top = grid(&spec, |u, v| [60.0 * u, 30.0 * v, 4.0], regular);
     let off = m.coords.len() as u32;
@@ -393,13 +288,7 @@ fn welded_sheets(perimeter: bool) -> (FeModel, LoadCase) {
     for j in 1..6 {
         for i in 1..12 {
             let w = 0.5 * i as f64 / 12.0 + 0.3 * (pi * i as f64 / 12.0).sin() * (j as f64 / 6.0);
-            lc.prescribed.push((
-                off + node(&spec, i, j),
-                Prescribed::Normal {
-                    normal: [0.0, 0.0, 1.0],
-                    value: w,
-                },
-            ));
+            lc.prescribed.push((off + node(&spec, i, j), Prescribed::Normal { normal: [0.0, 0.0, 1.0], value: w }));
         }
     }
     (m, lc)
@@ -418,12 +307,7 @@ fn two_sheets_with_b31_welds_agree_with_ccx() {
     let (m, lc) = welded_sheets(true);
     let (s4, s4r, own) = compare(dir.path(), "welds", &m, &lc);
     assert!(s4 < 0.02, "welded sheets: {:.2} % off ccx S4", 100.0 * s4);
-    assert!(
-        s4r < own + 0.02,
-        "welded sheets: {:.2} % off ccx S4R (ccx S4 vs S4R {:.2} %)",
-        100.0 * s4r,
-        100.0 * own
-    );
+    assert!(s4r < own + 0.02, "welded sheets: {:.2} % off ccx S4R (ccx S4 vs S4R {:.2} %)", 100.0 * s4r, 100.0 * own);
     // With free long edges ccx's S4 and S4R disagree by ~10 % themselves and its S4 in-plane
     // answer comes out in exact binary fractions (0.0703125, −0.009765625): ill-conditioned on
     // ccx's side, so this variant only bounds the difference (measured 13.5 % / 6.1 %). Our B31
@@ -431,10 +315,5 @@ fn two_sheets_with_b31_welds_agree_with_ccx() {
     // 0.196 vs 0.199 mm there).
     let (m, lc) = welded_sheets(false);
     let (s4, s4r, _) = compare(dir.path(), "welds_free_edges", &m, &lc);
-    assert!(
-        s4 < 0.15 && s4r < 0.15,
-        "welded sheets, free edges: {:.2} % / {:.2} % off ccx S4 / S4R",
-        100.0 * s4,
-        100.0 * s4r
-    );
+    assert!(s4 < 0.15 && s4r < 0.15, "welded sheets, free edges: {:.2} % / {:.2} % off ccx S4 / S4R", 100.0 * s4, 100.0 * s4r);
 }

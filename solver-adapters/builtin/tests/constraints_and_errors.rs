@@ -10,42 +10,16 @@ use twinmorph_builtin::BuiltinSolver;
 use twinmorph_solver_api::*;
 
 fn plate(nx: usize, ny: usize, x0: f64) -> (FeModel, GridSpec) {
-    let spec = GridSpec {
-        nx,
-        ny,
-        triangles: false,
-        young: 210e3,
-        poisson: 0.3,
-        thickness: 1.0,
-    };
-    (
-        grid(
-            &spec,
-            |u, v| [x0 + 10.0 * nx as f64 * u, 10.0 * ny as f64 * v, 0.0],
-            regular,
-        ),
-        spec,
-    )
+    let spec = GridSpec { nx, ny, triangles: false, young: 210e3, poisson: 0.3, thickness: 1.0 };
+    (grid(&spec, |u, v| [x0 + 10.0 * nx as f64 * u, 10.0 * ny as f64 * v, 0.0], regular), spec)
 }
 
 fn clamp_left(spec: &GridSpec) -> Vec<(u32, NodeBc)> {
-    (0..=spec.ny)
-        .map(|j| {
-            (
-                node(spec, 0, j),
-                NodeBc {
-                    frame: None,
-                    fixed: [Some(0.0); 6],
-                },
-            )
-        })
-        .collect()
+    (0..=spec.ny).map(|j| (node(spec, 0, j), NodeBc { frame: None, fixed: [Some(0.0); 6] })).collect()
 }
 
 /// Two plates side by side, the second joined to the first by `join`; a tip load on the second.
-fn two_plates(
-    join: impl Fn(&mut FeModel, &GridSpec, u32),
-) -> Result<(Vec<[f64; 6]>, FeModel), BuiltinError> {
+fn two_plates(join: impl Fn(&mut FeModel, &GridSpec, u32)) -> Result<(Vec<[f64; 6]>, FeModel), BuiltinError> {
     let (mut m, spec) = plate(4, 2, 0.0);
     let (m2, _) = plate(4, 2, 40.0);
     let off = m.coords.len() as u32;
@@ -57,13 +31,8 @@ fn two_plates(
         m.elements.push(e);
     }
     join(&mut m, &spec, off);
-    let tip: Vec<(u32, [f64; 6])> = (0..=2)
-        .map(|j| (off + node(&spec, 4, j), [0.0, 0.0, 1.0, 0.0, 0.0, 0.0]))
-        .collect();
-    let case = StaticCase {
-        bcs: clamp_left(&spec),
-        forces: tip,
-    };
+    let tip: Vec<(u32, [f64; 6])> = (0..=2).map(|j| (off + node(&spec, 4, j), [0.0, 0.0, 1.0, 0.0, 0.0, 0.0])).collect();
+    let case = StaticCase { bcs: clamp_left(&spec), forces: tip };
     Engine::new(1).solve(&m, &case).map(|s| (s.u, m))
 }
 
@@ -71,18 +40,8 @@ fn two_plates(
 fn joined_plates_equal_one_plate() {
     // reference: one 8×2 plate with the same load
     let (m, spec) = plate(8, 2, 0.0);
-    let tip: Vec<(u32, [f64; 6])> = (0..=2)
-        .map(|j| (node(&spec, 8, j), [0.0, 0.0, 1.0, 0.0, 0.0, 0.0]))
-        .collect();
-    let whole = Engine::new(1)
-        .solve(
-            &m,
-            &StaticCase {
-                bcs: clamp_left(&spec),
-                forces: tip,
-            },
-        )
-        .unwrap();
+    let tip: Vec<(u32, [f64; 6])> = (0..=2).map(|j| (node(&spec, 8, j), [0.0, 0.0, 1.0, 0.0, 0.0, 0.0])).collect();
+    let whole = Engine::new(1).solve(&m, &StaticCase { bcs: clamp_left(&spec), forces: tip }).unwrap();
     let w_ref = whole.u[node(&spec, 8, 1) as usize][2];
     assert!(w_ref > 0.0);
     let joints: Vec<(&str, Box<dyn Fn(&mut FeModel, &GridSpec, u32)>)> = vec![
@@ -90,9 +49,7 @@ fn joined_plates_equal_one_plate() {
             "*MPC TIE",
             Box::new(|m: &mut FeModel, s: &GridSpec, off| {
                 for j in 0..=2 {
-                    m.mpcs.push(Mpc::Tie {
-                        nodes: vec![node(s, 4, j), off + node(s, 0, j)],
-                    });
+                    m.mpcs.push(Mpc::Tie { nodes: vec![node(s, 4, j), off + node(s, 0, j)] });
                 }
             }),
         ),
@@ -100,9 +57,7 @@ fn joined_plates_equal_one_plate() {
             "*MPC BEAM",
             Box::new(|m: &mut FeModel, s: &GridSpec, off| {
                 for j in 0..=2 {
-                    m.mpcs.push(Mpc::Beam {
-                        nodes: [node(s, 4, j), off + node(s, 0, j)],
-                    });
+                    m.mpcs.push(Mpc::Beam { nodes: [node(s, 4, j), off + node(s, 0, j)] });
                 }
             }),
         ),
@@ -111,9 +66,7 @@ fn joined_plates_equal_one_plate() {
             Box::new(|m: &mut FeModel, s: &GridSpec, off| {
                 for j in 0..=2 {
                     for d in 1..=6u8 {
-                        m.equations.push(LinearConstraint {
-                            terms: vec![(off + node(s, 0, j), d, 1.0), (node(s, 4, j), d, -1.0)],
-                        });
+                        m.equations.push(LinearConstraint { terms: vec![(off + node(s, 0, j), d, 1.0), (node(s, 4, j), d, -1.0)] });
                     }
                 }
             }),
@@ -121,12 +74,7 @@ fn joined_plates_equal_one_plate() {
         (
             "*TIE",
             Box::new(|m: &mut FeModel, s: &GridSpec, off| {
-                let faces = m
-                    .elements
-                    .iter()
-                    .filter(|e| e.id < 100)
-                    .map(|e| e.nodes.clone())
-                    .collect();
+                let faces = m.elements.iter().filter(|e| e.id < 100).map(|e| e.nodes.clone()).collect();
                 m.ties.push(Tie {
                     name: "T".into(),
                     slave_nodes: (0..=2).map(|j| off + node(s, 0, j)).collect(),
@@ -139,19 +87,7 @@ fn joined_plates_equal_one_plate() {
     ];
     for (name, join) in joints {
         let (u, _) = two_plates(join).unwrap();
-        let w = u[(15
-            + node(
-                &GridSpec {
-                    nx: 4,
-                    ny: 2,
-                    triangles: false,
-                    young: 0.0,
-                    poisson: 0.0,
-                    thickness: 0.0,
-                },
-                4,
-                1,
-            )) as usize][2];
+        let w = u[(15 + node(&GridSpec { nx: 4, ny: 2, triangles: false, young: 0.0, poisson: 0.0, thickness: 0.0 }, 4, 1)) as usize][2];
         eprintln!("{name}: tip w {w:.6e} vs single plate {w_ref:.6e}");
         assert!((w - w_ref).abs() < 1e-9 * w_ref, "{name}: {w} vs {w_ref}");
     }
@@ -167,10 +103,7 @@ fn mechanism_inside_a_held_part_is_detected() {
     // a plate held at one node only (translations): rotations about that node are free
     let (m, spec) = plate(3, 3, 0.0);
     let case = StaticCase {
-        bcs: vec![
-            (node(&spec, 0, 0), NodeBc::translation([0.0; 3])),
-            (node(&spec, 3, 3), NodeBc::normal([0.0, 0.0, 1.0], 0.1)),
-        ],
+        bcs: vec![(node(&spec, 0, 0), NodeBc::translation([0.0; 3])), (node(&spec, 3, 3), NodeBc::normal([0.0, 0.0, 1.0], 0.1))],
         forces: vec![],
     };
     match Engine::new(1).solve(&m, &case) {
@@ -188,41 +121,17 @@ fn symbolic_is_reused_when_the_prescribed_set_changes() {
     let mut e = Engine::new(1);
     let mut bcs = clamp_left(&spec);
     bcs.push((node(&spec, 6, 6), NodeBc::normal([0.0, 0.6, 0.8], 0.5)));
-    let a = e
-        .solve(
-            &m,
-            &StaticCase {
-                bcs: bcs.clone(),
-                forces: vec![],
-            },
-        )
-        .unwrap();
+    let a = e.solve(&m, &StaticCase { bcs: bcs.clone(), forces: vec![] }).unwrap();
     assert!(!a.stats.symbolic_reused);
     bcs.push((node(&spec, 3, 3), NodeBc::normal([0.0, 0.0, 1.0], -0.2)));
     bcs.push((node(&spec, 6, 0), NodeBc::translation([0.0, 0.0, 0.3])));
-    let b = e
-        .solve(
-            &m,
-            &StaticCase {
-                bcs: bcs.clone(),
-                forces: vec![],
-            },
-        )
-        .unwrap();
+    let b = e.solve(&m, &StaticCase { bcs: bcs.clone(), forces: vec![] }).unwrap();
     assert!(b.stats.symbolic_reused);
     let u = b.u[node(&spec, 6, 6) as usize];
     assert!((0.6 * u[1] + 0.8 * u[2] - 0.5).abs() < 1e-12);
     assert!((b.u[node(&spec, 3, 3) as usize][2] + 0.2).abs() < 1e-12);
     // a fresh engine gives the same numbers
-    let c = Engine::new(1)
-        .solve(
-            &m,
-            &StaticCase {
-                bcs,
-                forces: vec![],
-            },
-        )
-        .unwrap();
+    let c = Engine::new(1).solve(&m, &StaticCase { bcs, forces: vec![] }).unwrap();
     for (x, y) in b.u.iter().zip(&c.u) {
         for k in 0..6 {
             assert!((x[k] - y[k]).abs() < 1e-12);
@@ -233,29 +142,17 @@ fn symbolic_is_reused_when_the_prescribed_set_changes() {
 #[test]
 fn unmodelled_features_are_refused_with_advice() {
     let (mut m, spec) = plate(2, 2, 0.0);
-    let case = StaticCase {
-        bcs: clamp_left(&spec),
-        forces: vec![],
-    };
-    m.unsupported.push(UnsupportedFeature {
-        keyword: "*CONTACT PAIR".into(),
-        location: "a.inp:12".into(),
-    });
+    let case = StaticCase { bcs: clamp_left(&spec), forces: vec![] };
+    m.unsupported.push(UnsupportedFeature { keyword: "*CONTACT PAIR".into(), location: "a.inp:12".into() });
     let e = Engine::new(1).solve(&m, &case).unwrap_err().to_string();
-    assert!(
-        e.contains("*CONTACT PAIR") && e.contains("a.inp:12") && e.contains("--solver calculix"),
-        "{e}"
-    );
+    assert!(e.contains("*CONTACT PAIR") && e.contains("a.inp:12") && e.contains("--solver calculix"), "{e}");
     m.unsupported.clear();
     m.elements[0].family = ElementFamily::Other;
     m.elements[0].type_name = "C3D8".into();
     let e = Engine::new(1).solve(&m, &case).unwrap_err().to_string();
     assert!(e.contains("C3D8") && e.contains("--solver abaqus"), "{e}");
     m.elements[0].family = ElementFamily::Shell4;
-    m.properties[0] = Property::Other {
-        keyword: "*SOLID SECTION".into(),
-        elset: "EALL".into(),
-    };
+    m.properties[0] = Property::Other { keyword: "*SOLID SECTION".into(), elset: "EALL".into() };
     let e = Engine::new(1).solve(&m, &case).unwrap_err().to_string();
     assert!(e.contains("*SOLID SECTION"), "{e}");
 }
@@ -263,20 +160,10 @@ fn unmodelled_features_are_refused_with_advice() {
 #[test]
 fn prescribed_dependent_dof_is_a_clear_conflict() {
     let (mut m, spec) = plate(2, 1, 0.0);
-    m.equations.push(LinearConstraint {
-        terms: vec![(node(&spec, 2, 1), 3, 1.0), (node(&spec, 2, 0), 3, -1.0)],
-    });
+    m.equations.push(LinearConstraint { terms: vec![(node(&spec, 2, 1), 3, 1.0), (node(&spec, 2, 0), 3, -1.0)] });
     let mut bcs = clamp_left(&spec);
     bcs.push((node(&spec, 2, 1), NodeBc::normal([0.0, 0.0, 1.0], 1.0)));
-    let e = Engine::new(1)
-        .solve(
-            &m,
-            &StaticCase {
-                bcs,
-                forces: vec![],
-            },
-        )
-        .unwrap_err();
+    let e = Engine::new(1).solve(&m, &StaticCase { bcs, forces: vec![] }).unwrap_err();
     assert!(matches!(e, BuiltinError::Conflict { node: 6, .. }), "{e}");
 }
 
@@ -285,24 +172,12 @@ fn adapter_solves_in_process() {
     let (m, spec) = plate(4, 4, 0.0);
     let mut load = LoadCase::default();
     for j in 0..=4 {
-        load.prescribed
-            .push((node(&spec, 0, j), Prescribed::Vector([0.0; 3])));
-        load.prescribed
-            .push((node(&spec, 4, j), Prescribed::Vector([0.0, 0.0, 0.0])));
+        load.prescribed.push((node(&spec, 0, j), Prescribed::Vector([0.0; 3])));
+        load.prescribed.push((node(&spec, 4, j), Prescribed::Vector([0.0, 0.0, 0.0])));
     }
-    load.prescribed.push((
-        node(&spec, 2, 2),
-        Prescribed::Normal {
-            normal: [0.0, 0.0, 1.0],
-            value: 1.5,
-        },
-    ));
+    load.prescribed.push((node(&spec, 2, 2), Prescribed::Normal { normal: [0.0, 0.0, 1.0], value: 1.5 }));
     let dir = std::env::temp_dir();
-    let rt = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(1)
-        .enable_all()
-        .build()
-        .unwrap();
+    let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(1).enable_all().build().unwrap();
     let mut s = BuiltinSolver::new();
     assert_eq!(s.id(), "builtin");
     for _ in 0..2 {
@@ -313,10 +188,7 @@ fn adapter_solves_in_process() {
             model_deck: "",
             load: &load,
             normals: None,
-            limits: Limits {
-                threads: 1,
-                ..Default::default()
-            },
+            limits: Limits { threads: 1, ..Default::default() },
         };
         let d = rt.block_on(s.solve(&job)).unwrap();
         assert_eq!(d.u.len(), m.coords.len());
@@ -354,7 +226,12 @@ fn offset_and_nodal_thickness_are_honoured() {
     assert!(w_tip.abs() > 1e-4, "the eccentric pull must bend the plate ({w_tip})");
     for i in 0..n as usize {
         for k in 0..6 {
-            assert!((a.u[i][k] - b.u[i + n as usize][k]).abs() < 1e-9 * w_tip.abs(), "node {i} dof {k}: {} vs {}", a.u[i][k], b.u[i + n as usize][k]);
+            assert!(
+                (a.u[i][k] - b.u[i + n as usize][k]).abs() < 1e-9 * w_tip.abs(),
+                "node {i} dof {k}: {} vs {}",
+                a.u[i][k],
+                b.u[i + n as usize][k]
+            );
         }
     }
     // nodal thickness 2 with a section of 1 gives the section-2 answer

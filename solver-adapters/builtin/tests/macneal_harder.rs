@@ -19,32 +19,18 @@ fn cantilever(m: &FeModel, spec: &GridSpec, dir: usize) -> f64 {
     let ny = spec.ny as f64;
     let forces = (0..=spec.ny)
         .map(|j| {
-            let w = if j == 0 || j == spec.ny {
-                0.5 / ny
-            } else {
-                1.0 / ny
-            };
+            let w = if j == 0 || j == spec.ny { 0.5 / ny } else { 1.0 / ny };
             let mut f = [0.0; 6];
             f[dir] = w;
             (node(spec, spec.nx, j), f)
         })
         .collect();
     let sol = Engine::new(1).solve(m, &s.case(forces)).unwrap();
-    (0..=spec.ny)
-        .map(|j| sol.u[node(spec, spec.nx, j) as usize][dir])
-        .sum::<f64>()
-        / (ny + 1.0)
+    (0..=spec.ny).map(|j| sol.u[node(spec, spec.nx, j) as usize][dir]).sum::<f64>() / (ny + 1.0)
 }
 
 fn straight(shape: &str, triangles: bool) -> (FeModel, GridSpec) {
-    let spec = GridSpec {
-        nx: 6,
-        ny: 1,
-        triangles,
-        young: 1e7,
-        poisson: 0.3,
-        thickness: 0.1,
-    };
+    let spec = GridSpec { nx: 6, ny: 1, triangles, young: 1e7, poisson: 0.3, thickness: 0.1 };
     // internal element boundaries skewed by ±45° over the 0.2 width (MacNeal–Harder fig. 2)
     let shape = shape.to_string();
     let m = grid(
@@ -77,38 +63,13 @@ fn straight_cantilever() {
     // trapezoidal QUAD4 ≈ 0.07); the bands state what this QM6 membrane achieves
     for (shape, tol_inplane) in [("rect", 0.03), ("trapezoid", 0.96), ("parallelogram", 0.45)] {
         let (m, spec) = straight(shape, false);
-        ratio_ok(
-            &format!("straight {shape} Q extension"),
-            cantilever(&m, &spec, 0),
-            3.0e-5,
-            0.02,
-        );
-        ratio_ok(
-            &format!("straight {shape} Q in-plane"),
-            cantilever(&m, &spec, 1),
-            0.1081,
-            tol_inplane,
-        );
-        ratio_ok(
-            &format!("straight {shape} Q out-of-plane"),
-            cantilever(&m, &spec, 2),
-            0.4321,
-            0.05,
-        );
+        ratio_ok(&format!("straight {shape} Q extension"), cantilever(&m, &spec, 0), 3.0e-5, 0.02);
+        ratio_ok(&format!("straight {shape} Q in-plane"), cantilever(&m, &spec, 1), 0.1081, tol_inplane);
+        ratio_ok(&format!("straight {shape} Q out-of-plane"), cantilever(&m, &spec, 2), 0.4321, 0.05);
     }
     let (m, spec) = straight("rect", true);
-    ratio_ok(
-        "straight rect T extension",
-        cantilever(&m, &spec, 0),
-        3.0e-5,
-        0.02,
-    );
-    ratio_ok(
-        "straight rect T out-of-plane",
-        cantilever(&m, &spec, 2),
-        0.4321,
-        0.05,
-    );
+    ratio_ok("straight rect T extension", cantilever(&m, &spec, 0), 3.0e-5, 0.02);
+    ratio_ok("straight rect T out-of-plane", cantilever(&m, &spec, 2), 0.4321, 0.05);
 }
 
 /// The OPT membrane converges to the in-plane bending answer from slightly above (the tip
@@ -127,14 +88,7 @@ fn triangle_in_plane_bending_converges() {
 fn curved_beam() {
     // 90° arc, radii 4.12–4.32, clamped at θ = 0, unit tip load radial (in-plane) or along z
     for triangles in [false, true] {
-        let spec = GridSpec {
-            nx: 6,
-            ny: 1,
-            triangles,
-            young: 1e7,
-            poisson: 0.25,
-            thickness: 0.1,
-        };
+        let spec = GridSpec { nx: 6, ny: 1, triangles, young: 1e7, poisson: 0.25, thickness: 0.1 };
         let m = grid(
             &spec,
             |u, v| {
@@ -147,30 +101,13 @@ fn curved_beam() {
         // at the tip (θ = 90°) the radial direction is +y
         if !triangles {
             // 4-node elements are ≈ 0.85–0.95 on the 6×1 mesh (MacNeal–Harder table 4)
-            ratio_ok(
-                "curved beam Q in-plane 6x1",
-                cantilever(&m, &spec, 1),
-                0.08734,
-                0.15,
-            );
+            ratio_ok("curved beam Q in-plane 6x1", cantilever(&m, &spec, 1), 0.08734, 0.15);
         }
         // DKT is a Kirchhoff plate: its torsion stiffness of the 0.1×0.2 strip misses the
         // transverse-shear edge effect, hence the wider band for triangles
-        ratio_ok(
-            &format!("curved beam {tag} out-of-plane 6x1"),
-            cantilever(&m, &spec, 2),
-            0.5022,
-            if triangles { 0.13 } else { 0.07 },
-        );
+        ratio_ok(&format!("curved beam {tag} out-of-plane 6x1"), cantilever(&m, &spec, 2), 0.5022, if triangles { 0.13 } else { 0.07 });
     }
-    let spec = GridSpec {
-        nx: 12,
-        ny: 2,
-        triangles: false,
-        young: 1e7,
-        poisson: 0.25,
-        thickness: 0.1,
-    };
+    let spec = GridSpec { nx: 12, ny: 2, triangles: false, young: 1e7, poisson: 0.25, thickness: 0.1 };
     let m = grid(
         &spec,
         |u, v| {
@@ -179,18 +116,8 @@ fn curved_beam() {
         },
         regular,
     );
-    ratio_ok(
-        "curved beam Q in-plane 12x2",
-        cantilever(&m, &spec, 1),
-        0.08734,
-        0.02,
-    );
-    ratio_ok(
-        "curved beam Q out-of-plane 12x2",
-        cantilever(&m, &spec, 2),
-        0.5022,
-        0.05,
-    );
+    ratio_ok("curved beam Q in-plane 12x2", cantilever(&m, &spec, 1), 0.08734, 0.02);
+    ratio_ok("curved beam Q out-of-plane 12x2", cantilever(&m, &spec, 2), 0.5022, 0.05);
 }
 
 fn twisted(t: f64, triangles: bool) -> (FeModel, GridSpec) {
@@ -198,14 +125,7 @@ fn twisted(t: f64, triangles: bool) -> (FeModel, GridSpec) {
 }
 
 fn twisted_mesh(t: f64, triangles: bool, nx: usize, ny: usize) -> (FeModel, GridSpec) {
-    let spec = GridSpec {
-        nx,
-        ny,
-        triangles,
-        young: 29e6,
-        poisson: 0.22,
-        thickness: t,
-    };
+    let spec = GridSpec { nx, ny, triangles, young: 29e6, poisson: 0.22, thickness: t };
     let m = grid(
         &spec,
         |u, v| {
@@ -225,18 +145,8 @@ fn twisted_beam() {
         let tag = if triangles { "T" } else { "Q" };
         let (m, spec) = twisted(0.32, triangles);
         let tol = if triangles { 0.1 } else { 0.03 };
-        ratio_ok(
-            &format!("twisted {tag} load along root normal"),
-            cantilever(&m, &spec, 2),
-            5.424e-3,
-            tol,
-        );
-        ratio_ok(
-            &format!("twisted {tag} load along root width"),
-            cantilever(&m, &spec, 1),
-            1.754e-3,
-            tol,
-        );
+        ratio_ok(&format!("twisted {tag} load along root normal"), cantilever(&m, &spec, 2), 5.424e-3, tol);
+        ratio_ok(&format!("twisted {tag} load along root width"), cantilever(&m, &spec, 1), 1.754e-3, tol);
     }
 }
 
@@ -266,16 +176,6 @@ fn thin_twisted_beam() {
     // 0.999 / 0.988 — at the price of a CST membrane's in-plane bending, so not taken. Only the
     // quads are held to the reference.
     let (m, spec) = twisted(0.0032, false);
-    ratio_ok(
-        "thin twisted Q 12x2 load along root normal",
-        1e-6 * cantilever(&m, &spec, 2),
-        5.256e-3,
-        0.03,
-    );
-    ratio_ok(
-        "thin twisted Q 12x2 load along root width",
-        1e-6 * cantilever(&m, &spec, 1),
-        1.294e-3,
-        0.03,
-    );
+    ratio_ok("thin twisted Q 12x2 load along root normal", 1e-6 * cantilever(&m, &spec, 2), 5.256e-3, 0.03);
+    ratio_ok("thin twisted Q 12x2 load along root width", 1e-6 * cantilever(&m, &spec, 1), 1.294e-3, 0.03);
 }

@@ -11,49 +11,21 @@ const A: [f64; 3] = [0.3, -0.2, 0.5];
 const W: [f64; 3] = [0.002, -0.003, 0.004];
 
 fn rigid(x: [f64; 3]) -> [f64; 3] {
-    let c = [
-        W[1] * x[2] - W[2] * x[1],
-        W[2] * x[0] - W[0] * x[2],
-        W[0] * x[1] - W[1] * x[0],
-    ];
+    let c = [W[1] * x[2] - W[2] * x[1], W[2] * x[0] - W[0] * x[2], W[0] * x[1] - W[1] * x[0]];
     [A[0] + c[0], A[1] + c[1], A[2] + c[2]]
 }
 
 /// A rotation with no zero entries, so that every normal has three non-zero components.
 fn rotate(p: [f64; 3]) -> [f64; 3] {
     let (a, b, c) = (0.4f64, -0.7f64, 1.1f64);
-    let rx = |p: [f64; 3]| {
-        [
-            p[0],
-            a.cos() * p[1] - a.sin() * p[2],
-            a.sin() * p[1] + a.cos() * p[2],
-        ]
-    };
-    let ry = |p: [f64; 3]| {
-        [
-            b.cos() * p[0] + b.sin() * p[2],
-            p[1],
-            -b.sin() * p[0] + b.cos() * p[2],
-        ]
-    };
-    let rz = |p: [f64; 3]| {
-        [
-            c.cos() * p[0] - c.sin() * p[1],
-            c.sin() * p[0] + c.cos() * p[1],
-            p[2],
-        ]
-    };
+    let rx = |p: [f64; 3]| [p[0], a.cos() * p[1] - a.sin() * p[2], a.sin() * p[1] + a.cos() * p[2]];
+    let ry = |p: [f64; 3]| [b.cos() * p[0] + b.sin() * p[2], p[1], -b.sin() * p[0] + b.cos() * p[2]];
+    let rz = |p: [f64; 3]| [c.cos() * p[0] - c.sin() * p[1], c.sin() * p[0] + c.cos() * p[1], p[2]];
     let q = rz(ry(rx(p)));
     [q[0] + 50.0, q[1] - 20.0, q[2] + 10.0]
 }
 
-fn run(
-    m: &FeModel,
-    spec: &GridSpec,
-    normal: &dyn Fn(u32) -> [f64; 3],
-    every: usize,
-    engine: &mut Engine,
-) -> f64 {
+fn run(m: &FeModel, spec: &GridSpec, normal: &dyn Fn(u32) -> [f64; 3], every: usize, engine: &mut Engine) -> f64 {
     let mut lc = LoadCase::default();
     for j in 0..=spec.ny {
         for i in 0..=spec.nx {
@@ -63,13 +35,7 @@ fn run(
                 lc.prescribed.push((n, Prescribed::Vector(u)));
             } else if (i + 2 * j) % every == 0 {
                 let nv = normal(n);
-                lc.prescribed.push((
-                    n,
-                    Prescribed::Normal {
-                        normal: nv,
-                        value: nv[0] * u[0] + nv[1] * u[1] + nv[2] * u[2],
-                    },
-                ));
+                lc.prescribed.push((n, Prescribed::Normal { normal: nv, value: nv[0] * u[0] + nv[1] * u[1] + nv[2] * u[2] }));
             }
         }
     }
@@ -97,19 +63,8 @@ fn curved_patch_reproduces_rigid_motion() {
     };
     for triangles in [false, true] {
         for amp in [0.0, 0.3] {
-            let spec = GridSpec {
-                nx: 16,
-                ny: 16,
-                triangles,
-                young: 210e3,
-                poisson: 0.3,
-                thickness: 1.0,
-            };
-            let m = if amp == 0.0 {
-                grid(&spec, map, regular)
-            } else {
-                grid(&spec, map, distorted(spec, amp))
-            };
+            let spec = GridSpec { nx: 16, ny: 16, triangles, young: 210e3, poisson: 0.3, thickness: 1.0 };
+            let m = if amp == 0.0 { grid(&spec, map, regular) } else { grid(&spec, map, distorted(spec, amp)) };
             // analytic normal from the undistorted parameterisation: radial direction
             let normal = |n: u32| {
                 let p = m.coords[n as usize];
@@ -170,14 +125,7 @@ fn bent_sheet_reproduces_rigid_motion() {
         rotate([p[0], 40.0 * v, p[1]])
     };
     for triangles in [false, true] {
-        let spec = GridSpec {
-            nx,
-            ny: 8,
-            triangles,
-            young: 210e3,
-            poisson: 0.3,
-            thickness: 1.0,
-        };
+        let spec = GridSpec { nx, ny: 8, triangles, young: 210e3, poisson: 0.3, thickness: 1.0 };
         let m = grid(&spec, map, regular);
         let normal = |n: u32| {
             let i = n as usize % (nx + 1);

@@ -11,14 +11,7 @@ use twinmorph_solver_api::*;
 
 /// A 72×60 quad sheet (≈ 26k DOF, above the split threshold), curved and tilted.
 fn sheet() -> (FeModel, GridSpec) {
-    let spec = GridSpec {
-        nx: 72,
-        ny: 60,
-        triangles: false,
-        young: 210e3,
-        poisson: 0.3,
-        thickness: 1.0,
-    };
+    let spec = GridSpec { nx: 72, ny: 60, triangles: false, young: 210e3, poisson: 0.3, thickness: 1.0 };
     let m = grid(
         &spec,
         |u, v| {
@@ -47,19 +40,12 @@ fn morph_case(m: &FeModel, spec: &GridSpec) -> StaticCase {
             }
         }
     }
-    StaticCase {
-        bcs,
-        forces: vec![],
-    }
+    StaticCase { bcs, forces: vec![] }
 }
 
 fn max_rel_diff(a: &[[f64; 6]], b: &[[f64; 6]]) -> f64 {
     let max = a.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
-    a.iter()
-        .flatten()
-        .zip(b.iter().flatten())
-        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
-        / max
+    a.iter().flatten().zip(b.iter().flatten()).fold(0.0f64, |m, (x, y)| m.max((x - y).abs())) / max
 }
 
 #[test]
@@ -67,28 +53,17 @@ fn two_domains_give_the_single_factorisation_s_displacements() {
     let (mut m, spec) = sheet();
     // an *EQUATION and an *MPC BEAM from one end of the sheet to the other cross any cut
     let (a, b) = (node(&spec, 3, 30), node(&spec, 69, 30));
-    m.equations.push(LinearConstraint {
-        terms: vec![(node(&spec, 5, 5), 3, 1.0), (node(&spec, 67, 55), 3, -1.0)],
-    });
+    m.equations.push(LinearConstraint { terms: vec![(node(&spec, 5, 5), 3, 1.0), (node(&spec, 67, 55), 3, -1.0)] });
     m.mpcs.push(Mpc::Beam { nodes: [a, b] });
     let case = morph_case(&m, &spec);
     let mut two = Engine::new(2);
     let split = two.solve(&m, &case).unwrap();
-    assert!(
-        split.stats.two_domain,
-        "the sheet should be factored as two domains"
-    );
+    assert!(split.stats.two_domain, "the sheet should be factored as two domains");
     let single = Engine::new(1).solve(&m, &case).unwrap();
     assert!(!single.stats.two_domain);
     let d = max_rel_diff(&split.u, &single.u);
-    eprintln!(
-        "max |Δu| / max |u| = {d:.2e}, backward error {:.1e}",
-        split.stats.residual
-    );
-    assert!(
-        d < 1e-9,
-        "two-domain and single factorisations differ by {d:.2e}"
-    );
+    eprintln!("max |Δu| / max |u| = {d:.2e}, backward error {:.1e}", split.stats.residual);
+    assert!(d < 1e-9, "two-domain and single factorisations differ by {d:.2e}");
     // four threads: two domains, each with parallel supernode kernels
     let four = Engine::new(4).solve(&m, &case).unwrap();
     assert!(four.stats.two_domain);
@@ -109,10 +84,7 @@ fn two_domains_give_the_single_factorisation_s_displacements() {
     let again = two.solve(&m, &case2).unwrap();
     assert!(again.stats.symbolic_reused && again.stats.two_domain);
     let half: Vec<[f64; 6]> = split.u.iter().map(|u| u.map(|v| 0.5 * v)).collect();
-    assert!(
-        max_rel_diff(&again.u, &half) < 1e-9,
-        "linear in the prescribed values"
-    );
+    assert!(max_rel_diff(&again.u, &half) < 1e-9, "linear in the prescribed values");
 }
 
 #[test]
@@ -120,10 +92,7 @@ fn a_mechanism_is_located_also_with_two_threads() {
     // held at one node only: the sheet can rotate about it
     let (m, spec) = sheet();
     let case = StaticCase {
-        bcs: vec![
-            (node(&spec, 0, 0), NodeBc::translation([0.0; 3])),
-            (node(&spec, 72, 60), NodeBc::normal([0.0, 0.0, 1.0], 0.1)),
-        ],
+        bcs: vec![(node(&spec, 0, 0), NodeBc::translation([0.0; 3])), (node(&spec, 72, 60), NodeBc::normal([0.0, 0.0, 1.0], 0.1))],
         forces: vec![],
     };
     let report = |threads| match Engine::new(threads).solve(&m, &case) {

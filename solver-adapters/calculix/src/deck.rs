@@ -38,9 +38,8 @@ pub fn dummy_node_id(model: &FeModel) -> i64 {
 /// a cryptic solver error or a silently wrong deck.
 pub fn validate(job: &SolveJob<'_>) -> Result<(), SolveError> {
     let refuse = |m: String| Err(SolveError::ModelRefused(m));
-    let name_ok = !job.name.is_empty()
-        && !job.name.starts_with('-')
-        && job.name.chars().all(|c| c.is_ascii_alphanumeric() || "_-.".contains(c));
+    let name_ok =
+        !job.name.is_empty() && !job.name.starts_with('-') && job.name.chars().all(|c| c.is_ascii_alphanumeric() || "_-.".contains(c));
     if !name_ok {
         return refuse(format!("job name {:?} must be a plain file stem (letters, digits, _ - .)", job.name));
     }
@@ -91,25 +90,15 @@ fn unit_ok(v: [f64; 3]) -> bool {
 
 /// The equation of one normal BC u·n̂ = d: the largest |n̂ₖ| not already dependent in a
 /// model `*EQUATION` comes first (ccx eliminates the first term); −d goes on the dummy.
-pub fn normal_equation(
-    id: i64,
-    normal: [f64; 3],
-    value: f64,
-    taken: &HashSet<(i64, u8)>,
-) -> Result<NormalEquation, SolveError> {
+pub fn normal_equation(id: i64, normal: [f64; 3], value: f64, taken: &HashSet<(i64, u8)>) -> Result<NormalEquation, SolveError> {
     let l = (normal[0] * normal[0] + normal[1] * normal[1] + normal[2] * normal[2]).sqrt();
     let n = normal.map(|c| c / l);
     let big = n.iter().fold(0.0f64, |m, c| m.max(c.abs()));
     let mut dofs: Vec<usize> = (0..3).filter(|&k| n[k].abs() > TINY_COMPONENT * big).collect();
     dofs.sort_by(|&a, &b| n[b].abs().total_cmp(&n[a].abs()));
-    let first = dofs
-        .iter()
-        .position(|&k| !taken.contains(&(id, k as u8 + 1)))
-        .ok_or_else(|| {
-            SolveError::ModelRefused(format!(
-                "node {id}: every DOF of its normal BC is already the dependent DOF of a model *EQUATION"
-            ))
-        })?;
+    let first = dofs.iter().position(|&k| !taken.contains(&(id, k as u8 + 1))).ok_or_else(|| {
+        SolveError::ModelRefused(format!("node {id}: every DOF of its normal BC is already the dependent DOF of a model *EQUATION"))
+    })?;
     let lead = dofs.remove(first);
     dofs.insert(0, lead);
     Ok(NormalEquation {
@@ -180,8 +169,7 @@ pub fn morph_step(job: &SolveJob<'_>, extra_output: &str) -> Result<String, Solv
         let _ = writeln!(w, "*EQUATION");
         for e in &equations {
             let count = e.terms.len() + usize::from(e.dummy_coefficient.is_some());
-            let mut fields: Vec<String> =
-                e.terms.iter().map(|(id, dof, c)| format!("{id}, {dof}, {}", num(*c))).collect();
+            let mut fields: Vec<String> = e.terms.iter().map(|(id, dof, c)| format!("{id}, {dof}, {}", num(*c))).collect();
             if let Some(c) = e.dummy_coefficient {
                 fields.push(format!("{dummy}, 1, {}", num(c)));
             }
@@ -221,15 +209,7 @@ fn write_normals(w: &mut String, model: &FeModel, normals: &[[f64; 3]]) -> Resul
                 let _ = writeln!(w, "*NORMAL");
                 any = true;
             }
-            let _ = writeln!(
-                w,
-                "{}, {}, {}, {}, {}",
-                e.id,
-                model.node_ids[node as usize],
-                num(n[0] * l),
-                num(n[1] * l),
-                num(n[2] * l)
-            );
+            let _ = writeln!(w, "{}, {}, {}, {}, {}", e.id, model.node_ids[node as usize], num(n[0] * l), num(n[1] * l), num(n[2] * l));
         }
     }
     Ok(())

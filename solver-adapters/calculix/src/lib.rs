@@ -12,8 +12,8 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 use twinmorph_solver_api::{
-    check_physics, check_restrained, resolve_launcher, Capabilities, Displacements, Finished, Invocation,
-    Launcher, LauncherSpec, PhysicsTolerance, ProcessRunner, RunOptions, SolveError, SolveJob, Solver,
+    check_physics, check_restrained, resolve_launcher, Capabilities, Displacements, Finished, Invocation, Launcher, LauncherSpec,
+    PhysicsTolerance, ProcessRunner, RunOptions, SolveError, SolveJob, Solver,
 };
 
 /// Environment variable naming the ccx command (e.g. `srun -n1 /opt/ccx/bin/ccx_2.21`).
@@ -30,12 +30,7 @@ pub fn output_files(name: &str) -> Vec<String> {
 
 /// How ccx is found: [`LauncherSpec`] for `calculix` / `TWINMORPH_CCX` / `ccx`.
 pub fn launcher_spec(configured: Option<Vec<String>>) -> LauncherSpec {
-    LauncherSpec {
-        adapter: "calculix".into(),
-        env_var: ENV_VAR.into(),
-        default_program: "ccx".into(),
-        configured,
-    }
+    LauncherSpec { adapter: "calculix".into(), env_var: ENV_VAR.into(), default_program: "ccx".into(), configured }
 }
 
 /// The command line of one job: `<launcher> -i <name>` in the job directory, with the deck
@@ -115,10 +110,8 @@ pub fn collect(job: &SolveJob<'_>, fin: &Finished) -> Result<Displacements, Solv
 /// The `U` block of [`deck::PRINT_NSET`] mapped onto dense node indices.
 pub fn displacements_from_dat(job: &SolveJob<'_>, text: &str) -> Result<Displacements, (usize, String)> {
     let blocks = dat::parse_dat(text).map_err(|e| (e.line, e.message))?;
-    let u_blocks: Vec<&dat::DatBlock> = blocks
-        .iter()
-        .filter(|b| b.kind == "displacements" && b.set.eq_ignore_ascii_case(deck::PRINT_NSET))
-        .collect();
+    let u_blocks: Vec<&dat::DatBlock> =
+        blocks.iter().filter(|b| b.kind == "displacements" && b.set.eq_ignore_ascii_case(deck::PRINT_NSET)).collect();
     let block = match u_blocks.as_slice() {
         [one] => *one,
         [] => return Err((0, format!("no displacement block for set {}", deck::PRINT_NSET))),
@@ -144,10 +137,7 @@ pub fn displacements_from_dat(job: &SolveJob<'_>, text: &str) -> Result<Displace
     }
     if let Some(i) = seen.iter().position(|s| !s) {
         let missing = seen.iter().filter(|s| !**s).count();
-        return Err((
-            block.line,
-            format!("{missing} model node(s) missing from the block, first {}", job.model.node_ids[i]),
-        ));
+        return Err((block.line, format!("{missing} model node(s) missing from the block, first {}", job.model.node_ids[i])));
     }
     Ok(Displacements { u })
 }
@@ -222,10 +212,7 @@ impl Solver for CalculixSolver {
         Ok(Capabilities { version, program: Some(l.program), in_process: false })
     }
 
-    fn solve(
-        &mut self,
-        job: &SolveJob<'_>,
-    ) -> impl std::future::Future<Output = Result<Displacements, SolveError>> + Send {
+    fn solve(&mut self, job: &SolveJob<'_>) -> impl std::future::Future<Output = Result<Displacements, SolveError>> + Send {
         let this = self.clone();
         let job = *job;
         async move { this.run_job(&job).await }

@@ -85,10 +85,7 @@ pub fn check_run(fin: &Finished, logs: &RunLogs, timeout: Duration) -> Result<()
     };
     let warnings = matching_with_context(&logs.stdout, fatal, 20);
     if let Some(first) = warnings.first() {
-        return Err(SolveError::Reported {
-            message: format!("deck not read as written: {}", first.trim()),
-            log: excerpt(logs, warnings),
-        });
+        return Err(SolveError::Reported { message: format!("deck not read as written: {}", first.trim()), log: excerpt(logs, warnings) });
     }
     if fin.exit_code != Some(0) {
         let mut lines = tail_lines;
@@ -123,14 +120,7 @@ mod tests {
     use super::*;
 
     fn fin(code: Option<i32>) -> Finished {
-        Finished {
-            exit_code: code,
-            signal: None,
-            wall: Duration::ZERO,
-            stdout_tail: vec![],
-            stderr_tail: vec![],
-            timed_out: false,
-        }
+        Finished { exit_code: code, signal: None, wall: Duration::ZERO, stdout_tail: vec![], stderr_tail: vec![], timed_out: false }
     }
 
     const STA_OK: &str = include_str!("../tests/data/tiny.sta");

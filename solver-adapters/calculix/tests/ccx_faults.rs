@@ -34,7 +34,9 @@ fn reported(r: Result<Displacements, SolveError>, needle: &str) -> String {
 
 #[test]
 fn misspelt_keyword_exits_zero_but_fails() {
-    if ccx().is_none() { return }
+    if ccx().is_none() {
+        return;
+    }
     let d = tempfile::tempdir().unwrap();
     // ccx matches keywords by prefix (`*NSETT` is read as `*NSET`); `*BOUNDRY` is not one.
     let deck = base() + "*BOUNDRY\n1001, 1, 3, 0.\n";
@@ -45,7 +47,9 @@ fn misspelt_keyword_exits_zero_but_fails() {
 
 #[test]
 fn missing_include_fails() {
-    if ccx().is_none() { return }
+    if ccx().is_none() {
+        return;
+    }
     let d = tempfile::tempdir().unwrap();
     let deck = base() + "*INCLUDE, INPUT=nosuch_part.inp\n";
     let e = reported(run(&deck, d.path()), "nosuch_part.inp");
@@ -54,7 +58,9 @@ fn missing_include_fails() {
 
 #[test]
 fn singular_system_fails() {
-    if ccx().is_none() { return }
+    if ccx().is_none() {
+        return;
+    }
     let d = tempfile::tempdir().unwrap();
     // A zero first (dependent) coefficient: SPOOLES meets a zero pivot (SOLVERS.md §1.4).
     // Node 99990 carries no element: its only role is a dependent DOF with coefficient 0.
@@ -62,15 +68,14 @@ fn singular_system_fails() {
     // ccx 2.20 exits 0 here and prints NaN displacements (observed); older notes saw exit 255.
     let e = run(&deck, d.path()).unwrap_err();
     eprintln!("{e}");
-    assert!(
-        matches!(e, SolveError::Reported { .. } | SolveError::ResultsInvalid { .. } | SolveError::PhysicsCheck(_)),
-        "{e:?}"
-    );
+    assert!(matches!(e, SolveError::Reported { .. } | SolveError::ResultsInvalid { .. } | SolveError::PhysicsCheck(_)), "{e:?}");
 }
 
 #[test]
 fn element_on_undefined_node_fails() {
-    if ccx().is_none() { return }
+    if ccx().is_none() {
+        return;
+    }
     let d = tempfile::tempdir().unwrap();
     // ccx 2.20 is not deterministic here: measured 1 SIGSEGV and 5 × "*ERROR in gen3dnor"
     // (exit 201) in 6 runs of the same deck. Both must end as an error.
@@ -82,7 +87,9 @@ fn element_on_undefined_node_fails() {
 
 #[test]
 fn mechanism_is_refused_before_running() {
-    if ccx().is_none() { return }
+    if ccx().is_none() {
+        return;
+    }
     let d = tempfile::tempdir().unwrap();
     let p = patch(Shape::Flat, Kind::S4, false);
     // Normal BCs only on a flat plate: the three in-plane rigid modes are free.
@@ -121,7 +128,9 @@ fn timeout_of_a_sleeping_wrapper_kills_its_group() {
 
 #[test]
 fn stale_results_are_never_read() {
-    if ccx().is_none() { return }
+    if ccx().is_none() {
+        return;
+    }
     let d = tempfile::tempdir().unwrap();
     // A good run leaves fault.dat/.sta/.stdout behind …
     run(&base(), d.path()).unwrap();
@@ -136,8 +145,12 @@ fn stale_results_are_never_read() {
     let load = bump_load(&p, 1.0);
     let j = job("fault", d.path(), &p, "", &load);
     let fin = twinmorph_solver_api::Finished {
-        exit_code: Some(0), signal: None, wall: Duration::ZERO,
-        stdout_tail: vec![], stderr_tail: vec![], timed_out: false,
+        exit_code: Some(0),
+        signal: None,
+        wall: Duration::ZERO,
+        stdout_tail: vec![],
+        stderr_tail: vec![],
+        timed_out: false,
     };
     collect(&j, &fin).unwrap();
     std::thread::sleep(Duration::from_millis(20));

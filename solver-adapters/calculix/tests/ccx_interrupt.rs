@@ -33,10 +33,7 @@ fn sigterm_to_twinmorph_stops_the_job_group() {
                 while !work.join("term.sta").exists() && t0.elapsed() < Duration::from_secs(20) {
                     tokio::time::sleep(Duration::from_millis(20)).await;
                 }
-                let st = std::process::Command::new("kill")
-                    .args(["-TERM", &std::process::id().to_string()])
-                    .status()
-                    .unwrap();
+                let st = std::process::Command::new("kill").args(["-TERM", &std::process::id().to_string()]).status().unwrap();
                 assert!(st.success());
             }
         });

@@ -22,7 +22,9 @@ fn solve_rigid(shape: Shape, kind: Kind) {
         worst = worst.max(dot(d, d).sqrt());
         let n = p.normals[k];
         let un = dot(r, n);
-        tangential = tangential.max(dot([r[0] - un * n[0], r[1] - un * n[1], r[2] - un * n[2]], [r[0] - un * n[0], r[1] - un * n[1], r[2] - un * n[2]]).sqrt());
+        tangential = tangential.max(
+            dot([r[0] - un * n[0], r[1] - un * n[1], r[2] - un * n[2]], [r[0] - un * n[0], r[1] - un * n[1], r[2] - un * n[2]]).sqrt(),
+        );
     }
     eprintln!("{shape:?} {kind:?}: max |u - u_rigid| = {worst:.2e} mm (tangential part up to {tangential:.3} mm)");
     assert!(tangential > 0.1, "the test must exercise tangential motion");
@@ -38,24 +40,41 @@ fn solve_rigid(shape: Shape, kind: Kind) {
 }
 
 #[test]
-fn rigid_flat_s3() { solve_rigid(Shape::Flat, Kind::S3) }
+fn rigid_flat_s3() {
+    solve_rigid(Shape::Flat, Kind::S3)
+}
 #[test]
-fn rigid_flat_s4() { solve_rigid(Shape::Flat, Kind::S4) }
+fn rigid_flat_s4() {
+    solve_rigid(Shape::Flat, Kind::S4)
+}
 #[test]
-fn rigid_flat_s4r() { solve_rigid(Shape::Flat, Kind::S4R) }
+fn rigid_flat_s4r() {
+    solve_rigid(Shape::Flat, Kind::S4R)
+}
 #[test]
-fn rigid_cylinder_s3() { solve_rigid(Shape::Cylinder, Kind::S3) }
+fn rigid_cylinder_s3() {
+    solve_rigid(Shape::Cylinder, Kind::S3)
+}
 #[test]
-fn rigid_cylinder_s4() { solve_rigid(Shape::Cylinder, Kind::S4) }
+fn rigid_cylinder_s4() {
+    solve_rigid(Shape::Cylinder, Kind::S4)
+}
 #[test]
-fn rigid_cylinder_s4r() { solve_rigid(Shape::Cylinder, Kind::S4R) }
+fn rigid_cylinder_s4r() {
+    solve_rigid(Shape::Cylinder, Kind::S4R)
+}
 #[test]
-fn rigid_bend_s3() { solve_rigid(Shape::Bend, Kind::S3) }
+fn rigid_bend_s3() {
+    solve_rigid(Shape::Bend, Kind::S3)
+}
 #[test]
-fn rigid_bend_s4() { solve_rigid(Shape::Bend, Kind::S4) }
+fn rigid_bend_s4() {
+    solve_rigid(Shape::Bend, Kind::S4)
+}
 #[test]
-fn rigid_bend_s4r() { solve_rigid(Shape::Bend, Kind::S4R) }
-
+fn rigid_bend_s4r() {
+    solve_rigid(Shape::Bend, Kind::S4R)
+}
 
 /// Perimeter fixed, interior bump of 2 mm along the normal: constraints met, finite, bounded
 /// (physics check inside `run_job`), and the flat plate stays free of in-plane motion.
@@ -94,17 +113,29 @@ fn solve_bump(shape: Shape, kind: Kind) {
 }
 
 #[test]
-fn bump_flat_s3() { solve_bump(Shape::Flat, Kind::S3) }
+fn bump_flat_s3() {
+    solve_bump(Shape::Flat, Kind::S3)
+}
 #[test]
-fn bump_flat_s4() { solve_bump(Shape::Flat, Kind::S4) }
+fn bump_flat_s4() {
+    solve_bump(Shape::Flat, Kind::S4)
+}
 #[test]
-fn bump_flat_s4r() { solve_bump(Shape::Flat, Kind::S4R) }
+fn bump_flat_s4r() {
+    solve_bump(Shape::Flat, Kind::S4R)
+}
 #[test]
-fn bump_cylinder_s4() { solve_bump(Shape::Cylinder, Kind::S4) }
+fn bump_cylinder_s4() {
+    solve_bump(Shape::Cylinder, Kind::S4)
+}
 #[test]
-fn bump_bend_s4r() { solve_bump(Shape::Bend, Kind::S4R) }
+fn bump_bend_s4r() {
+    solve_bump(Shape::Bend, Kind::S4R)
+}
 #[test]
-fn bump_bend_s3() { solve_bump(Shape::Bend, Kind::S3) }
+fn bump_bend_s3() {
+    solve_bump(Shape::Bend, Kind::S3)
+}
 
 /// "number of equations" as ccx prints it to stdout.
 fn equation_count(stdout: &str) -> usize {
@@ -135,11 +166,17 @@ fn normal_cards_remove_knots_at_a_sharp_bend() {
             j.normals = None;
         }
         let u = rt.block_on(solver.run_job(&j)).unwrap();
-        let worst = p.model.coords.iter().zip(&u.u).map(|(x, v)| {
-            let r = rigid(*x);
-            let d = [v[0] - r[0], v[1] - r[1], v[2] - r[2]];
-            dot(d, d).sqrt()
-        }).fold(0.0, f64::max);
+        let worst = p
+            .model
+            .coords
+            .iter()
+            .zip(&u.u)
+            .map(|(x, v)| {
+                let r = rigid(*x);
+                let d = [v[0] - r[0], v[1] - r[1], v[2] - r[2]];
+                dot(d, d).sqrt()
+            })
+            .fold(0.0, f64::max);
         assert!(worst < 1e-6, "with_normals={with_normals}: {worst:e}");
         counts.push(equation_count(&std::fs::read_to_string(dir.path().join("knot.stdout")).unwrap()));
     }

@@ -5,16 +5,14 @@ use std::path::Path;
 use std::time::Duration;
 use twinmorph_calculix::{dat, deck, invocation};
 use twinmorph_solver_api::{
-    Element, ElementFamily, FeModel, Launcher, LauncherSource, Limits, LinearConstraint, LoadCase, Prescribed,
-    SolveJob,
+    Element, ElementFamily, FeModel, Launcher, LauncherSource, Limits, LinearConstraint, LoadCase, Prescribed, SolveJob,
 };
 
 #[test]
 fn real_dat_blocks_and_values() {
     let text = include_str!("data/tiny.dat");
     let b = dat::parse_dat(text).unwrap();
-    let summary: Vec<(&str, &str, f64, usize)> =
-        b.iter().map(|b| (b.kind.as_str(), b.set.as_str(), b.time, b.rows.len())).collect();
+    let summary: Vec<(&str, &str, f64, usize)> = b.iter().map(|b| (b.kind.as_str(), b.set.as_str(), b.time, b.rows.len())).collect();
     assert_eq!(
         summary,
         vec![
@@ -133,15 +131,7 @@ fn bad_jobs_are_refused_with_the_node_named() {
     let m = tiny_model();
     let mk = |p: Prescribed| LoadCase { prescribed: vec![(3, p)] };
     let base = |load: &LoadCase, name: &'static str| {
-        let job = SolveJob {
-            name,
-            workdir: Path::new("/w"),
-            model: &m,
-            model_deck: "",
-            load,
-            normals: None,
-            limits: Limits::default(),
-        };
+        let job = SolveJob { name, workdir: Path::new("/w"), model: &m, model_deck: "", load, normals: None, limits: Limits::default() };
         deck::morph_step(&job, "").map(|_| ()).map_err(|e| e.to_string())
     };
     let zero = mk(Prescribed::Normal { normal: [0.0; 3], value: 1.0 });

@@ -20,16 +20,59 @@ enum Scope {
 }
 
 const MATERIAL_OPTIONS: &[&str] = &[
-    "ELASTIC", "DENSITY", "EXPANSION", "CONDUCTIVITY", "SPECIFICHEAT", "PLASTIC", "CYCLICHARDENING", "CREEP",
-    "DEFORMATIONPLASTICITY", "HYPERELASTIC", "HYPERFOAM", "USERMATERIAL", "DEPVAR", "DAMPING",
-    "ELECTRICALCONDUCTIVITY", "MAGNETICPERMEABILITY", "FLUIDCONSTANTS", "SPECIFICGASCONSTANT", "VISCOELASTIC",
-    "DAMAGEINITIATION", "DAMAGEEVOLUTION", "LATENTHEAT", "FAILSTRESS", "CONCRETE",
+    "ELASTIC",
+    "DENSITY",
+    "EXPANSION",
+    "CONDUCTIVITY",
+    "SPECIFICHEAT",
+    "PLASTIC",
+    "CYCLICHARDENING",
+    "CREEP",
+    "DEFORMATIONPLASTICITY",
+    "HYPERELASTIC",
+    "HYPERFOAM",
+    "USERMATERIAL",
+    "DEPVAR",
+    "DAMPING",
+    "ELECTRICALCONDUCTIVITY",
+    "MAGNETICPERMEABILITY",
+    "FLUIDCONSTANTS",
+    "SPECIFICGASCONSTANT",
+    "VISCOELASTIC",
+    "DAMAGEINITIATION",
+    "DAMAGEEVOLUTION",
+    "LATENTHEAT",
+    "FAILSTRESS",
+    "CONCRETE",
 ];
 
 const MODELLED: &[&str] = &[
-    "NODE", "ELEMENT", "NSET", "ELSET", "SHELLSECTION", "BEAMSECTION", "BEAMGENERALSECTION", "MATERIAL",
-    "ELASTIC", "DENSITY", "NORMAL", "TIE", "EQUATION", "MPC", "SURFACE", "STEP", "ENDSTEP", "PART", "ENDPART",
-    "INSTANCE", "ENDINSTANCE", "ASSEMBLY", "ENDASSEMBLY", "HEADING", "NODALTHICKNESS", "INCLUDE",
+    "NODE",
+    "ELEMENT",
+    "NSET",
+    "ELSET",
+    "SHELLSECTION",
+    "BEAMSECTION",
+    "BEAMGENERALSECTION",
+    "MATERIAL",
+    "ELASTIC",
+    "DENSITY",
+    "NORMAL",
+    "TIE",
+    "EQUATION",
+    "MPC",
+    "SURFACE",
+    "STEP",
+    "ENDSTEP",
+    "PART",
+    "ENDPART",
+    "INSTANCE",
+    "ENDINSTANCE",
+    "ASSEMBLY",
+    "ENDASSEMBLY",
+    "HEADING",
+    "NODALTHICKNESS",
+    "INCLUDE",
 ];
 
 /// Keywords without data lines: data spliced into them from an `*INCLUDE` is read by nothing.
@@ -157,7 +200,11 @@ impl<'d> Builder<'d> {
                 let items = set_items(deck, &recs(), kw.has("GENERATE"), what)?;
                 let instance = kw.value("INSTANCE").map(str::to_ascii_uppercase);
                 let def = SetDef { name: set_name, instance, items, src };
-                if name == "NSET" { self.mesh().nsets.push(def) } else { self.mesh().elsets.push(def) }
+                if name == "NSET" {
+                    self.mesh().nsets.push(def)
+                } else {
+                    self.mesh().elsets.push(def)
+                }
             }
             "SHELLSECTION" | "BEAMSECTION" | "BEAMGENERALSECTION" => self.section(kw, name, recs(), src)?,
             n if n.ends_with("SECTION") && kw.has("ELSET") => {
@@ -215,14 +262,19 @@ impl<'d> Builder<'d> {
             "MPC" => {
                 for r in recs() {
                     let Some(kind) = r.fields.first() else { continue };
-                    let nodes = r.fields[1..].iter().filter(|f| !f.is_empty()).map(|f| node_ref(deck, r.src, f)).collect::<Result<_, _>>()?;
+                    let nodes =
+                        r.fields[1..].iter().filter(|f| !f.is_empty()).map(|f| node_ref(deck, r.src, f)).collect::<Result<_, _>>()?;
                     self.mesh().mpcs.push(MpcDef { kind: kind.to_ascii_uppercase(), nodes, src: r.src });
                 }
             }
             "NODALTHICKNESS" => {
                 for r in recs() {
                     let f0 = r.fields.first().copied().unwrap_or("");
-                    let item = if lex::looks_integer(f0) { SetItem::Id(id(deck, r.src, f0, "node")?) } else { SetItem::Name(lex::squeeze(f0).to_ascii_uppercase()) };
+                    let item = if lex::looks_integer(f0) {
+                        SetItem::Id(id(deck, r.src, f0, "node")?)
+                    } else {
+                        SetItem::Name(lex::squeeze(f0).to_ascii_uppercase())
+                    };
                     let thickness = real(deck, r.src, r.fields.get(1).copied().unwrap_or(""), "thickness")?;
                     self.mesh().nodal_thickness.push(NodalThicknessDef { item, thickness, src: r.src });
                 }
@@ -388,7 +440,10 @@ impl<'d> Builder<'d> {
         let deck = self.deck;
         self.warnings.push(Warning {
             location: Some(deck.location(at.file, at.line)),
-            message: format!("{what} {id} is defined again (earlier at {}); the last definition is used, as Abaqus does", deck.location(first.file, first.line)),
+            message: format!(
+                "{what} {id} is defined again (earlier at {}); the last definition is used, as Abaqus does",
+                deck.location(first.file, first.line)
+            ),
         });
     }
 
@@ -418,9 +473,11 @@ impl<'d> Builder<'d> {
                 None => vec![],
             };
             let direction = match recs.get(1) {
-                Some(r) if r.fields.len() >= 3 => {
-                    Some([real(deck, r.src, r.fields[0], "beam direction")?, real(deck, r.src, r.fields[1], "beam direction")?, real(deck, r.src, r.fields[2], "beam direction")?])
-                }
+                Some(r) if r.fields.len() >= 3 => Some([
+                    real(deck, r.src, r.fields[0], "beam direction")?,
+                    real(deck, r.src, r.fields[1], "beam direction")?,
+                    real(deck, r.src, r.fields[2], "beam direction")?,
+                ]),
                 _ => None,
             };
             SectionKind::Beam { section, dims, direction, general }
@@ -467,7 +524,11 @@ impl<'d> Builder<'d> {
             let mut terms = Vec::with_capacity(n as usize);
             while terms.len() < n as usize {
                 let Some(r) = it.next() else {
-                    return Err(err(deck, head.src, ErrorKind::Invalid(format!("*EQUATION announces {n} terms, the data ends after {}", terms.len()))));
+                    return Err(err(
+                        deck,
+                        head.src,
+                        ErrorKind::Invalid(format!("*EQUATION announces {n} terms, the data ends after {}", terms.len())),
+                    ));
                 };
                 for t in r.fields.chunks(3) {
                     if t.len() < 3 {

@@ -55,8 +55,17 @@ pub struct SetDef {
 
 #[derive(Debug, Clone, PartialEq)]
 pub enum SectionKind {
-    Shell { thickness: Option<f64>, offset: f64, composite: bool },
-    Beam { section: String, dims: Vec<f64>, direction: Option<[f64; 3]>, general: bool },
+    Shell {
+        thickness: Option<f64>,
+        offset: f64,
+        composite: bool,
+    },
+    Beam {
+        section: String,
+        dims: Vec<f64>,
+        direction: Option<[f64; 3]>,
+        general: bool,
+    },
     /// `*SOLID SECTION`, `*MEMBRANE SECTION` …: the keyword name.
     Other(String),
 }

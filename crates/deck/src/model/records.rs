@@ -2,9 +2,9 @@
 //! id lists with set names, and `GENERATE` ranges checked before anything is allocated.
 
 use super::{SetItem, Src};
+use crate::deck::DataLine;
 use crate::error::{clip, DeckError, ErrorKind, QUOTE_MAX};
 use crate::lex;
-use crate::deck::DataLine;
 use crate::Deck;
 
 /// The most members a single `GENERATE` line may produce.
@@ -44,12 +44,7 @@ fn text<'a>(deck: &'a Deck, d: &DataLine) -> &'a str {
 /// while lines end in `,`). A trailing `,` before the next keyword (or the end) only ends
 /// the record (ccx reads such decks) unless the record still lacks nodes: then it is an
 /// error, `at_end` telling which (no keyword follows the block).
-pub fn element_records<'a>(
-    deck: &'a Deck,
-    data: &[DataLine],
-    need: Option<usize>,
-    at_end: bool,
-) -> Result<Vec<Rec<'a>>, DeckError> {
+pub fn element_records<'a>(deck: &'a Deck, data: &[DataLine], need: Option<usize>, at_end: bool) -> Result<Vec<Rec<'a>>, DeckError> {
     let mut out = Vec::new();
     let mut cur: Option<Rec<'a>> = None;
     for d in data {
@@ -103,9 +98,7 @@ pub fn real(deck: &Deck, src: Src, field: &str, what: &str) -> Result<f64, DeckE
 pub fn int(deck: &Deck, src: Src, field: &str, what: &str) -> Result<i64, DeckError> {
     lex::parse_int(field).map_err(|k| {
         let k = match k {
-            ErrorKind::BadInteger { field, context } if context.is_empty() => {
-                ErrorKind::BadInteger { field, context: what.to_string() }
-            }
+            ErrorKind::BadInteger { field, context } if context.is_empty() => ErrorKind::BadInteger { field, context: what.to_string() },
             k => k,
         };
         err(deck, src, clipped(k))
@@ -151,11 +144,7 @@ pub fn set_items(deck: &Deck, recs: &[Rec<'_>], generate: bool, what: &'static s
             }
             let count = ((end - start) / step) as u64 + 1;
             if count > MAX_GENERATE {
-                return Err(err(
-                    deck,
-                    r.src,
-                    ErrorKind::GenerateTooLarge { start, end, step, count, limit: MAX_GENERATE },
-                ));
+                return Err(err(deck, r.src, ErrorKind::GenerateTooLarge { start, end, step, count, limit: MAX_GENERATE }));
             }
             items.reserve(count as usize);
             items.extend((0..count as i64).map(|k| SetItem::Id(start + k * step)));
@@ -179,5 +168,7 @@ pub fn set_items(deck: &Deck, recs: &[Rec<'_>], generate: bool, what: &'static s
 /// no Abaqus or ccx label has (so that an included text file is not read as set names).
 pub fn could_be_label(f: &str) -> bool {
     (f.len() >= 2 && f.starts_with('"') && f.ends_with('"'))
-        || !f.chars().any(|c| matches!(c, ':' | '/' | '\\' | '=' | '*' | '!' | '?' | '<' | '>' | '|' | ';' | '%' | '~' | '`' | '{' | '}' | '\'' | '"'))
+        || !f.chars().any(|c| {
+            matches!(c, ':' | '/' | '\\' | '=' | '*' | '!' | '?' | '<' | '>' | '|' | ';' | '%' | '~' | '`' | '{' | '}' | '\'' | '"')
+        })
 }

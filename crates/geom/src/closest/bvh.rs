@@ -230,8 +230,7 @@ impl BvhIndex {
                 let pair = &self.pairs[pi as usize].0;
                 let dl = pair[0].box_d2(p);
                 let dr = pair[1].box_d2(p);
-                let ((near, dn), (far, df)) =
-                    if dl <= dr { ((&pair[0], dl), (&pair[1], dr)) } else { ((&pair[1], dr), (&pair[0], dl)) };
+                let ((near, dn), (far, df)) = if dl <= dr { ((&pair[0], dl), (&pair[1], dr)) } else { ((&pair[1], dr), (&pair[0], dl)) };
                 let mut next = None;
                 if dn <= best.d2 * SLACK {
                     if near.count > 0 {
@@ -273,13 +272,7 @@ impl BvhIndex {
         self.search(p, &mut best, stack);
         best.found.then(|| {
             let tri = self.ids[best.slot as usize];
-            Hit {
-                point: best.q,
-                tri,
-                bary: best.w,
-                distance: best.d2.sqrt(),
-                normal: hit_normal(&self.mesh, &self.vnormals, tri, best.w),
-            }
+            Hit { point: best.q, tri, bary: best.w, distance: best.d2.sqrt(), normal: hit_normal(&self.mesh, &self.vnormals, tri, best.w) }
         })
     }
 
@@ -321,7 +314,15 @@ impl BvhIndex {
     }
 
     /// [`BvhIndex::ray`] for many origins/directions (`dirs[i]` belongs to `origins[i]`).
-    pub fn ray_batch(&self, origins: &[V3], dirs: &[V3], t_min: f64, t_max: f64, order: &QueryOrder, parallel: bool) -> Vec<Option<RayHit>> {
+    pub fn ray_batch(
+        &self,
+        origins: &[V3],
+        dirs: &[V3],
+        t_min: f64,
+        t_max: f64,
+        order: &QueryOrder,
+        parallel: bool,
+    ) -> Vec<Option<RayHit>> {
         let one = |&i: &u32| {
             let i = i as usize;
             (i, origins.get(i).zip(dirs.get(i)).and_then(|(&o, &d)| self.ray(o, d, t_min, t_max)))
@@ -360,7 +361,14 @@ impl ClosestPoint for BvhIndex {
         self.closest_with_stack(p, opts, hint, &mut stack)
     }
 
-    fn closest_batch(&self, points: &[V3], order: &QueryOrder, opts: &QueryOptions, hints: Option<&[u32]>, parallel: bool) -> Vec<Option<Hit>> {
+    fn closest_batch(
+        &self,
+        points: &[V3],
+        order: &QueryOrder,
+        opts: &QueryOptions,
+        hints: Option<&[u32]>,
+        parallel: bool,
+    ) -> Vec<Option<Hit>> {
         // Without explicit hints, the previous query's triangle is the warm start: in Morton
         // order consecutive points are neighbours, so it gives a tight first bound.
         let one = |(stack, last): &mut (Vec<(u32, f64)>, Option<u32>), &i: &u32| {

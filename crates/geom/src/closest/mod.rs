@@ -83,11 +83,8 @@ pub trait ClosestPoint: Sync {
             let i = i as usize;
             (i, points.get(i).and_then(|&p| self.closest(p, opts, hints.and_then(|h| h.get(i).copied()))))
         };
-        let found: Vec<(usize, Option<Hit>)> = if parallel {
-            order.perm().par_iter().with_min_len(512).map(one).collect()
-        } else {
-            order.perm().iter().map(one).collect()
-        };
+        let found: Vec<(usize, Option<Hit>)> =
+            if parallel { order.perm().par_iter().with_min_len(512).map(one).collect() } else { order.perm().iter().map(one).collect() };
         let mut out = vec![None; points.len()];
         for (i, h) in found {
             if i < out.len() {

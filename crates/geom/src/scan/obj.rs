@@ -42,7 +42,11 @@ fn check_indices(path: &Path, bytes: &[u8]) -> Result<(), ScanError> {
                 for c in coords {
                     if let Ok(x) = c.parse::<f64>() {
                         if !x.is_finite() {
-                            return Err(ScanError::NonFinite { file: path.to_path_buf(), at: format!("line {}, vertex {nv}", li + 1), value: x });
+                            return Err(ScanError::NonFinite {
+                                file: path.to_path_buf(),
+                                at: format!("line {}, vertex {nv}", li + 1),
+                                value: x,
+                            });
                         }
                     }
                 }

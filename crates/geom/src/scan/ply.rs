@@ -77,7 +77,11 @@ pub(super) fn read(path: &Path, bytes: &[u8]) -> Result<Soup, ScanError> {
             return Err(perr(format!("face {fi} has {} vertex indices", f.idx.len())));
         }
         let get = |i: i64| -> Result<[f64; 3], ScanError> {
-            usize::try_from(i).ok().and_then(|i| verts.get(i)).map(|v| v.xyz).ok_or_else(|| perr(format!("face {fi}: vertex index {i} out of range ({} vertices)", verts.len())))
+            usize::try_from(i)
+                .ok()
+                .and_then(|i| verts.get(i))
+                .map(|v| v.xyz)
+                .ok_or_else(|| perr(format!("face {fi}: vertex index {i} out of range ({} vertices)", verts.len())))
         };
         let a = get(f.idx[0])?;
         for w in f.idx[1..].windows(2) {

@@ -60,8 +60,11 @@ fn binary(path: &Path, bytes: &[u8], n: usize) -> Result<Soup, ScanError> {
 
 fn ascii(path: &Path, bytes: &[u8]) -> Result<Soup, ScanError> {
     let file = path.to_path_buf();
-    let text = std::str::from_utf8(bytes)
-        .map_err(|e| ScanError::Parse { file: file.clone(), line: 1 + bytes[..e.valid_up_to()].iter().filter(|&&b| b == b'\n').count(), msg: "not UTF-8 text".into() })?;
+    let text = std::str::from_utf8(bytes).map_err(|e| ScanError::Parse {
+        file: file.clone(),
+        line: 1 + bytes[..e.valid_up_to()].iter().filter(|&&b| b == b'\n').count(),
+        msg: "not UTF-8 text".into(),
+    })?;
     let mut soup = Soup::default();
     let mut corners: Vec<[f64; 3]> = Vec::with_capacity(3);
     let mut in_facet = false;

@@ -52,41 +52,41 @@ pub(crate) fn expectation(x: &[[f64; 3]], ty: &[[f64; 3]], sigma2: f64, w: f64) 
     let partial: Vec<Acc> = pt1
         .par_chunks_mut(block_len)
         .zip(x.par_chunks(block_len))
-        .map(
-            |(pt, xs)| {
-                let mut acc = Acc::new(m);
-                for (ptn, xn) in pt.iter_mut().zip(xs) {
-                    let Acc { p1, px, scratch } = &mut acc;
-                    // no reductions inside these loops, so they vectorise (strict FP order)
-                    let (x0, x1, x2) = (xn[0], xn[1], xn[2]);
-                    for (((e, a), b), cz) in scratch.iter_mut().zip(&tx).zip(&tyy).zip(&tz) {
-                        let (dx, dy, dz) = (x0 - a, x1 - b, x2 - cz);
-                        *e = fast_exp(-(dx * dx + dy * dy + dz * dz) * inv);
-                    }
-                    let mut sum = lane_sum(scratch);
-                    if sum < 1e-300 {
-                        // everything (nearly) underflowed: redo with libm so subnormals count as in pycpd
-                        for j in 0..m {
-                            let d2 = (xn[0] - tx[j]).powi(2) + (xn[1] - tyy[j]).powi(2) + (xn[2] - tz[j]).powi(2);
-                            scratch[j] = (-d2 * inv).exp();
-                        }
-                        sum = lane_sum(scratch);
-                    }
-                    let den = if sum == 0.0 { f64::EPSILON } else { sum } + c;
-                    let inv_den = 1.0 / den;
-                    let [px0, px1, px2] = px;
-                    for ((((e, q1), q0), qy), qz) in scratch.iter().zip(p1.iter_mut()).zip(px0.iter_mut()).zip(px1.iter_mut()).zip(px2.iter_mut()) {
-                        let p = e * inv_den;
-                        *q1 += p;
-                        *q0 += p * x0;
-                        *qy += p * x1;
-                        *qz += p * x2;
-                    }
-                    *ptn = sum * inv_den;
+        .map(|(pt, xs)| {
+            let mut acc = Acc::new(m);
+            for (ptn, xn) in pt.iter_mut().zip(xs) {
+                let Acc { p1, px, scratch } = &mut acc;
+                // no reductions inside these loops, so they vectorise (strict FP order)
+                let (x0, x1, x2) = (xn[0], xn[1], xn[2]);
+                for (((e, a), b), cz) in scratch.iter_mut().zip(&tx).zip(&tyy).zip(&tz) {
+                    let (dx, dy, dz) = (x0 - a, x1 - b, x2 - cz);
+                    *e = fast_exp(-(dx * dx + dy * dy + dz * dz) * inv);
                 }
-                acc
-            },
-        )
+                let mut sum = lane_sum(scratch);
+                if sum < 1e-300 {
+                    // everything (nearly) underflowed: redo with libm so subnormals count as in pycpd
+                    for j in 0..m {
+                        let d2 = (xn[0] - tx[j]).powi(2) + (xn[1] - tyy[j]).powi(2) + (xn[2] - tz[j]).powi(2);
+                        scratch[j] = (-d2 * inv).exp();
+                    }
+                    sum = lane_sum(scratch);
+                }
+                let den = if sum == 0.0 { f64::EPSILON } else { sum } + c;
+                let inv_den = 1.0 / den;
+                let [px0, px1, px2] = px;
+                for ((((e, q1), q0), qy), qz) in
+                    scratch.iter().zip(p1.iter_mut()).zip(px0.iter_mut()).zip(px1.iter_mut()).zip(px2.iter_mut())
+                {
+                    let p = e * inv_den;
+                    *q1 += p;
+                    *q0 += p * x0;
+                    *qy += p * x1;
+                    *qz += p * x2;
+                }
+                *ptn = sum * inv_den;
+            }
+            acc
+        })
         .collect();
     let acc = partial.into_iter().reduce(Acc::merge).unwrap_or_else(|| Acc::new(m));
     let px = (0..m).map(|j| [acc.px[0][j], acc.px[1][j], acc.px[2][j]]).collect();
@@ -135,7 +135,11 @@ pub(crate) fn fast_exp(x: f64) -> f64 {
     p = p * r + 1.0;
     let ni = (t.to_bits() as i64).wrapping_sub(MAGIC.to_bits() as i64);
     let scale = f64::from_bits(((ni + 1023) as u64) << 52);
-    if x < -708.0 { 0.0 } else { p * scale }
+    if x < -708.0 {
+        0.0
+    } else {
+        p * scale
+    }
 }
 
 /// pycpd's initial σ² = Σₘₙ‖xₙ−yₘ‖²/(D·M·N), computed in O(M+N) about the target mean.
@@ -215,14 +219,18 @@ mod tests {
     #[test]
     #[allow(clippy::needless_range_loop)]
     fn fused_matches_dense_posterior() {
-        let x: Vec<[f64; 3]> = (0..157).map(|i| {
-            let t = i as f64 * 0.1;
-            [t.cos(), t.sin(), 0.1 * t]
-        }).collect();
-        let y: Vec<[f64; 3]> = (0..41).map(|i| {
-            let t = i as f64 * 0.37;
-            [1.1 * t.cos() + 0.05, t.sin(), 0.1 * t - 0.2]
-        }).collect();
+        let x: Vec<[f64; 3]> = (0..157)
+            .map(|i| {
+                let t = i as f64 * 0.1;
+                [t.cos(), t.sin(), 0.1 * t]
+            })
+            .collect();
+        let y: Vec<[f64; 3]> = (0..41)
+            .map(|i| {
+                let t = i as f64 * 0.37;
+                [1.1 * t.cos() + 0.05, t.sin(), 0.1 * t - 0.2]
+            })
+            .collect();
         for &w in &[0.0, 0.2] {
             let post = expectation(&x, &y, 0.3, w);
             let (p1, pt1, px) = dense(&x, &y, 0.3, w);
@@ -236,9 +244,8 @@ mod tests {
                 assert!((post.pt1[i] - pt1[i]).abs() < 1e-12);
             }
         }
-        let brute: f64 = x.iter().flat_map(|a| y.iter().map(move |b| {
-            (0..3).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>()
-        })).sum::<f64>() / (3.0 * 157.0 * 41.0);
+        let brute: f64 = x.iter().flat_map(|a| y.iter().map(move |b| (0..3).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>())).sum::<f64>()
+            / (3.0 * 157.0 * 41.0);
         assert!((initial_sigma2(&x, &y) - brute).abs() < 1e-12 * brute);
     }
 }

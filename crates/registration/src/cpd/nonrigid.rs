@@ -130,9 +130,7 @@ pub(crate) fn run(x: &[[f64; 3]], y: &[[f64; 3]], mut sigma2: f64, p: &CpdParams
         if !(post.np > 0.0) || !post.np.is_finite() {
             return Err(RegError::Numerical { stage: "cpd E-step", why: format!("sum of posteriors {}", post.np) });
         }
-        let b: Vec<[f64; 3]> = (0..m)
-            .map(|i| std::array::from_fn(|k| post.px[i][k] - post.p1[i] * y[i][k]))
-            .collect();
+        let b: Vec<[f64; 3]> = (0..m).map(|i| std::array::from_fn(|k| post.px[i][k] - post.p1[i] * y[i][k])).collect();
         w = mstep.solve(&post.p1, &b, p.lambda * sigma2)?;
         let gw = mstep.apply(&w);
         ty = (0..m).map(|i| std::array::from_fn(|k| y[i][k] + gw[i][k])).collect();

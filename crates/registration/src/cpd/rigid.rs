@@ -46,10 +46,11 @@ fn affine_solve(ypy: &Matrix3<f64>, a: &Matrix3<f64>) -> Result<Matrix3<f64>, Re
     let mu_max = eig.eigenvalues.max();
     let flat: Vec<usize> = (0..3).filter(|&k| eig.eigenvalues[k] <= 1e-12 * mu_max).collect();
     if flat.is_empty() {
-        return ypy.transpose().lu().solve(&a.transpose()).ok_or_else(|| RegError::Numerical {
-            stage: "affine M-step",
-            why: "weighted source covariance is singular".into(),
-        });
+        return ypy
+            .transpose()
+            .lu()
+            .solve(&a.transpose())
+            .ok_or_else(|| RegError::Numerical { stage: "affine M-step", why: "weighted source covariance is singular".into() });
     }
     if flat.len() > 1 || !(mu_max > 0.0) {
         return Err(RegError::Numerical { stage: "affine M-step", why: "source points (nearly) collinear".into() });

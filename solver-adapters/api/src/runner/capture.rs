@@ -58,11 +58,7 @@ impl TailBuffer {
 }
 
 /// Copy `stream` into `file` (truncated first) up to `cap` bytes; return the tail lines.
-pub async fn capture<R: AsyncRead + Unpin>(
-    mut stream: R,
-    file: &Path,
-    cap: u64,
-) -> std::io::Result<Vec<String>> {
+pub async fn capture<R: AsyncRead + Unpin>(mut stream: R, file: &Path, cap: u64) -> std::io::Result<Vec<String>> {
     // Without a file the stream is still drained (a child must never block on a full pipe).
     let (mut out, open_error) = match tokio::fs::File::create(file).await {
         Ok(f) => (Some(f), None),

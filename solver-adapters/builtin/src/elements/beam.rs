@@ -37,67 +37,36 @@ impl BeamSection {
 
     pub fn circ(young: f64, poisson: f64, r: f64) -> BeamSection {
         let i = std::f64::consts::PI * r.powi(4) / 4.0;
-        BeamSection {
-            young,
-            poisson,
-            area: std::f64::consts::PI * r * r,
-            i11: i,
-            i22: i,
-            i12: 0.0,
-            j: 2.0 * i,
-            shear_factor: 0.9,
-        }
+        BeamSection { young, poisson, area: std::f64::consts::PI * r * r, i11: i, i22: i, i12: 0.0, j: 2.0 * i, shear_factor: 0.9 }
     }
 }
 
 /// Local axes (rows t, n1, n2) for a beam from a to b with approximate n1 `orient`
 /// (Abaqus default (0, 0, −1)).
-pub fn axes(
-    a: &[f64; 3],
-    b: &[f64; 3],
-    orient: Option<[f64; 3]>,
-) -> Result<(Matrix3<f64>, f64), ElementError> {
+pub fn axes(a: &[f64; 3], b: &[f64; 3], orient: Option<[f64; 3]>) -> Result<(Matrix3<f64>, f64), ElementError> {
     let d = v3(b) - v3(a);
     let len = d.norm();
     if len == 0.0 {
         return Err(ElementError::Degenerate("zero-length beam"));
     }
     let t = d / len;
-    let mut n1 = orient
-        .map(|o| v3(&o))
-        .unwrap_or(Vector3::new(0.0, 0.0, -1.0));
+    let mut n1 = orient.map(|o| v3(&o)).unwrap_or(Vector3::new(0.0, 0.0, -1.0));
     n1 -= t * t.dot(&n1);
     if n1.norm() < 1e-8 {
         if orient.is_some() {
-            return Err(ElementError::Section(
-                "beam orientation is parallel to the beam axis".into(),
-            ));
+            return Err(ElementError::Section("beam orientation is parallel to the beam axis".into()));
         }
-        let alt = if t.x.abs() < 0.9 {
-            Vector3::x()
-        } else {
-            Vector3::y()
-        };
+        let alt = if t.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
         n1 = alt - t * t.dot(&alt);
     }
     let n1 = n1.normalize();
     let n2 = t.cross(&n1);
-    Ok((
-        Matrix3::from_rows(&[t.transpose(), n1.transpose(), n2.transpose()]),
-        len,
-    ))
+    Ok((Matrix3::from_rows(&[t.transpose(), n1.transpose(), n2.transpose()]), len))
 }
 
-pub fn stiffness(
-    a: &[f64; 3],
-    b: &[f64; 3],
-    orient: Option<[f64; 3]>,
-    sec: &BeamSection,
-) -> Result<DMatrix<f64>, ElementError> {
+pub fn stiffness(a: &[f64; 3], b: &[f64; 3], orient: Option<[f64; 3]>, sec: &BeamSection) -> Result<DMatrix<f64>, ElementError> {
     if !(sec.area > 0.0 && sec.i11 > 0.0 && sec.i22 > 0.0 && sec.j > 0.0 && sec.young > 0.0) {
-        return Err(ElementError::Section(format!(
-            "non-positive beam section constants {sec:?}"
-        )));
+        return Err(ElementError::Section(format!("non-positive beam section constants {sec:?}")));
     }
     let (mut rot, l) = axes(a, b, orient)?;
     // principal axes when I12 ≠ 0
@@ -110,8 +79,7 @@ pub fn stiffness(
         let m2 = n1 * s + n2 * c;
         let mean = 0.5 * (sec.i11 + sec.i22);
         let rad = (0.25 * (sec.i11 - sec.i22).powi(2) + sec.i12 * sec.i12).sqrt();
-        let i_m1 = (sec.i11 * c * c + sec.i22 * s * s + 2.0 * sec.i12 * s * c)
-            .clamp(mean - rad, mean + rad);
+        let i_m1 = (sec.i11 * c * c + sec.i22 * s * s + 2.0 * sec.i12 * s * c).clamp(mean - rad, mean + rad);
         i11 = i_m1;
         i22 = 2.0 * mean - i_m1;
         rot.set_row(1, &m1.transpose());
@@ -145,19 +113,9 @@ pub fn stiffness(
         let idx = [disp, rotd, 6 + disp, 6 + rotd];
         let m = [
             [12.0, sgn * 6.0 * l, -12.0, sgn * 6.0 * l],
-            [
-                sgn * 6.0 * l,
-                (4.0 + ph) * l * l,
-                -sgn * 6.0 * l,
-                (2.0 - ph) * l * l,
-            ],
+            [sgn * 6.0 * l, (4.0 + ph) * l * l, -sgn * 6.0 * l, (2.0 - ph) * l * l],
             [-12.0, -sgn * 6.0 * l, 12.0, -sgn * 6.0 * l],
-            [
-                sgn * 6.0 * l,
-                (2.0 - ph) * l * l,
-                -sgn * 6.0 * l,
-                (4.0 + ph) * l * l,
-            ],
+            [sgn * 6.0 * l, (2.0 - ph) * l * l, -sgn * 6.0 * l, (4.0 + ph) * l * l],
         ];
         for r in 0..4 {
             for s in 0..4 {
@@ -200,11 +158,7 @@ mod tests {
             f[dir] = p;
             let u = kff.clone().lu().solve(&f).unwrap();
             let want = p * l.powi(3) / (3.0 * e * inertia) + p * l / (5.0 / 6.0 * g * s.area);
-            assert!(
-                (u[dir] - want).abs() < 1e-9 * want,
-                "dir {dir}: {} vs {want}",
-                u[dir]
-            );
+            assert!((u[dir] - want).abs() < 1e-9 * want, "dir {dir}: {} vs {want}", u[dir]);
         }
     }
 }

@@ -84,15 +84,9 @@ pub fn b_matrix(xy: &[[f64; 2]; 3], xi: f64, eta: f64) -> SMatrix<f64, 3, 9> {
 
 /// 9×9 DKT stiffness ∫BᵀDB dA (3-point rule, exact for the linear B).
 pub fn stiffness(xy: &[[f64; 2]; 3], d: &Matrix3<f64>) -> SMatrix<f64, 9, 9> {
-    let area = 0.5
-        * ((xy[1][0] - xy[0][0]) * (xy[2][1] - xy[0][1])
-            - (xy[2][0] - xy[0][0]) * (xy[1][1] - xy[0][1]));
+    let area = 0.5 * ((xy[1][0] - xy[0][0]) * (xy[2][1] - xy[0][1]) - (xy[2][0] - xy[0][0]) * (xy[1][1] - xy[0][1]));
     let mut k = SMatrix::<f64, 9, 9>::zeros();
-    for (xi, eta) in [
-        (1.0 / 6.0, 1.0 / 6.0),
-        (2.0 / 3.0, 1.0 / 6.0),
-        (1.0 / 6.0, 2.0 / 3.0),
-    ] {
+    for (xi, eta) in [(1.0 / 6.0, 1.0 / 6.0), (2.0 / 3.0, 1.0 / 6.0), (1.0 / 6.0, 2.0 / 3.0)] {
         let b = b_matrix(xy, xi, eta);
         k += b.transpose() * d * b * (area / 3.0);
     }
@@ -108,12 +102,7 @@ mod tests {
     fn quadratic_fields_give_exact_constant_curvature() {
         let xy = [[0.3, -0.2], [2.1, 0.4], [0.9, 1.7]];
         // w = a x² + b xy + c y²; θx = w,y, θy = −w,x
-        for (a, b, c) in [
-            (1.0, 0.0, 0.0),
-            (0.0, 1.0, 0.0),
-            (0.0, 0.0, 1.0),
-            (0.3, -0.7, 1.1),
-        ] {
+        for (a, b, c) in [(1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0), (0.3, -0.7, 1.1)] {
             let mut d = SMatrix::<f64, 9, 1>::zeros();
             for i in 0..3 {
                 let (x, y) = (xy[i][0], xy[i][1]);
@@ -125,10 +114,7 @@ mod tests {
                 let k = b_matrix(&xy, xi, eta) * d;
                 let want = [-2.0 * a, -2.0 * c, -2.0 * b];
                 for m in 0..3 {
-                    assert!(
-                        (k[m] - want[m]).abs() < 1e-12,
-                        "{a} {b} {c} at ({xi},{eta}): {k:?}"
-                    );
+                    assert!((k[m] - want[m]).abs() < 1e-12, "{a} {b} {c} at ({xi},{eta}): {k:?}");
                 }
             }
         }

@@ -33,17 +33,7 @@ impl ShellSection {
     pub fn plane_stress(&self, factor: f64) -> Matrix3<f64> {
         let (e, nu) = (self.young, self.poisson);
         let c = factor * e / (1.0 - nu * nu);
-        Matrix3::new(
-            c,
-            c * nu,
-            0.0,
-            c * nu,
-            c,
-            0.0,
-            0.0,
-            0.0,
-            c * (1.0 - nu) / 2.0,
-        )
+        Matrix3::new(c, c * nu, 0.0, c * nu, c, 0.0, 0.0, 0.0, c * (1.0 - nu) / 2.0)
     }
 }
 
@@ -53,7 +43,6 @@ impl ShellSection {
 /// twisted beam 30 % too flexible. 0.1 gives 0.999/1.004 there and changes in-plane bending by
 /// < 0.1 %.
 pub const DRILL_ALPHA_QUAD: f64 = 0.1;
-
 
 /// Geometry errors of a single element (reported with the element id by the caller).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -74,11 +63,7 @@ pub(crate) fn v3(a: &[f64; 3]) -> Vector3<f64> {
 /// mid-surface point) into global nodal DOFs. `rot` rows are the element axes e1 e2 e3; `z[i]`
 /// is the height of node i above its mid-surface point (warping and offset), bridged by a
 /// rigid link u_mid = u_node + θ × (−z e3).
-pub(crate) fn to_global<const N: usize>(
-    kl: &nalgebra::DMatrix<f64>,
-    rot: &Matrix3<f64>,
-    z: &[f64],
-) -> nalgebra::DMatrix<f64> {
+pub(crate) fn to_global<const N: usize>(kl: &nalgebra::DMatrix<f64>, rot: &Matrix3<f64>, z: &[f64]) -> nalgebra::DMatrix<f64> {
     type M6 = nalgebra::SMatrix<f64, 6, 6>;
     let mut r6 = M6::zeros();
     r6.fixed_view_mut::<3, 3>(0, 0).copy_from(rot);
@@ -114,11 +99,7 @@ pub(crate) mod testutil {
     pub fn rigid(x: &[[f64; 3]], a: [f64; 3], w: [f64; 3]) -> nalgebra::DVector<f64> {
         let mut d = nalgebra::DVector::zeros(6 * x.len());
         for (i, p) in x.iter().enumerate() {
-            let c = [
-                w[1] * p[2] - w[2] * p[1],
-                w[2] * p[0] - w[0] * p[2],
-                w[0] * p[1] - w[1] * p[0],
-            ];
+            let c = [w[1] * p[2] - w[2] * p[1], w[2] * p[0] - w[0] * p[2], w[0] * p[1] - w[1] * p[0]];
             for k in 0..3 {
                 d[6 * i + k] = a[k] + c[k];
                 d[6 * i + 3 + k] = w[k];
@@ -140,11 +121,7 @@ pub(crate) mod testutil {
             let d = rigid(x, a, w);
             let f = k * &d;
             let size = x.iter().flatten().fold(1.0f64, |m, v| m.max(v.abs()));
-            assert!(
-                f.amax() < 1e-10 * scale * size,
-                "rigid mode {a:?} {w:?} loads {}",
-                f.amax()
-            );
+            assert!(f.amax() < 1e-10 * scale * size, "rigid mode {a:?} {w:?} loads {}", f.amax());
         }
     }
 

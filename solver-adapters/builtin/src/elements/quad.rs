@@ -67,10 +67,7 @@ fn jacobian(xy: &[[f64; 2]; 4], dxi: &[f64; 4], deta: &[f64; 4]) -> Matrix2<f64>
 }
 
 /// Local 24×24 stiffness (per node u v w θx θy θz) of the flat projected quad.
-pub fn local_stiffness(
-    xy: &[[f64; 2]; 4],
-    sec: &ShellSection,
-) -> Result<DMatrix<f64>, ElementError> {
+pub fn local_stiffness(xy: &[[f64; 2]; 4], sec: &ShellSection) -> Result<DMatrix<f64>, ElementError> {
     let t = sec.thickness;
     let cm = sec.plane_stress(t);
     let cb = sec.plane_stress(t * t * t / 12.0);
@@ -81,19 +78,13 @@ pub fn local_stiffness(
     let (_, dxi0, deta0) = shape(0.0, 0.0);
     let j0 = jacobian(xy, &dxi0, &deta0);
     let det0 = j0.determinant();
-    let j0inv = j0
-        .try_inverse()
-        .ok_or(ElementError::Degenerate("singular centre Jacobian"))?;
+    let j0inv = j0.try_inverse().ok_or(ElementError::Degenerate("singular centre Jacobian"))?;
 
     // Covariant transverse shear rows at the tying points, over (w, θx, θy) per node.
     let tie_row = |xi: f64, eta: f64, along_xi: bool| -> SMatrix<f64, 1, 12> {
         let (n, dxi, deta) = shape(xi, eta);
         let j = jacobian(xy, &dxi, &deta);
-        let (dn, xa, ya) = if along_xi {
-            (dxi, j[(0, 0)], j[(0, 1)])
-        } else {
-            (deta, j[(1, 0)], j[(1, 1)])
-        };
+        let (dn, xa, ya) = if along_xi { (dxi, j[(0, 0)], j[(0, 1)]) } else { (deta, j[(1, 0)], j[(1, 1)]) };
         let mut r = SMatrix::<f64, 1, 12>::zeros();
         for i in 0..4 {
             r[3 * i] = dn[i];
@@ -186,9 +177,7 @@ pub fn local_stiffness(
             kaa += gi.transpose() * gi * (gamma * det);
         }
     }
-    let kaa_inv = kaa
-        .try_inverse()
-        .ok_or(ElementError::Degenerate("incompatible modes"))?;
+    let kaa_inv = kaa.try_inverse().ok_or(ElementError::Degenerate("incompatible modes"))?;
     let km = kuu - kua * kaa_inv * kua.transpose();
     for a in 0..4 {
         for b in 0..4 {
@@ -222,52 +211,25 @@ mod tests {
     use crate::elements::testutil::{assert_rigid_free, zero_modes};
 
     fn sec() -> ShellSection {
-        ShellSection {
-            young: 210e3,
-            poisson: 0.3,
-            thickness: 1.0,
-            offset: 0.0,
-        }
+        ShellSection { young: 210e3, poisson: 0.3, thickness: 1.0, offset: 0.0 }
     }
 
     #[test]
     fn rigid_modes_are_free_also_when_warped_and_offset() {
-        let flat = [
-            [0.0, 0.0, 0.0],
-            [2.0, 0.1, 0.0],
-            [2.2, 1.5, 0.0],
-            [-0.1, 1.2, 0.0],
-        ];
-        let warped = [
-            [0.0, 0.0, 0.0],
-            [2.0, 0.1, 0.2],
-            [2.2, 1.5, -0.1],
-            [-0.1, 1.2, 0.15],
-        ];
+        let flat = [[0.0, 0.0, 0.0], [2.0, 0.1, 0.0], [2.2, 1.5, 0.0], [-0.1, 1.2, 0.0]];
+        let warped = [[0.0, 0.0, 0.0], [2.0, 0.1, 0.2], [2.2, 1.5, -0.1], [-0.1, 1.2, 0.15]];
         for x in [flat, warped] {
             let k = stiffness(&x, &sec()).unwrap();
             assert_rigid_free(&k, &x);
             assert_eq!(zero_modes(&k, 1e-12), 6, "exactly six rigid modes");
-            let k = stiffness(
-                &x,
-                &ShellSection {
-                    offset: 0.5,
-                    ..sec()
-                },
-            )
-            .unwrap();
+            let k = stiffness(&x, &ShellSection { offset: 0.5, ..sec() }).unwrap();
             assert_rigid_free(&k, &x);
         }
     }
 
     #[test]
     fn symmetric() {
-        let x = [
-            [0.0, 0.0, 0.0],
-            [2.0, 0.1, 0.2],
-            [2.2, 1.5, -0.1],
-            [-0.1, 1.2, 0.15],
-        ];
+        let x = [[0.0, 0.0, 0.0], [2.0, 0.1, 0.2], [2.2, 1.5, -0.1], [-0.1, 1.2, 0.15]];
         let k = stiffness(&x, &sec()).unwrap();
         assert!((&k - k.transpose()).amax() < 1e-9 * k.amax());
     }
@@ -287,9 +249,7 @@ mod tests {
         // so the energy equals σ:ε·A·t
         let c = sec().plane_stress(1.0);
         let eps = nalgebra::Vector3::new(1e-3, 0.5e-3, 0.0);
-        let area = 0.5
-            * ((xy[2][0] - xy[0][0]) * (xy[3][1] - xy[1][1])
-                - (xy[3][0] - xy[1][0]) * (xy[2][1] - xy[0][1]));
+        let area = 0.5 * ((xy[2][0] - xy[0][0]) * (xy[3][1] - xy[1][1]) - (xy[3][0] - xy[1][0]) * (xy[2][1] - xy[0][1]));
         let energy = d.dot(&f);
         let exact = (eps.transpose() * c * eps)[0] * area;
         assert!((energy - exact).abs() < 1e-9 * exact, "{energy} vs {exact}");

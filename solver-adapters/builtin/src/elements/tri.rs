@@ -94,12 +94,8 @@ pub fn membrane_opt(xy: &[[f64; 2]; 3], sec: &ShellSection) -> SMatrix<f64, 9, 9
     kb + ttu.transpose() * kr * ttu
 }
 
-pub fn local_stiffness(
-    xy: &[[f64; 2]; 3],
-    sec: &ShellSection,
-) -> Result<DMatrix<f64>, ElementError> {
-    let two_a = (xy[1][0] - xy[0][0]) * (xy[2][1] - xy[0][1])
-        - (xy[2][0] - xy[0][0]) * (xy[1][1] - xy[0][1]);
+pub fn local_stiffness(xy: &[[f64; 2]; 3], sec: &ShellSection) -> Result<DMatrix<f64>, ElementError> {
+    let two_a = (xy[1][0] - xy[0][0]) * (xy[2][1] - xy[0][1]) - (xy[2][0] - xy[0][0]) * (xy[1][1] - xy[0][1]);
     if two_a <= 0.0 {
         return Err(ElementError::NegativeJacobian);
     }
@@ -136,12 +132,7 @@ mod tests {
     use crate::elements::testutil::{assert_rigid_free, zero_modes};
 
     fn sec() -> ShellSection {
-        ShellSection {
-            young: 210e3,
-            poisson: 0.3,
-            thickness: 1.0,
-            offset: 0.0,
-        }
+        ShellSection { young: 210e3, poisson: 0.3, thickness: 1.0, offset: 0.0 }
     }
 
     #[test]
@@ -151,14 +142,7 @@ mod tests {
         assert_rigid_free(&k, &x);
         assert_eq!(zero_modes(&k, 1e-11), 6);
         assert!((&k - k.transpose()).amax() < 1e-9 * k.amax());
-        let k = stiffness(
-            &x,
-            &ShellSection {
-                offset: -0.5,
-                ..sec()
-            },
-        )
-        .unwrap();
+        let k = stiffness(&x, &ShellSection { offset: -0.5, ..sec() }).unwrap();
         assert_rigid_free(&k, &x);
     }
 

@@ -17,18 +17,12 @@ impl Supports {
     }
 
     pub fn case(self, forces: Vec<(u32, [f64; 6])>) -> StaticCase {
-        StaticCase {
-            bcs: self.0.into_iter().collect(),
-            forces,
-        }
+        StaticCase { bcs: self.0.into_iter().collect(), forces }
     }
 }
 
 pub fn ratio_ok(name: &str, got: f64, reference: f64, tol: f64) {
     let r = got / reference;
     eprintln!("{name}: {got:.6e} / reference {reference:.6e} = {r:.4}");
-    assert!(
-        (r - 1.0).abs() <= tol,
-        "{name}: ratio {r:.4} outside 1 ± {tol}"
-    );
+    assert!((r - 1.0).abs() <= tol, "{name}: ratio {r:.4} outside 1 ± {tol}");
 }

@@ -4,9 +4,7 @@
 
 use std::path::{Path, PathBuf};
 use std::time::Duration;
-use twinmorph_solver_api::{
-    Element, ElementFamily, FeModel, Limits, LoadCase, Material, Prescribed, Property, SolveJob,
-};
+use twinmorph_solver_api::{Element, ElementFamily, FeModel, Limits, LoadCase, Material, Prescribed, Property, SolveJob};
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Shape {
@@ -105,7 +103,13 @@ pub fn patch(shape: Shape, kind: Kind, rotated: bool) -> Patch {
         Shape::Bend => (16, 4),
         Shape::SharpBend => (11, 4),
     };
-    let width = if matches!(shape, Shape::Bend | Shape::SharpBend) { 20.0 } else if shape == Shape::Cylinder { 100.0 } else { 60.0 };
+    let width = if matches!(shape, Shape::Bend | Shape::SharpBend) {
+        20.0
+    } else if shape == Shape::Cylinder {
+        100.0
+    } else {
+        60.0
+    };
     let offset = [12.0, -7.0, 30.0];
     let mut m = FeModel::default();
     let mut normals = Vec::new();
@@ -136,19 +140,10 @@ pub fn patch(shape: Shape, kind: Kind, rotated: bool) -> Patch {
     for j in 0..nv {
         for i in 0..nu {
             let q = [node(i, j), node(i + 1, j), node(i + 1, j + 1), node(i, j + 1)];
-            let conns: Vec<Vec<u32>> = if kind == Kind::S3 {
-                vec![vec![q[0], q[1], q[2]], vec![q[0], q[2], q[3]]]
-            } else {
-                vec![q.to_vec()]
-            };
+            let conns: Vec<Vec<u32>> =
+                if kind == Kind::S3 { vec![vec![q[0], q[1], q[2]], vec![q[0], q[2], q[3]]] } else { vec![q.to_vec()] };
             for nodes in conns {
-                m.elements.push(Element {
-                    id: m.elements.len() as i64 + 1,
-                    type_name: type_name.into(),
-                    family,
-                    nodes,
-                    property: Some(0),
-                });
+                m.elements.push(Element { id: m.elements.len() as i64 + 1, type_name: type_name.into(), family, nodes, property: Some(0) });
             }
         }
     }
@@ -179,11 +174,7 @@ pub fn rigid(x: [f64; 3]) -> [f64; 3] {
     let w = [0.002, -0.003, 0.001];
     let x0 = [40.0, 20.0, 60.0];
     let r = [x[0] - x0[0], x[1] - x0[1], x[2] - x0[2]];
-    [
-        t[0] + w[1] * r[2] - w[2] * r[1],
-        t[1] + w[2] * r[0] - w[0] * r[2],
-        t[2] + w[0] * r[1] - w[1] * r[0],
-    ]
+    [t[0] + w[1] * r[2] - w[2] * r[1], t[1] + w[2] * r[0] - w[0] * r[2], t[2] + w[0] * r[1] - w[1] * r[0]]
 }
 
 pub fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
