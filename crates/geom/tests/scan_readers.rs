@@ -329,3 +329,17 @@ mod mutated_input_never_panics {
         }
     }
 }
+
+#[test]
+fn ply_counts_that_cannot_fit_the_body_are_refused_before_allocating() {
+    // From the fuzzer: a face count of 2.6e17 made the parser reserve gigabytes.
+    let d = tempfile::tempdir().unwrap();
+    for format in ["binary_little_endian", "ascii"] {
+        let mut b =
+            ply_header(format, 3, 1, "double", "uint").replacen("element face 1", "element face 261208778387488767", 1).into_bytes();
+        b.extend_from_slice(&[0u8; 100]);
+        let e = read_scan(&write(d.path(), "lying.ply", &b)).unwrap_err();
+        assert!(matches!(e, ScanError::Ply { .. }), "{e:?}");
+        assert!(e.to_string().contains("`element face 261208778387488767` need at least"), "{e}");
+    }
+}

@@ -60,9 +60,59 @@ impl PropertyAccess for Rec {
     }
 }
 
+/// Smallest size in bytes of one value of a PLY scalar type in a binary body.
+fn binary_size(ty: &str) -> Option<u64> {
+    Some(match ty {
+        "char" | "uchar" | "int8" | "uint8" => 1,
+        "short" | "ushort" | "int16" | "uint16" => 2,
+        "int" | "uint" | "float" | "int32" | "uint32" | "float32" => 4,
+        "double" | "float64" => 8,
+        _ => return None,
+    })
+}
+
+/// Refuses a header whose element counts cannot fit in the body that follows, before the
+/// parser reserves memory for them (a lying header must not cost gigabytes).
+fn check_counts(bytes: &[u8]) -> Result<(), String> {
+    let Some(end) = bytes.windows(10).position(|w| w == b"end_header") else { return Ok(()) };
+    let header = String::from_utf8_lossy(&bytes[..end]);
+    let body = (bytes.len() - end) as u64;
+    let ascii = header.lines().any(|l| l.split_whitespace().nth(1) == Some("ascii"));
+    let mut elements: Vec<(String, u64, u64)> = Vec::new();
+    for line in header.lines() {
+        let w: Vec<&str> = line.split_whitespace().collect();
+        match w.as_slice() {
+            ["element", name, count, ..] => {
+                let count = count.parse::<u64>().map_err(|_| format!("element `{name}` has count `{count}`, not a number"))?;
+                elements.push((name.to_string(), count, 0));
+            }
+            ["property", "list", count_ty, ..] => {
+                if let Some(e) = elements.last_mut() {
+                    e.2 += if ascii { 2 } else { binary_size(count_ty).unwrap_or(1) };
+                }
+            }
+            ["property", ty, ..] => {
+                if let Some(e) = elements.last_mut() {
+                    e.2 += if ascii { 2 } else { binary_size(ty).unwrap_or(1) };
+                }
+            }
+            _ => {}
+        }
+    }
+    let mut need: u64 = 0;
+    for (name, count, min_record) in &elements {
+        need = need.saturating_add(count.saturating_mul((*min_record).max(1)));
+        if need > body {
+            return Err(format!("the header's counts up to `element {name} {count}` need at least {need} bytes of data; the file has {body} after the header"));
+        }
+    }
+    Ok(())
+}
+
 pub(super) fn read(path: &Path, bytes: &[u8]) -> Result<Soup, ScanError> {
     let file = path.to_path_buf();
     let perr = |msg: String| ScanError::Ply { file: file.clone(), msg };
+    check_counts(bytes).map_err(perr)?;
     let ply = Parser::<Rec>::new().read_ply(&mut std::io::Cursor::new(bytes)).map_err(|e| perr(e.to_string()))?;
     let verts = ply.payload.get("vertex").ok_or_else(|| perr("no `vertex` element".into()))?;
     let faces = ply.payload.get("face").ok_or_else(|| perr("no `face` element (a point cloud is not a scan mesh)".into()))?;
