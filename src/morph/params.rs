@@ -490,6 +490,19 @@ mod tests {
     }
 
     #[test]
+    fn numbers_read_exactly_and_survive_a_round_trip() {
+        // From the fuzzer: without serde_json's exact float parsing, a long decimal was read
+        // one unit in the last place off, and written back differently.
+        let long = "10.44444444426666666666666666666666666666666666666666666666666666666600000000000044444444444444444444440";
+        let mut v: serde_json::Value = serde_json::to_value(MorphParams::default()).unwrap();
+        v["initial"]["normal_angle"] = serde_json::from_str(long).unwrap();
+        let p = MorphParams::parse_json(&v.to_string()).unwrap();
+        assert_eq!(p.initial.normal_angle, long.parse::<f64>().unwrap());
+        let again = MorphParams::parse_json(&serde_json::to_string(&p).unwrap()).unwrap();
+        assert_eq!(again, p);
+    }
+
+    #[test]
     fn refuses_non_objects_and_negative_scales() {
         for text in ["[]", "null", "3", "\"x\""] {
             assert!(MorphParams::parse_json(text).unwrap_err().contains("JSON object"), "{text}");
