@@ -27,6 +27,29 @@ fn user_elements_take_their_node_count_from_user_element() {
 }
 
 #[test]
+fn a_user_element_defined_after_its_elements_still_sets_their_node_count() {
+    // As in CalculiX-Examples' Test/BeamSections/u1General.inp.
+    let text = format!(
+        "{NODES}*ELEMENT, TYPE=U1, ELSET=BEAMS\n1, 1, 2,\n2, 2, 3,\n3, 3, 4,\n\
+         *USER ELEMENT, NODES=2, TYPE=U1, PROPERTIES=2, COORDINATES=3\n1, 2, 3\n"
+    );
+    assert_eq!(load(&text).unwrap().flat.elements.len(), 3);
+}
+
+#[test]
+fn generation_parameters_and_imported_instances_are_refused_at_the_line() {
+    for (text, line, what) in [
+        (format!("{NODES}*NGEN, NSET=G\n1, 4, 1\n"), 6, "*NGEN (generating nodes or elements) is not supported"),
+        ("*PARAMETER\nE = 210000.\n*NODE\n1, 0., 0., 0.\n".to_string(), 1, "parametrized input"),
+        ("*Part, name=P\n*Node\n1, 0., 0., 0.\n*End Part\n*Assembly, name=A\n*Instance, name=I, library=OLD\n*End Instance\n*End Assembly\n".to_string(), 6, "LIBRARY="),
+    ] {
+        let e = load(&text).unwrap_err();
+        assert_eq!(line_of(&e), line, "{e}");
+        assert!(e.to_string().contains(what), "{e}");
+    }
+}
+
+#[test]
 fn a_trailing_comma_before_a_keyword_or_the_end_ends_the_record() {
     for tail in ["*STEP\n*STATIC\n*END STEP\n", ""] {
         let d = load(&format!("{NODES}*ELEMENT, TYPE=U2\n1, 1, 2,\n{tail}")).unwrap();

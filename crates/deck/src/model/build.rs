@@ -33,6 +33,7 @@ const MATERIAL_OPTIONS: &[&str] = &[
     "HYPERFOAM",
     "USERMATERIAL",
     "DEPVAR",
+    "USERDEFINEDFIELD",
     "DAMPING",
     "ELECTRICALCONDUCTIVITY",
     "MAGNETICPERMEABILITY",
@@ -120,6 +121,12 @@ pub fn build_model(deck: &Deck) -> Result<Model, DeckError> {
     if let Some(d) = order.outside.iter().find(|d| d.file != 0) {
         return Err(not_deck_text(deck, d));
     }
+    // ccx and Abaqus read `*USER ELEMENT` wherever it stands; its node count decides how
+    // `*ELEMENT` records of that type are read, so it is taken first.
+    for lb in order.blocks.iter().filter(|lb| deck.block(lb.stmt).keyword.name == "USERELEMENT") {
+        let block = deck.block(lb.stmt);
+        b.user_element(&block.keyword, Src { file: lb.stmt.file, line: block.line })?;
+    }
     let n = order.blocks.len();
     for (k, lb) in order.blocks.iter().enumerate() {
         b.statement(lb, k + 1 == n)?;
@@ -182,9 +189,14 @@ impl<'d> Builder<'d> {
                 let recs = element_records(deck, &lb.data, need, at_end)?;
                 self.elements(kw, &t, need, recs, src)?;
             }
-            "USERELEMENT" => {
-                self.user_element(kw, src)?;
-                self.unmodelled(name, src);
+            "USERELEMENT" => self.unmodelled(name, src),
+            "PARAMETER" | "NGEN" | "NFILL" | "NCOPY" | "NMAP" | "ELGEN" | "ELCOPY" => {
+                let what = if name == "PARAMETER" { "parametrized input" } else { "generating nodes or elements" };
+                return Err(err(
+                    deck,
+                    src,
+                    ErrorKind::Invalid(format!("*{} ({what}) is not supported; expand it into plain data first", kw.raw_name.trim())),
+                ));
             }
             "SYSTEM" => {
                 let defines = recs().iter().any(|r| r.fields.iter().any(|f| !f.is_empty()));
@@ -291,6 +303,14 @@ impl<'d> Builder<'d> {
             "INSTANCE" => {
                 let iname = kw.value("NAME").unwrap_or("").to_ascii_uppercase();
                 let part = kw.value("PART").unwrap_or("").to_ascii_uppercase();
+                if kw.has("LIBRARY") || part.is_empty() {
+                    let why = if kw.has("LIBRARY") { "imports a part from another analysis (LIBRARY=)" } else { "has no PART=" };
+                    return Err(err(
+                        deck,
+                        src,
+                        ErrorKind::Invalid(format!("*{} {iname} {why}; that is not supported", kw.raw_name.trim())),
+                    ));
+                }
                 let transform = self.transform(&recs())?;
                 self.model.instances.push(InstanceDef { name: iname, part, transform, mesh: Mesh::default(), src });
                 self.scope = Scope::Instance(self.model.instances.len() - 1);

@@ -96,6 +96,15 @@ pub fn real(deck: &Deck, src: Src, field: &str, what: &str) -> Result<f64, DeckE
 }
 
 pub fn int(deck: &Deck, src: Src, field: &str, what: &str) -> Result<i64, DeckError> {
+    if let Some((inst, label)) =
+        field.trim().rsplit_once('.').filter(|(i, l)| i.starts_with(|c: char| c.is_ascii_alphabetic()) && lex::looks_integer(l))
+    {
+        let msg = format!(
+            "`{}` names {what} {label} of instance {inst}: instance-qualified labels are not supported",
+            clip(field.trim(), QUOTE_MAX)
+        );
+        return Err(err(deck, src, ErrorKind::Invalid(msg)));
+    }
     lex::parse_int(field).map_err(|k| {
         let k = match k {
             ErrorKind::BadInteger { field, context } if context.is_empty() => ErrorKind::BadInteger { field, context: what.to_string() },
