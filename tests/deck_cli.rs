@@ -44,7 +44,7 @@ fn check_prints_a_summary() {
     assert_eq!(v["elements_by_type"]["S4R"], 1);
     assert!(v["opaque_element_types"].as_object().unwrap().is_empty());
     assert_eq!(v["unknown_keywords"]["FOO"], 1);
-    assert_eq!(v["unknown_keywords"]["BOUNDARY"], 1);
+    assert!(v["unknown_keywords"].get("BOUNDARY").is_none(), "*BOUNDARY is read as step data");
     assert_eq!(v["includes"][0], "in/mesh/plate.inp");
 }
 

@@ -2,13 +2,14 @@
 //! and write a CalculiX-compatible `DECK.dat` (`*NODE PRINT` U blocks), atomically.
 
 use super::{CliError, Outcome};
-use anyhow::{anyhow, bail, Context};
+use anyhow::{anyhow, bail};
 use std::collections::{BTreeMap, HashMap};
 use std::path::PathBuf;
 use twinmorph_builtin::case::{NodeBc, StaticCase};
 use twinmorph_builtin::reactions::internal_forces;
 use twinmorph_builtin::{dat, Engine};
-use twinmorph_deck::syntax::Keyword;
+use twinmorph_deck::model::steps::{Dofs, NodePrint, NodeRef, NodeTransform, StepItem, Totals};
+use twinmorph_deck::model::Src;
 use twinmorph_deck::LoadedDeck;
 use twinmorph_solver_api::FeModel;
 
@@ -27,33 +28,16 @@ pub struct SolveArgs {
     pub dialect: super::dialect::DialectArg,
 }
 
-/// One `*NODE PRINT` request.
-#[derive(Debug, Clone, PartialEq)]
-struct Print {
-    nset: String,
-    global: bool,
-    vars: Vec<String>,
-    totals: Totals,
-}
-
-/// `TOTALS=` of a `*NODE PRINT`: whether RF is followed by (or replaced with) its sum.
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum Totals {
-    No,
-    Yes,
-    Only,
-}
-
 /// Accumulated prescribed DOFs and loads of one step (dense node, DOF 0..6 → value).
 #[derive(Debug, Clone, Default, PartialEq)]
 struct StepData {
     bcs: BTreeMap<(u32, u8), f64>,
     loads: BTreeMap<(u32, u8), f64>,
-    prints: Vec<Print>,
+    prints: Vec<NodePrint>,
     ignored: Vec<String>,
 }
 
-/// What the keyword blocks of the deck say, resolved to dense nodes.
+/// What the deck's typed step data say, resolved to dense nodes.
 #[derive(Debug, Default)]
 struct Steps {
     steps: Vec<StepData>,
@@ -62,33 +46,47 @@ struct Steps {
 }
 
 struct Resolver<'a> {
-    index: &'a HashMap<i64, usize>,
+    deck: &'a LoadedDeck,
     sets: HashMap<String, &'a Vec<i64>>,
 }
 
 impl Resolver<'_> {
-    fn nodes(&self, field: &str) -> anyhow::Result<Vec<u32>> {
-        let f = field.trim();
-        if let Ok(id) = f.parse::<i64>() {
-            let i = self.index.get(&id).ok_or_else(|| anyhow!("node {id} is not defined"))?;
-            return Ok(vec![*i as u32]);
-        }
-        let set = self.sets.get(&f.to_ascii_uppercase()).ok_or_else(|| anyhow!("node set {f} is not defined"))?;
-        set.iter().map(|id| self.index.get(id).map(|&i| i as u32).ok_or_else(|| anyhow!("node {id} of set {f} is not defined"))).collect()
+    fn at(&self, src: Src) -> String {
+        self.deck.deck.location(src.file, src.line).to_string()
     }
-}
 
-fn fields(line: &str) -> Vec<String> {
-    line.split(',').map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).collect()
-}
+    fn nodes(&self, target: &NodeRef, src: Src) -> anyhow::Result<Vec<u32>> {
+        let dense = |id: &i64| self.deck.flat.node_index.get(id).map(|&i| i as u32);
+        match target {
+            NodeRef::Id(id) => Ok(vec![dense(id).ok_or_else(|| anyhow!("{}: node {id} is not defined", self.at(src)))?]),
+            NodeRef::Set(name) => {
+                let set = self.sets.get(name).ok_or_else(|| anyhow!("{}: node set {name} is not defined", self.at(src)))?;
+                set.iter().map(|id| dense(id).ok_or_else(|| anyhow!("{}: node {id} of set {name} is not defined", self.at(src)))).collect()
+            }
+        }
+    }
 
-fn num(s: &str) -> anyhow::Result<f64> {
-    s.replace(['d', 'D'], "e").parse::<f64>().map_err(|_| anyhow!("not a number: {s}"))
+    /// The local axes of a rectangular `*TRANSFORM` (rows x, y, z).
+    fn frame(&self, t: &NodeTransform) -> anyhow::Result<[[f64; 3]; 3]> {
+        use twinmorph_geom::vec::{cross, dot, norm, scale, sub};
+        if t.kind != 'R' {
+            bail!("{}: only rectangular *TRANSFORM (TYPE=R) is supported by the built-in solver; use --solver calculix", self.at(t.src));
+        }
+        let la = norm(t.a);
+        let x = scale(t.a, 1.0 / la);
+        let y0 = sub(t.b, scale(x, dot(x, t.b)));
+        let ly = norm(y0);
+        if !(la > 0.0 && ly > 1e-12 * la) {
+            bail!("{}: *TRANSFORM vectors are zero or parallel", self.at(t.src));
+        }
+        let y = scale(y0, 1.0 / ly);
+        Ok([x, y, cross(x, y)])
+    }
 }
 
 /// DOF range of a `*BOUNDARY` type name.
 fn bc_type(name: &str) -> Option<&'static [u8]> {
-    Some(match name.to_ascii_uppercase().as_str() {
+    Some(match name {
         "ENCASTRE" => &[1, 2, 3, 4, 5, 6],
         "PINNED" => &[1, 2, 3],
         "XSYMM" => &[1, 5, 6],
@@ -123,135 +121,88 @@ const REFUSED_STEP_KEYWORDS: &[&str] = &[
     "GRAVITY",
 ];
 
+/// Adds one `*BOUNDARY`/`*CLOAD`/`*NODE PRINT` block to what a step prescribes.
+fn apply(r: &Resolver<'_>, item: &StepItem, target: &mut StepData) -> anyhow::Result<()> {
+    let check = |d: u8, src: Src| {
+        if (1..=6).contains(&d) {
+            Ok(d - 1)
+        } else {
+            Err(anyhow!("{}: DOF {d} is not a shell/beam DOF (1..6)", r.at(src)))
+        }
+    };
+    match item {
+        StepItem::Boundary(b) => {
+            if b.op_new {
+                target.bcs.clear();
+            }
+            for rec in &b.records {
+                let dofs: Vec<u8> = match &rec.dofs {
+                    Dofs::Range(first, last) => (*first..=*last).collect(),
+                    Dofs::Type(name) => bc_type(name).ok_or_else(|| anyhow!("{}: unknown *BOUNDARY type {name}", r.at(rec.src)))?.to_vec(),
+                };
+                let value = if matches!(rec.dofs, Dofs::Type(_)) { 0.0 } else { rec.value };
+                for n in r.nodes(&rec.target, rec.src)? {
+                    for &d in &dofs {
+                        target.bcs.insert((n, check(d, rec.src)?), value);
+                    }
+                }
+            }
+        }
+        StepItem::Cload(c) => {
+            if c.op_new {
+                target.loads.clear();
+            }
+            for rec in &c.records {
+                let d = check(rec.dof, rec.src)?;
+                for n in r.nodes(&rec.target, rec.src)? {
+                    target.loads.insert((n, d), rec.value);
+                }
+            }
+        }
+        StepItem::NodePrint(p) => target.prints.push(p.clone()),
+        StepItem::Unreadable(e) => return Err(anyhow!("{e}")),
+    }
+    Ok(())
+}
+
 fn read_steps(deck: &LoadedDeck) -> anyhow::Result<Steps> {
     let sets: HashMap<String, &Vec<i64>> = deck.flat.nsets.iter().map(|(k, v)| (k.to_ascii_uppercase(), v)).collect();
-    let r = Resolver { index: &deck.flat.node_index, sets };
+    let r = Resolver { deck, sets };
+    let model = &deck.model;
     let mut out = Steps::default();
-    let mut base = StepData::default();
-    let mut cur: Option<StepData> = None;
-    for st in deck.deck.statements() {
-        let block = deck.deck.block(st);
-        let file = &deck.deck.files[st.file];
-        let kw: &Keyword = &block.keyword;
-        let at = format!("{}:{}", file.path.display(), block.line + 1);
-        let data: Vec<(String, usize)> = block.data.iter().map(|&i| (file.lines[i].as_str().to_string(), i + 1)).collect();
-        let ctx = |l: usize| format!("{}:{l}", file.path.display());
-        match kw.name.as_str() {
-            "STEP" => {
-                if kw.value("NLGEOM").is_some_and(|v| v.eq_ignore_ascii_case("YES")) {
-                    tracing::warn!("{at}: NLGEOM=YES ignored, the built-in solver is linear");
-                }
-                let mut s = out.steps.last().cloned().unwrap_or_else(|| base.clone());
-                s.prints.clear();
-                s.ignored.clear();
-                cur = Some(s);
-            }
-            "ENDSTEP" => {
-                if let Some(s) = cur.take() {
-                    out.steps.push(s);
-                }
-            }
-            "TRANSFORM" => {
-                let nset = kw.value("NSET").ok_or_else(|| anyhow!("{at}: *TRANSFORM without NSET"))?;
-                if kw.value("TYPE").is_some_and(|t| !t.eq_ignore_ascii_case("R")) {
-                    bail!("{at}: only rectangular *TRANSFORM (TYPE=R) is supported by the built-in solver; use --solver calculix");
-                }
-                let (line, l) = data.first().ok_or_else(|| anyhow!("{at}: *TRANSFORM without data"))?;
-                let v: Vec<f64> = fields(line).iter().map(|s| num(s)).collect::<anyhow::Result<_>>().with_context(|| ctx(*l))?;
-                if v.len() < 6 {
-                    bail!("{}: *TRANSFORM needs a and b (6 numbers)", ctx(*l));
-                }
-                let a = [v[0], v[1], v[2]];
-                let la = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
-                let x = a.map(|c| c / la);
-                let d = x[0] * v[3] + x[1] * v[4] + x[2] * v[5];
-                let y0 = [v[3] - d * x[0], v[4] - d * x[1], v[5] - d * x[2]];
-                let ly = (y0[0] * y0[0] + y0[1] * y0[1] + y0[2] * y0[2]).sqrt();
-                if !(la > 0.0 && ly > 1e-12 * la) {
-                    bail!("{}: *TRANSFORM vectors are zero or parallel", ctx(*l));
-                }
-                let y = y0.map(|c| c / ly);
-                let z = [x[1] * y[2] - x[2] * y[1], x[2] * y[0] - x[0] * y[2], x[0] * y[1] - x[1] * y[0]];
-                for n in r.nodes(nset).with_context(|| at.clone())? {
-                    out.frames.insert(n, [x, y, z]);
-                }
-            }
-            "BOUNDARY" | "CLOAD" => {
-                let target = cur.as_mut().unwrap_or(&mut base);
-                let is_bc = kw.name == "BOUNDARY";
-                if kw.value("OP").is_some_and(|v| v.eq_ignore_ascii_case("NEW")) {
-                    if is_bc {
-                        target.bcs.clear()
-                    } else {
-                        target.loads.clear()
-                    }
-                }
-                for (line, l) in &data {
-                    let f = fields(line);
-                    let nodes = r.nodes(f.first().map(String::as_str).unwrap_or("")).with_context(|| ctx(*l))?;
-                    if is_bc {
-                        let (dofs, value): (Vec<u8>, f64) = match f.get(1).map(|s| s.parse::<u8>()) {
-                            Some(Ok(first)) => {
-                                let last = match f.get(2) {
-                                    Some(s) => s.parse::<u8>().with_context(|| ctx(*l))?,
-                                    None => first,
-                                };
-                                let value = match f.get(3) {
-                                    Some(s) => num(s).with_context(|| ctx(*l))?,
-                                    None => 0.0,
-                                };
-                                ((first..=last).collect(), value)
-                            }
-                            _ => {
-                                let name = f.get(1).map(String::as_str).unwrap_or("");
-                                (bc_type(name).ok_or_else(|| anyhow!("{}: unknown *BOUNDARY type {name}", ctx(*l)))?.to_vec(), 0.0)
-                            }
-                        };
-                        for &d in &dofs {
-                            if !(1..=6).contains(&d) {
-                                bail!("{}: DOF {d} is not a shell/beam DOF (1..6)", ctx(*l));
-                            }
-                            for &n in &nodes {
-                                target.bcs.insert((n, d - 1), value);
-                            }
-                        }
-                    } else {
-                        let d: u8 = f.get(1).ok_or_else(|| anyhow!("{}: *CLOAD needs a DOF", ctx(*l)))?.parse().with_context(|| ctx(*l))?;
-                        let v = num(f.get(2).map(String::as_str).unwrap_or("0")).with_context(|| ctx(*l))?;
-                        if !(1..=6).contains(&d) {
-                            bail!("{}: DOF {d} is not a shell/beam DOF (1..6)", ctx(*l));
-                        }
-                        for &n in &nodes {
-                            target.loads.insert((n, d - 1), v);
-                        }
-                    }
-                }
-            }
-            "NODEPRINT" => {
-                if let Some(s) = cur.as_mut() {
-                    let nset = kw.value("NSET").ok_or_else(|| anyhow!("{at}: *NODE PRINT without NSET"))?.to_string();
-                    let global = kw.value("GLOBAL").is_some_and(|v| v.eq_ignore_ascii_case("YES"));
-                    let vars = data.iter().flat_map(|(l, _)| fields(l)).map(|v| v.to_ascii_uppercase()).collect();
-                    let totals = match kw.value("TOTALS").map(|v| v.to_ascii_uppercase()) {
-                        None => Totals::No,
-                        Some(v) if v == "NO" => Totals::No,
-                        Some(v) if v == "YES" => Totals::Yes,
-                        Some(v) if v == "ONLY" => Totals::Only,
-                        Some(v) => bail!("{at}: TOTALS={v} (expected YES, ONLY or NO)"),
-                    };
-                    s.prints.push(Print { nset, global, vars, totals });
-                }
-            }
-            name if cur.is_some() && REFUSED_STEP_KEYWORDS.contains(&name) => {
-                bail!("{at}: *{} is not supported by the built-in solver (linear static, *BOUNDARY and *CLOAD only); use --solver calculix or --solver abaqus", kw.raw_name.trim());
-            }
-            name if cur.is_some() && name != "STATIC" => {
-                if let Some(s) = cur.as_mut() {
-                    s.ignored.push(format!("*{} ({at})", kw.raw_name.trim()));
-                }
-            }
-            _ => {}
+    for t in &model.transforms {
+        let frame = r.frame(t)?;
+        for n in r.nodes(&NodeRef::Set(t.nset.clone()), t.src)? {
+            out.frames.insert(n, frame);
         }
+    }
+    let mut base = StepData::default();
+    for item in model.initial.iter().filter(|i| !matches!(i, StepItem::NodePrint(_))) {
+        apply(&r, item, &mut base)?;
+    }
+    for step in &model.steps {
+        if step.nlgeom {
+            tracing::warn!("{}: NLGEOM=YES ignored, the built-in solver is linear", r.at(step.src));
+        }
+        let mut s = out.steps.last().cloned().unwrap_or_else(|| base.clone());
+        s.prints.clear();
+        s.ignored.clear();
+        for (name, &src) in step.keywords.iter().zip(&step.keyword_sites) {
+            let raw = deck.model.keyword_name(name);
+            if REFUSED_STEP_KEYWORDS.contains(&name.as_str()) {
+                bail!(
+                    "{}: *{raw} is not supported by the built-in solver (linear static, *BOUNDARY and *CLOAD only); use --solver calculix or --solver abaqus",
+                    r.at(src)
+                );
+            }
+            if !matches!(name.as_str(), "STATIC" | "BOUNDARY" | "CLOAD" | "NODEPRINT") {
+                s.ignored.push(format!("*{raw} ({})", r.at(src)));
+            }
+        }
+        for item in &step.items {
+            apply(&r, item, &mut s)?;
+        }
+        out.steps.push(s);
     }
     Ok(out)
 }
@@ -327,9 +278,12 @@ pub fn run(args: SolveArgs) -> Result<Outcome, CliError> {
             None
         };
         for p in &s.prints {
-            let ids = sets
-                .get(&p.nset.to_ascii_uppercase())
-                .ok_or_else(|| CliError::Input(anyhow!("*NODE PRINT: node set {} is not defined", p.nset)))?;
+            let at = loaded.deck.location(p.src.file, p.src.line);
+            let nset = p
+                .nset
+                .as_deref()
+                .ok_or_else(|| CliError::Input(anyhow!("{at}: *NODE PRINT without NSET= (the built-in solver prints node sets)")))?;
+            let ids = sets.get(nset).ok_or_else(|| CliError::Input(anyhow!("{at}: *NODE PRINT: node set {nset} is not defined")))?;
             let mut ids: Vec<i64> = ids.to_vec();
             ids.sort_unstable();
             ids.dedup();
@@ -347,18 +301,18 @@ pub fn run(args: SolveArgs) -> Result<Outcome, CliError> {
             };
             for var in &p.vars {
                 match (var.as_str(), &forces) {
-                    ("U", _) => dat::displacement_block(&mut out, &p.nset, time, &rows(&sol.u)),
+                    ("U", _) => dat::displacement_block(&mut out, nset, time, &rows(&sol.u)),
                     ("RF", Some(f)) => {
                         let rf = rows(f);
                         if p.totals != Totals::Only {
-                            dat::force_block(&mut out, &p.nset, time, &rf);
+                            dat::force_block(&mut out, nset, time, &rf);
                         }
                         if p.totals != Totals::No {
                             let total = std::array::from_fn(|k| rf.iter().map(|r| r.1[k]).sum());
-                            dat::force_total(&mut out, &p.nset, time, total);
+                            dat::force_total(&mut out, nset, time, total);
                         }
                     }
-                    _ => eprintln!("warning: *NODE PRINT {}: {var} is not written by the built-in solver (U and RF are)", p.nset),
+                    _ => eprintln!("warning: *NODE PRINT {}: {var} is not written by the built-in solver (U and RF are)", nset),
                 }
             }
         }

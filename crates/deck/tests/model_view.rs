@@ -184,3 +184,30 @@ fn elements_with_more_or_fewer_nodes_than_their_type_are_refused_or_said() {
         assert!(matches!(e.kind, ErrorKind::WrongNodeCount { got: 3, expected: 4, .. }), "{e}");
     }
 }
+
+#[test]
+fn step_data_is_typed_with_the_decks_own_number_rules() {
+    use twinmorph_deck::model::steps::{Dofs, NodeRef, StepItem, Totals};
+    let text = format!(
+        "{NODES}*NSET, NSET=FIX\n1, 4\n*BOUNDARY\nFIX, ENCASTRE\n*TRANSFORM, NSET=FIX\n1., 0., 0., 0., 1., 0.\n\
+         *STEP, NLGEOM=YES\n*STATIC\n*BOUNDARY, OP=NEW\n2, 3, , 0.5D-1\nfix, 1, 3\n*CLOAD\n3, 3, -1.5d2\n\
+         *NODE PRINT, NSET=FIX, TOTALS=ONLY\nU, RF\n*END STEP\n"
+    );
+    let d = load(&text).unwrap();
+    let m = &d.model;
+    assert!(matches!(&m.initial[..], [StepItem::Boundary(b)] if b.records[0].dofs == Dofs::Type("ENCASTRE".into())));
+    assert_eq!((m.transforms[0].nset.as_str(), m.transforms[0].b), ("FIX", [0., 1., 0.]));
+    let step = &m.steps[0];
+    assert!(step.nlgeom);
+    let [StepItem::Boundary(b), StepItem::Cload(c), StepItem::NodePrint(p)] = &step.items[..] else { panic!("{:?}", step.items) };
+    assert!(b.op_new);
+    assert_eq!((&b.records[0].target, &b.records[0].dofs, b.records[0].value), (&NodeRef::Id(2), &Dofs::Range(3, 3), 0.05));
+    assert_eq!((&b.records[1].target, &b.records[1].dofs), (&NodeRef::Set("FIX".into()), &Dofs::Range(1, 3)));
+    assert_eq!((c.records[0].dof, c.records[0].value), (3, -150.0));
+    assert_eq!((p.nset.as_deref(), p.totals, p.vars.clone()), (Some("FIX"), Totals::Only, vec!["U".to_string(), "RF".to_string()]));
+    // A block that does not read leaves the deck readable (a morph needs no step data) and
+    // is kept for a solver to refuse, with a warning at its line.
+    let d = load(&format!("{NODES}*STEP\n*CLOAD\n3, 3, 1e400\n*END STEP\n")).unwrap();
+    assert!(matches!(&d.model.steps[0].items[..], [StepItem::Unreadable(e)] if line_of(e) == 8));
+    assert!(d.model.warnings.iter().any(|w| w.location.as_ref().is_some_and(|l| l.line == 8)));
+}

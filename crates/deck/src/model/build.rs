@@ -3,6 +3,7 @@
 
 use super::elements::{allows_node_zero, expected_nodes};
 use super::records::{self, element_records, err, id, int, line_records, real, set_items, Rec};
+use super::steps;
 use super::*;
 use crate::deck::{DataLine, LogicalBlock};
 use crate::error::{clip, DeckError, ErrorKind, Warning, QUOTE_MAX};
@@ -74,6 +75,10 @@ const MODELLED: &[&str] = &[
     "HEADING",
     "NODALTHICKNESS",
     "INCLUDE",
+    "BOUNDARY",
+    "CLOAD",
+    "NODEPRINT",
+    "TRANSFORM",
 ];
 
 /// Keywords without data lines: data spliced into them from an `*INCLUDE` is read by nothing.
@@ -167,7 +172,11 @@ impl<'d> Builder<'d> {
             if name == "ENDSTEP" {
                 self.step = None;
             } else {
+                if let Some(item) = self.step_item(kw, &line_records(deck, &lb.data), src) {
+                    self.model.steps[st].items.push(item);
+                }
                 self.model.steps[st].keywords.push(name.to_string());
+                self.model.steps[st].keyword_sites.push(src);
                 if !MODELLED.contains(&name) {
                     *self.model.unmodelled.entry(name.to_string()).or_default() += 1;
                 }
@@ -190,6 +199,15 @@ impl<'d> Builder<'d> {
                 self.elements(kw, &t, need, recs, src)?;
             }
             "USERELEMENT" => self.unmodelled(name, src),
+            "BOUNDARY" | "CLOAD" => {
+                if let Some(item) = self.step_item(kw, &recs(), src) {
+                    self.model.initial.push(item);
+                }
+            }
+            "TRANSFORM" => match steps::transform(deck, kw, &recs(), src) {
+                Ok(t) => self.model.transforms.push(t),
+                Err(e) => self.unreadable(e),
+            },
             "PARAMETER" | "NGEN" | "NFILL" | "NCOPY" | "NMAP" | "ELGEN" | "ELCOPY" => {
                 let what = if name == "PARAMETER" { "parametrized input" } else { "generating nodes or elements" };
                 return Err(err(
@@ -292,7 +310,15 @@ impl<'d> Builder<'d> {
                 }
             }
             "STEP" => {
-                self.model.steps.push(StepDef { name: kw.value("NAME").map(str::to_string), src, keywords: vec![] });
+                let nlgeom = kw.value("NLGEOM").is_some_and(|v| v.eq_ignore_ascii_case("YES"));
+                self.model.steps.push(StepDef {
+                    name: kw.value("NAME").map(str::to_string),
+                    src,
+                    keywords: vec![],
+                    keyword_sites: vec![],
+                    nlgeom,
+                    items: vec![],
+                });
                 self.step = Some(self.model.steps.len() - 1);
             }
             "PART" => {
@@ -329,6 +355,29 @@ impl<'d> Builder<'d> {
     fn unmodelled(&mut self, name: &str, src: Src) {
         *self.model.unmodelled.entry(name.to_string()).or_default() += 1;
         self.model.unmodelled_sites.entry(name.to_string()).or_insert(src);
+    }
+
+    /// Typed step data of a block; a block that does not read is kept as
+    /// [`steps::StepItem::Unreadable`] with a warning.
+    fn step_item(&mut self, kw: &Keyword, recs: &[Rec<'_>], src: Src) -> Option<steps::StepItem> {
+        match steps::step_item(self.deck, kw, recs, src) {
+            Ok(item) => item,
+            Err(e) => {
+                self.warnings.push(Warning {
+                    location: e.location.clone(),
+                    message: format!("{} (a solver that needs this block refuses the deck)", e.kind),
+                });
+                Some(steps::StepItem::Unreadable(e))
+            }
+        }
+    }
+
+    fn unreadable(&mut self, e: DeckError) {
+        self.warnings.push(Warning {
+            location: e.location.clone(),
+            message: format!("{} (a solver that needs this block refuses the deck)", e.kind),
+        });
+        self.model.initial.push(steps::StepItem::Unreadable(e));
     }
 
     /// Record the node count of a user element type, so its `*ELEMENT` lines are read whole.

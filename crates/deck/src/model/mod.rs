@@ -4,6 +4,7 @@
 mod build;
 pub mod elements;
 mod records;
+pub mod steps;
 
 pub use build::build_model;
 pub use elements::{expected_nodes, is_typed};
@@ -188,6 +189,12 @@ pub struct StepDef {
     pub src: Src,
     /// Keywords inside the step, in order (upper-cased, blanks removed).
     pub keywords: Vec<String>,
+    /// Where each of [`Self::keywords`] stands.
+    pub keyword_sites: Vec<Src>,
+    /// `NLGEOM=YES` on `*STEP`.
+    pub nlgeom: bool,
+    /// Its `*BOUNDARY`, `*CLOAD` and `*NODE PRINT` blocks, in order.
+    pub items: Vec<steps::StepItem>,
 }
 
 /// The typed model as written.
@@ -200,6 +207,10 @@ pub struct Model {
     pub assembly: Option<String>,
     pub materials: Vec<MaterialDef>,
     pub steps: Vec<StepDef>,
+    /// `*BOUNDARY`/`*CLOAD` of the model definition (before and between steps).
+    pub initial: Vec<steps::StepItem>,
+    /// `*TRANSFORM` blocks (model definition).
+    pub transforms: Vec<steps::NodeTransform>,
     /// Every keyword (outside includes' `*INCLUDE` lines) by count.
     pub keyword_counts: BTreeMap<String, usize>,
     /// Keywords the typed view does not interpret, by count.
