@@ -306,3 +306,15 @@ fn contact_pairs_and_amplitudes_are_left_out_of_the_load_case_with_one_warning_e
     let job = std::fs::read_to_string(outc.join("solver/iter_001/iter_001.inp")).unwrap();
     assert!(!job.contains("CONTACT PAIR") && !job.contains("*AMPLITUDE") && job.contains("*SURFACE INTERACTION"));
 }
+
+#[test]
+fn second_order_shells_are_named_as_such() {
+    let dir = tempfile::tempdir().unwrap();
+    let deck = dir.path().join("s8r.inp");
+    let nodes: String =
+        (0..8).map(|i| format!("{}, {}., {}., 0.\n", i + 1, [0, 2, 2, 0, 1, 2, 1, 0][i], [0, 0, 2, 2, 0, 1, 2, 1][i])).collect();
+    std::fs::write(&deck, format!("*NODE\n{nodes}*ELEMENT, TYPE=S8R, ELSET=P\n1, 1, 2, 3, 4, 5, 6, 7, 8\n")).unwrap();
+    let (code, err) = morph_exit(&[], &deck, &sample("scan.stl"), &dir.path().join("out"));
+    assert_eq!(code, Some(3), "{err}");
+    assert!(err.contains("second-order (S8R, element 1)"), "{err}");
+}

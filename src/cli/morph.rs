@@ -142,10 +142,17 @@ pub fn run(args: MorphArgs) -> Result<Outcome, CliError> {
         eprintln!("warning: {w}");
     }
     if !model.elements.iter().any(|e| e.family.is_shell()) {
-        return Err(CliError::Input(anyhow!(
-            "{}: the model has no shell elements (S3, S3R, S4, S4R, STRI3) to morph",
-            args.model.display()
-        )));
+        const SECOND_ORDER_SHELLS: &[&str] = &["S6", "S8", "S8R", "S8R5", "S9R5", "STRI65"];
+        let second = deck.flat.elements.iter().find(|e| SECOND_ORDER_SHELLS.contains(&e.type_name.to_ascii_uppercase().as_str()));
+        return Err(CliError::Input(match second {
+            Some(e) => anyhow!(
+                "{}: its shells are second-order ({}, element {}); twinmorph morphs first-order shells (S3, S3R, S4, S4R, STRI3) so far",
+                args.model.display(),
+                e.type_name,
+                e.id
+            ),
+            None => anyhow!("{}: the model has no shell elements (S3, S3R, S4, S4R, STRI3) to morph", args.model.display()),
+        }));
     }
     crate::fe_model::check_node_placement(&deck, &model).map_err(CliError::Input)?;
     if args.solver == SolverChoice::Builtin {
