@@ -238,6 +238,11 @@ fn input_problems_are_input_errors_that_name_the_cause() {
     assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
     assert!(stderr(&o).contains("node 1") && stderr(&o).contains("far.inp:5"), "{}", stderr(&o));
     assert!(!out.exists());
+    // A scan in inches: one hint, not two.
+    let inches = bead_panel_scan(|_| true, |c| c.map(|x| x / 25.4), dir.path(), "inches.stl");
+    let o = morph(&sample("model.inp"), &inches, &out, &[]);
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    assert_eq!(stderr(&o).matches("unit mismatch").count(), 1, "{}", stderr(&o));
     // An empty STL is said to be empty.
     let empty = dir.path().join("empty.stl");
     std::fs::write(&empty, "").unwrap();
@@ -291,7 +296,8 @@ fn generate_refuses_values_that_would_write_nonsense_or_exhaust_memory() {
 /// Runs a builtin morph in `out`; returns the morphed deck's bytes and the run's wall time.
 fn builtin_run(out: &Path, extra: &[&str]) -> (Vec<u8>, Duration) {
     let t = Instant::now();
-    let o = morph(&sample("model.inp"), &sample("scan.stl"), out, &[&["--threads", "1"], extra].concat());
+    let threads: &[&str] = if extra.contains(&"--threads") { &[] } else { &["--threads", "1"] };
+    let o = morph(&sample("model.inp"), &sample("scan.stl"), out, &[threads, extra].concat());
     assert!(matches!(o.status.code(), Some(0 | 1)), "{}", stderr(&o));
     (std::fs::read(out.join("morphed.inp")).unwrap(), t.elapsed())
 }
@@ -302,6 +308,9 @@ fn runs_are_repeatable_and_a_killed_run_resumes_to_the_same_bytes() {
     let (first, took) = builtin_run(&dir.path().join("a"), &[]);
     let (second, _) = builtin_run(&dir.path().join("b"), &[]);
     assert!(first == second, "two identical runs wrote different decks");
+    let (two_a, _) = builtin_run(&dir.path().join("c"), &["--threads", "2"]);
+    let (two_b, _) = builtin_run(&dir.path().join("d"), &["--threads", "2"]);
+    assert!(two_a == two_b, "two identical runs on 2 threads wrote different decks");
     let report: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.path().join("a/report.json")).unwrap()).unwrap();
     assert!(report["iterations"].as_array().unwrap().len() >= 2, "too short a run to interrupt");
     // The nominal state is iteration 0; the built-in solver leaves no job folders.
