@@ -3,6 +3,7 @@
 
 use super::shapes::ShellMesh;
 use std::fmt::Write as _;
+use twinmorph_geom::vec::{cross, sub};
 
 /// One part of a generated model.
 #[derive(Debug, Clone)]
@@ -106,7 +107,7 @@ pub fn stl_binary(coords: &[[f64; 3]], tris: &[[u32; 3]]) -> Vec<u8> {
     out.extend_from_slice(&(tris.len() as u32).to_le_bytes());
     for t in tris {
         let [a, b, c] = [coords[t[0] as usize], coords[t[1] as usize], coords[t[2] as usize]];
-        let n = super::field::normalize(super::field::cross(super::field::sub(b, a), super::field::sub(c, a)));
+        let n = super::field::normalize(cross(sub(b, a), sub(c, a)));
         for v in [n, a, b, c] {
             for x in v {
                 out.extend_from_slice(&(x as f32).to_le_bytes());

@@ -1,12 +1,8 @@
 //! The known smooth deformation fields that turn a nominal part into its "measured" shape,
 //! and the small vector helpers the case generator uses.
 
-pub fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-pub fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-}
+/// `a / |a|` (dividing, unlike `geom::vec::normalize`, so that generated cases keep their
+/// bits), or zero for a zero vector.
 pub fn normalize(a: [f64; 3]) -> [f64; 3] {
     let l = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
     if l > 0.0 {

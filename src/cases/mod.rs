@@ -246,7 +246,7 @@ fn add_normal_noise(coords: &mut [[f64; 3]], tris: &[[u32; 3]], sigma: f64, seed
     let mut normals = vec![[0.0; 3]; coords.len()];
     for t in tris {
         let [a, b, c] = [coords[t[0] as usize], coords[t[1] as usize], coords[t[2] as usize]];
-        let n = field::cross(field::sub(b, a), field::sub(c, a));
+        let n = twinmorph_geom::vec::cross(twinmorph_geom::vec::sub(b, a), twinmorph_geom::vec::sub(c, a));
         for &i in t {
             for k in 0..3 {
                 normals[i as usize][k] += n[k];

@@ -3,6 +3,7 @@
 //! Pure: plain arrays in, a load case and a per-node "why" out.
 
 use super::params::{Coarsening, StageValues};
+use twinmorph_geom::vec::{dot, sub};
 use twinmorph_solver_api::{LoadCase, Prescribed};
 
 /// The closest point on the scan for one FE node.
@@ -222,13 +223,6 @@ fn coarsen(list: &[(u32, f64)], n: usize, how: Coarsening, g: &NodeGeometry<'_>)
             picked
         }
     }
-}
-
-pub(crate) fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-pub(crate) fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
 #[cfg(test)]

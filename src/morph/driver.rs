@@ -9,6 +9,7 @@ use super::params::{Condition, MorphParams, StageValues};
 use super::report::*;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+use twinmorph_geom::vec::{dot, sub};
 use twinmorph_geom::{BvhIndex, ClosestPoint, QueryOptions, QueryOrder};
 use twinmorph_solver_api::{FeModel, Limits, LoadCase, Prescribed, SolveError, SolveJob, Solver};
 
@@ -157,7 +158,7 @@ impl Problem<'_> {
                 if m.distance > cover || boundary::is_uncovered(m, coords[i], mean_edge[i]) {
                     return None;
                 }
-                Some((m.distance, boundary::dot(boundary::sub(m.point, coords[i]), normals[i])))
+                Some((m.distance, dot(sub(m.point, coords[i]), normals[i])))
             })
             .collect();
         Matches { stats: DistanceStats::from_samples(&samples), matches, seconds: t.elapsed().as_secs_f64() }
@@ -286,8 +287,8 @@ pub async fn run<S: Solver>(
             .perimeter_targets
             .iter()
             .map(|&(i, target)| {
-                let r = boundary::sub(target, coords[i as usize]);
-                let w = if params.perimeters.weighted { stage.weight.weight(boundary::dot(r, r).sqrt(), element_size) } else { 1.0 };
+                let r = sub(target, coords[i as usize]);
+                let w = if params.perimeters.weighted { stage.weight.weight(dot(r, r).sqrt(), element_size) } else { 1.0 };
                 (i, [r[0] * w, r[1] * w, r[2] * w])
             })
             .collect();
@@ -388,8 +389,8 @@ pub async fn run<S: Solver>(
         }
         // Relaxing stages switch on by this iteration's result and stay on.
         let perimeters_reached = problem.perimeter_targets.iter().all(|&(i, t)| {
-            let r = boundary::sub(t, coords[i as usize]);
-            boundary::dot(r, r).sqrt() <= 0.05f64.max(0.1 * record.max_prescribed)
+            let r = sub(t, coords[i as usize]);
+            dot(r, r).sqrt() <= 0.05f64.max(0.1 * record.max_prescribed)
         });
         for (k, s) in params.relax.iter().enumerate() {
             active[k] = active[k]
@@ -502,7 +503,7 @@ fn signed_distances(matches: &[Option<ScanMatch>], coords: &[[f64; 3]], normals:
     (0..coords.len())
         .map(|i| match &matches[i] {
             Some(m) if m.distance <= cover && !boundary::is_uncovered(m, coords[i], mean_edge[i]) => {
-                boundary::dot(boundary::sub(m.point, coords[i]), normals[i])
+                dot(sub(m.point, coords[i]), normals[i])
             }
             _ => f64::NAN,
         })
@@ -531,7 +532,7 @@ fn scan_to_model(scan: &twinmorph_geom::TriMesh, coords: &[[f64; 3]], faces: &[V
 /// Do the perimeters still have to move much farther than the interior (a large lateral
 /// shift)? Max perimeter move > element size and > 2 × the median node-to-scan distance.
 fn perimeters_lag(perimeter: &[(u32, [f64; 3])], matches: &[Option<ScanMatch>], on_perimeter: &[bool], h: f64) -> bool {
-    let max_move = perimeter.iter().map(|(_, v)| boundary::dot(*v, *v).sqrt()).fold(0.0, f64::max);
+    let max_move = perimeter.iter().map(|(_, v)| dot(*v, *v).sqrt()).fold(0.0, f64::max);
     let mut d: Vec<f64> =
         matches.iter().enumerate().filter(|(i, _)| !on_perimeter[*i]).filter_map(|(_, m)| m.map(|m| m.distance)).collect();
     if d.is_empty() || max_move <= h {

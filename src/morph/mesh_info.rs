@@ -12,8 +12,8 @@ pub fn edge_lengths(coords: &[[f64; 3]], faces: &[Vec<u32>]) -> (Vec<f64>, Vec<f
     for f in faces {
         for k in 0..f.len() {
             let (a, b) = (f[k] as usize, f[(k + 1) % f.len()] as usize);
-            let d = super::boundary::sub(coords[a], coords[b]);
-            let l = super::boundary::dot(d, d).sqrt();
+            let d = twinmorph_geom::vec::sub(coords[a], coords[b]);
+            let l = twinmorph_geom::vec::dot(d, d).sqrt();
             for v in [a, b] {
                 max[v] = max[v].max(l);
                 sum[v] += l;
@@ -31,8 +31,8 @@ pub fn median_edge(coords: &[[f64; 3]], faces: &[Vec<u32>]) -> f64 {
         .iter()
         .flat_map(|f| (0..f.len()).map(move |k| (f[k], f[(k + 1) % f.len()])))
         .map(|(a, b)| {
-            let d = super::boundary::sub(coords[a as usize], coords[b as usize]);
-            super::boundary::dot(d, d).sqrt()
+            let d = twinmorph_geom::vec::sub(coords[a as usize], coords[b as usize]);
+            twinmorph_geom::vec::dot(d, d).sqrt()
         })
         .collect();
     if l.is_empty() {

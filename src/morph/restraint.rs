@@ -3,7 +3,7 @@
 //! vector-BC nodes, three well-spread normal-BC nodes become full vectors (value·n, zero
 //! tangential part), which fixes those modes without restraining in-plane deformation.
 
-use super::boundary::{dot, sub};
+use twinmorph_geom::vec::{dot, sub};
 use twinmorph_solver_api::{FeModel, LoadCase, Prescribed};
 
 /// Returns the number of nodes converted.
