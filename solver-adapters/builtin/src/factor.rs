@@ -5,22 +5,13 @@
 //! trouble there falls back to the single factorisation, which locates the mechanism.
 
 use crate::error::BuiltinError;
+use crate::kernels::{numeric_llt, pinned_pivot, supernodal_symbolic};
 use crate::layout::Layout;
 use crate::split::{self, SplitFactor};
 use faer::dyn_stack::{MemBuffer, MemStack};
-use faer::linalg::cholesky::llt::factor::LltRegularization;
-use faer::sparse::linalg::cholesky::{
-    factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering,
-};
-use faer::sparse::linalg::SupernodalThreshold;
-use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
-use faer::{Conj, MatMut, Par, Side};
-
-/// Relative pivot (of the unit-diagonal scaled matrix) below which a DOF counts as free.
-pub const PIVOT_TOL: f64 = 1e-12;
-/// Value faer gives a pivot below [`PIVOT_TOL`] (when its regularisation applies), so that
-/// pinned DOFs can be found in L afterwards; tiny unpinned pivots are found directly.
-pub(crate) const PIN: f64 = 1e8;
+use faer::sparse::linalg::cholesky::{LltRef, SymbolicCholesky, SymbolicCholeskyRaw};
+use faer::sparse::SymbolicSparseColMatRef;
+use faer::{Conj, MatMut, Par};
 
 /// The factorisation of one layout: two domains on two threads when that applies, otherwise
 /// (and after a pivot problem in the split one) a single faer factorisation.
@@ -92,39 +83,6 @@ impl Factor {
             _ => debug_assert!(false, "solve before a numeric factorisation"),
         }
     }
-}
-
-/// faer's symbolic analysis of the lower pattern `a`, supernodal, in the given elimination
-/// order (forward: new → old).
-pub(crate) fn supernodal_symbolic(
-    a: SymbolicSparseColMatRef<'_, u32>,
-    perm_fwd: &[u32],
-    perm_inv: &[u32],
-) -> Result<SymbolicCholesky<u32>, BuiltinError> {
-    let perm = faer::perm::PermRef::new_checked(perm_fwd, perm_inv, a.nrows());
-    let params = CholeskySymbolicParams { supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL, ..Default::default() };
-    factorize_symbolic_cholesky(a, Side::Lower, SymmetricOrdering::Custom(perm), params)
-        .map_err(|e| BuiltinError::Numeric(format!("symbolic factorisation failed: {e:?}")))
-}
-
-/// Numeric LLᵀ of the lower CSC matrix (col_ptr, row_idx, values) into `l_values`, with tiny
-/// pivots pinned to [`PIN`] so that mechanisms can be located afterwards.
-pub(crate) fn numeric_llt(
-    symbolic: &SymbolicCholesky<u32>,
-    l_values: &mut [f64],
-    (col_ptr, row_idx, values): (&[u32], &[u32], &[f64]),
-    par: Par,
-    mem: &mut MemBuffer,
-) -> Result<(), faer::linalg::cholesky::llt::factor::LltError> {
-    let n = col_ptr.len() - 1;
-    let a = SparseColMatRef::new(SymbolicSparseColMatRef::new_checked(n, n, col_ptr, None, row_idx), values);
-    let reg = LltRegularization { dynamic_regularization_delta: PIN, dynamic_regularization_epsilon: PIVOT_TOL };
-    symbolic.factorize_numeric_llt(l_values, a, Side::Lower, reg, par, MemStack::new(mem), Default::default()).map(|_| ())
-}
-
-/// Whether a diagonal entry of L is a pinned or tiny pivot (the DOF is free).
-pub(crate) fn pinned_pivot(l: f64) -> bool {
-    l * l > 0.5 * PIN || l * l < PIVOT_TOL
 }
 
 /// Parallel supernode kernels only pay off with several free cores (reference notes §3).

@@ -21,6 +21,7 @@ pub mod elements;
 pub mod engine;
 pub mod error;
 pub mod factor;
+mod kernels;
 pub mod layout;
 pub mod meshgen;
 pub mod ordering;

@@ -9,7 +9,7 @@
 //! parallelism works only inside supernodes and measured slower on two cores.
 
 use crate::error::BuiltinError;
-use crate::factor::{numeric_llt, pinned_pivot, supernodal_symbolic, PIVOT_TOL};
+use crate::kernels::{numeric_llt, pinned_pivot, supernodal_symbolic, PIVOT_TOL};
 use crate::layout::Layout;
 use crate::ordering::Dissection;
 use faer::dyn_stack::{MemBuffer, MemStack};
