@@ -197,7 +197,6 @@ pub fn to_fe_model(d: &LoadedDeck) -> FeModel {
 /// materials, element types (its `prepare`) and every element's geometry, reported as an input
 /// error at the element's deck line rather than as a failed first iteration.
 pub fn check_builtin_solvable(deck: &LoadedDeck, fe: &FeModel) -> anyhow::Result<()> {
-    use rayon::prelude::*;
     use twinmorph_builtin::BuiltinError;
     let located = |id: i64, what: &str| -> anyhow::Error {
         match deck.flat.elements.iter().find(|e| e.id == id) {
@@ -229,18 +228,10 @@ pub fn check_builtin_solvable(deck: &LoadedDeck, fe: &FeModel) -> anyhow::Result
             }
         }
     }
-    let prep = twinmorph_builtin::prepare::prepare(fe).map_err(|e| match e {
+    twinmorph_builtin::BuiltinSolver::check(fe).map_err(|e| match e {
         BuiltinError::Element { id, message, .. } => located(id, &message),
         other => anyhow::anyhow!("{}: {other}", root.display()),
-    })?;
-    let bad = prep
-        .elements
-        .par_iter()
-        .find_map_first(|(id, kind)| twinmorph_builtin::assemble::element_matrix(kind, &fe.coords).err().map(|e| (*id, e)));
-    match bad {
-        Some((id, e)) => Err(located(id, &e.to_string())),
-        None => Ok(()),
-    }
+    })
 }
 
 /// A node far outside its elements' scale (a typo such as `1e15`): found by the element edge

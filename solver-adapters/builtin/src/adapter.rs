@@ -3,7 +3,8 @@
 
 use crate::case::StaticCase;
 use crate::engine::{Engine, Stats};
-use twinmorph_solver_api::{Capabilities, Displacements, SolveError, SolveJob, Solver};
+use crate::BuiltinError;
+use twinmorph_solver_api::{Capabilities, Displacements, FeModel, SolveError, SolveJob, Solver};
 
 /// The built-in solver as the morph loop sees it.
 #[derive(Debug, Default)]
@@ -16,6 +17,25 @@ pub struct BuiltinSolver {
 impl BuiltinSolver {
     pub fn new() -> BuiltinSolver {
         BuiltinSolver::default()
+    }
+
+    /// Whether this solver can model `model`, found before any solve: its sections,
+    /// materials and element types, and every element's stiffness (a degenerate element is
+    /// named by its id).
+    pub fn check(model: &FeModel) -> Result<(), BuiltinError> {
+        use rayon::prelude::*;
+        let prep = crate::prepare::prepare(model)?;
+        let bad = prep
+            .elements
+            .par_iter()
+            .find_map_first(|(id, kind)| crate::assemble::element_matrix(kind, &model.coords).err().map(|e| (*id, e.to_string())));
+        match bad {
+            Some((id, message)) => {
+                let type_name = model.elements.iter().find(|e| e.id == id).map(|e| e.type_name.clone()).unwrap_or_default();
+                Err(BuiltinError::Element { id, type_name, message })
+            }
+            None => Ok(()),
+        }
     }
 }
 
