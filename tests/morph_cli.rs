@@ -1,25 +1,10 @@
 //! `twinmorph morph` end to end through the binary: outputs, the diff test (only node
 //! coordinates change), exit codes of bad input, solver failure + `--resume`, and CalculiX.
 
+mod common;
+
+use common::{bin, ccx_available, sample};
 use std::path::{Path, PathBuf};
-use std::process::Command;
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_twinmorph"))
-}
-
-fn sample(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("decks/bead_panel").join(name)
-}
-
-fn ccx_available() -> bool {
-    let found = Command::new("ccx").arg("-v").output().is_ok();
-    if !found {
-        assert!(std::env::var("CI").is_err(), "CI=true but ccx is not installed");
-        eprintln!("\n*** SKIPPED: ccx (CalculiX) is not installed; run scripts/setup-test-deps ***\n");
-    }
-    found
-}
 
 /// Every line that differs is a node line of the same node with only coordinates changed.
 fn assert_only_coordinates_changed(nominal: &str, morphed: &str) -> usize {

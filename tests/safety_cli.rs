@@ -2,17 +2,12 @@
 //! inputs never written, one run per output directory, bounded limits, no planted programs,
 //! input problems as input errors, and byte-identical runs and resumes.
 
+mod common;
+
+use common::{bin, ccx_available, sample};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_twinmorph"))
-}
-
-fn sample(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("decks/bead_panel").join(name)
-}
 
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
@@ -20,15 +15,6 @@ fn stderr(o: &Output) -> String {
 
 fn morph(model: &Path, scan: &Path, out: &Path, args: &[&str]) -> Output {
     bin().arg("morph").arg(model).arg(scan).arg("-o").arg(out).args(args).output().unwrap()
-}
-
-fn ccx_available() -> bool {
-    let found = Command::new("ccx").arg("-v").output().is_ok();
-    if !found {
-        assert!(std::env::var("CI").is_err(), "CI=true but ccx is not installed");
-        eprintln!("\n*** SKIPPED: ccx (CalculiX) is not installed; run scripts/setup-test-deps ***\n");
-    }
-    found
 }
 
 fn executable(path: &Path, text: &str) {
