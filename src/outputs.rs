@@ -3,7 +3,7 @@
 //! fsync, rename) so a crash never leaves a half-written output.
 
 use crate::atomic::write_atomic;
-use crate::morph::driver::IterationView;
+use crate::morph::IterationView;
 use std::path::{Path, PathBuf};
 use twinmorph_geom::vtu::{write_pvd, write_vtu, DataArray, Values};
 

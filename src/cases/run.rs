@@ -2,7 +2,7 @@
 //! plain-array model, its scan as a BVH, the loop, and the achieved errors against the truth.
 
 use super::{deck_out, Case};
-use crate::morph::{self, setup, MorphError, MorphOutcome, MorphParams, RunOptions};
+use crate::morph::{self, MorphError, MorphOutcome, MorphParams, RunOptions};
 use twinmorph_geom::{BvhIndex, TriMesh};
 use twinmorph_solver_api::{Limits, Solver};
 
@@ -15,9 +15,9 @@ pub async fn morph_case<S: Solver>(
 ) -> Result<MorphOutcome, MorphError> {
     let model = case.fe_model();
     let mesh = TriMesh::new(case.scan_coords.clone(), case.scan_tris.clone())
-        .ok_or(MorphError::NoCoverage { search: params.initial.search_distance })?;
+        .ok_or(MorphError::Coverage(morph::step::CoverageError::NoCoverage { search: params.initial.search_distance }))?;
     let bvh = BvhIndex::build(&mesh);
-    let problem = setup::problem(&model, &case.measured_elements(), &bvh, &params.perimeters);
+    let problem = morph::set_up(&model, &case.measured_elements(), &bvh, &params.perimeters);
     let parts = case.parts.clone();
     let welds = case.welds.clone();
     let deck = move |coords: &[[f64; 3]]| {
@@ -31,7 +31,7 @@ pub async fn morph_case<S: Solver>(
         }
         Ok(deck_out::model_definition("morph step model", &parts, &welds))
     };
-    let mut on_iteration = |_: &morph::driver::IterationView<'_>| Ok(());
+    let mut on_iteration = |_: &morph::IterationView<'_>| Ok(());
     let mut opts = RunOptions {
         out_dir,
         resume: false,

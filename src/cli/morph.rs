@@ -3,7 +3,7 @@
 
 use super::{CliError, Outcome};
 use crate::fe_model::load_deck_and_model;
-use crate::morph::{self, setup, MorphError, MorphParams, RunOptions};
+use crate::morph::{self, MorphError, MorphParams, RunOptions};
 use crate::outdir::{refuse_replacing_inputs, OutputLock, LOCK_FILE};
 use crate::outputs::{write_deck_files, IterationWriter};
 use anyhow::{anyhow, Context};
@@ -316,7 +316,7 @@ impl Job<'_> {
     async fn run<S: Solver>(self, mut solver: S) -> Result<morph::MorphOutcome, CliError> {
         let caps = solver.probe().map_err(|e| CliError::Usage(anyhow!("{} solver unavailable: {e}", solver.id())))?;
         let bvh = BvhIndex::build(self.scan);
-        let problem = setup::problem(self.model, self.measured_elements, &bvh, &self.params.perimeters);
+        let problem = morph::set_up(self.model, self.measured_elements, &bvh, &self.params.perimeters);
         let deck = self.deck;
         let ids = &self.model.node_ids;
         let model_deck = move |coords: &[[f64; 3]]| {
@@ -327,7 +327,7 @@ impl Job<'_> {
         if self.args.resume {
             writer.adopt_existing(self.params.max_iterations);
         }
-        let mut on_iteration = |v: &morph::driver::IterationView<'_>| writer.write(v);
+        let mut on_iteration = |v: &morph::IterationView<'_>| writer.write(v);
         let mut opts = RunOptions {
             out_dir: &self.args.output,
             resume: self.args.resume,
@@ -350,7 +350,7 @@ fn morph_error(e: MorphError) -> CliError {
         return CliError::Timeout(anyhow!("{e}"));
     }
     match e {
-        MorphError::NoCoverage { .. } | MorphError::LowCoverage { .. } => CliError::Input(anyhow!("{e}")),
+        MorphError::Coverage(_) => CliError::Input(anyhow!("{e}")),
         MorphError::Checkpoint(morph::checkpoint::CheckpointError::Corrupt { .. }) => CliError::Input(anyhow!("{e}")),
         MorphError::Solver { .. } => CliError::Solver(anyhow!("{e}")),
         MorphError::Checkpoint(morph::checkpoint::CheckpointError::InputsChanged { .. }) => CliError::Usage(anyhow!("{e}")),

@@ -2,10 +2,11 @@
 //! little endian), the best iteration's, and the records so far; `--resume` continues from
 //! the last one. The inputs' hash is stored so that a resume with changed inputs is refused.
 
-use super::report::IterationRecord;
 use crate::atomic::write_atomic;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
+use twinmorph_morph::report::IterationRecord;
+use twinmorph_morph::step::{Best, MorphState};
 
 #[derive(Debug, thiserror::Error)]
 pub enum CheckpointError {
@@ -21,15 +22,11 @@ pub enum CheckpointError {
     InputsChanged { dir: PathBuf },
 }
 
+/// A saved [`MorphState`] and the hash of the inputs it was made from.
 #[derive(Debug, Clone)]
 pub struct Checkpoint {
     pub input_hash: String,
-    pub coords: Vec<[f64; 3]>,
-    pub records: Vec<IterationRecord>,
-    pub active: Vec<bool>,
-    pub best_iteration: usize,
-    pub best_rms: f64,
-    pub best_coords: Vec<[f64; 3]>,
+    pub state: MorphState,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -67,29 +64,29 @@ fn from_bytes(b: &[u8], n: usize, path: &Path) -> Result<Vec<[f64; 3]>, Checkpoi
 impl Checkpoint {
     /// Write the coordinate files first, then the state that names them (atomically), then
     /// remove older coordinate files: a crash at any point leaves a consistent checkpoint.
-    pub fn save(&self, dir: &Path) -> Result<(), CheckpointError> {
+    pub fn save(dir: &Path, input_hash: &str, state: &MorphState) -> Result<(), CheckpointError> {
         let werr = |path: &Path| {
             let path = path.to_path_buf();
             move |source| CheckpointError::Write { path, source }
         };
         std::fs::create_dir_all(dir).map_err(werr(dir))?;
-        let it = self.records.len();
+        let it = state.records.len();
         let coords_file = format!("coords_{it:03}.bin");
         let best_file = format!("best_{it:03}.bin");
-        write_atomic(&dir.join(&coords_file), &to_bytes(&self.coords)).map_err(werr(&dir.join(&coords_file)))?;
-        write_atomic(&dir.join(&best_file), &to_bytes(&self.best_coords)).map_err(werr(&dir.join(&best_file)))?;
-        let state = State {
-            input_hash: self.input_hash.clone(),
+        write_atomic(&dir.join(&coords_file), &to_bytes(&state.coords)).map_err(werr(&dir.join(&coords_file)))?;
+        write_atomic(&dir.join(&best_file), &to_bytes(&state.best.coords)).map_err(werr(&dir.join(&best_file)))?;
+        let saved = State {
+            input_hash: input_hash.to_string(),
             iteration: it,
-            nodes: self.coords.len(),
+            nodes: state.coords.len(),
             coords_file: coords_file.clone(),
             best_file: best_file.clone(),
-            active: self.active.clone(),
-            best_iteration: self.best_iteration,
-            best_rms: self.best_rms,
-            records: self.records.clone(),
+            active: state.active.clone(),
+            best_iteration: state.best.iteration,
+            best_rms: state.best.rms,
+            records: state.records.clone(),
         };
-        let json = serde_json::to_vec_pretty(&state)
+        let json = serde_json::to_vec_pretty(&saved)
             .map_err(|e| CheckpointError::Write { path: dir.join("state.json"), source: std::io::Error::other(e) })?;
         write_atomic(&dir.join("state.json"), &json).map_err(werr(&dir.join("state.json")))?;
         if let Ok(entries) = std::fs::read_dir(dir) {
@@ -134,15 +131,9 @@ impl Checkpoint {
             let b = read(name).map_err(|message| CheckpointError::Corrupt { path: p.clone(), message })?;
             from_bytes(&b, nodes, &p)
         };
-        Ok(Checkpoint {
-            input_hash: state.input_hash,
-            coords: coords(&state.coords_file)?,
-            best_coords: coords(&state.best_file)?,
-            records: state.records,
-            active: state.active,
-            best_iteration: state.best_iteration,
-            best_rms: state.best_rms,
-        })
+        let best = Best { iteration: state.best_iteration, rms: state.best_rms, coords: coords(&state.best_file)? };
+        let morph = MorphState { coords: coords(&state.coords_file)?, records: state.records, active: state.active, best };
+        Ok(Checkpoint { input_hash: state.input_hash, state: morph })
     }
 }
 
@@ -154,19 +145,12 @@ mod tests {
     fn round_trip_is_bit_exact_and_refuses_other_inputs() {
         let dir = tempfile::tempdir().unwrap();
         let c = vec![[0.1, -2.0 / 3.0, 1e-300], [f64::MAX, 5.0, -0.0]];
-        let ck = Checkpoint {
-            input_hash: "abc".into(),
-            coords: c.clone(),
-            records: vec![],
-            active: vec![true],
-            best_iteration: 0,
-            best_rms: 1.5,
-            best_coords: c.clone(),
-        };
-        ck.save(dir.path()).unwrap();
+        let state =
+            MorphState { coords: c.clone(), records: vec![], active: vec![true], best: Best { iteration: 0, rms: 1.5, coords: c.clone() } };
+        Checkpoint::save(dir.path(), "abc", &state).unwrap();
         let back = Checkpoint::load(dir.path(), "abc", 2).unwrap().unwrap();
         let bits = |v: &[[f64; 3]]| v.iter().flat_map(|p| p.map(f64::to_bits)).collect::<Vec<_>>();
-        assert_eq!(bits(&back.coords), bits(&c));
+        assert_eq!(bits(&back.state.coords), bits(&c));
         assert!(matches!(Checkpoint::load(dir.path(), "xyz", 2), Err(CheckpointError::InputsChanged { .. })));
         assert!(Checkpoint::load(&dir.path().join("none"), "abc", 2).unwrap().is_none());
     }

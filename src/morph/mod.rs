@@ -1,18 +1,9 @@
-//! The morph loop (Algorithm 1 of the paper) and its parts: parameters, per-iteration
-//! boundary conditions, the driver with checkpoints, and the report.
+//! The morph loop's shell around the pure core in `twinmorph-morph`: the driver that calls the
+//! solver, checkpoints, progress and cancellation. The core's modules are re-exported here.
 
-pub mod boundary;
 pub mod checkpoint;
 pub mod driver;
-pub mod mesh_info;
-pub mod params;
-pub mod perimeters;
-pub mod presets;
-pub mod quality;
-pub mod report;
-pub mod restraint;
-pub mod setup;
 
-pub use driver::{run, MorphError, MorphOutcome, Problem, RunOptions};
-pub use params::MorphParams;
-pub use report::MorphReport;
+pub use driver::{run, set_up, MorphError, MorphOutcome, RunOptions};
+pub use twinmorph_morph::{boundary, mesh_info, params, perimeters, presets, problem, quality, report, restraint, setup, step};
+pub use twinmorph_morph::{IterationView, MorphParams, MorphReport, Problem};

@@ -1,11 +1,11 @@
-//! Builds the fixed parts of a morph [`Problem`](super::Problem) from plain arrays: the shell
+//! Builds the fixed parts of a morph [`Problem`] from plain arrays: the shell
 //! surface, measured nodes, FE perimeter nodes and the scan's outline.
 
-use super::mesh_info;
-use super::params::PerimeterParams;
-use super::Problem;
+use crate::mesh_info;
+use crate::params::PerimeterParams;
+use crate::problem::{Problem, ScanOutline};
+use twinmorph_fe::FeModel;
 use twinmorph_geom::{BvhIndex, Face, FeSurface};
-use twinmorph_solver_api::FeModel;
 
 /// Everything fixed for a morph of `model` onto the scan behind `scan`: the surface, the
 /// measured nodes, the scan outline, and the registered perimeter targets (Algorithm 1
@@ -21,18 +21,18 @@ pub fn problem<'a>(model: &'a FeModel, measured_elements: &[bool], scan: &'a Bvh
         .map(|(f, _)| f.clone())
         .collect();
     let element_size = mesh_info::median_edge(&model.coords, &s.faces);
-    let reg = super::perimeters::register(&model.coords, &measured_faces, &mesh.vertices, &mesh.faces, element_size, perimeters);
+    let reg = crate::perimeters::register(&model.coords, &measured_faces, &mesh.vertices, &mesh.faces, element_size, perimeters);
     Problem {
         model,
         faces: s.faces,
         measured: s.measured,
         fe_perimeter: s.fe_perimeter,
         scan,
-        scan_boundary_vertices: s.scan_boundary_vertices,
-        scan_boundary_edges: s.scan_boundary_edges,
+        scan_outline: s.scan_outline,
         perimeter_targets: reg.targets,
         perimeter_summary: reg.summary,
         warnings: s.warnings,
+        notes: s.notes,
     }
 }
 
@@ -45,10 +45,11 @@ pub struct SurfaceSetup {
     pub face_elements: Vec<u32>,
     pub measured: Vec<bool>,
     pub fe_perimeter: Vec<bool>,
-    pub scan_boundary_vertices: Vec<bool>,
-    pub scan_boundary_edges: std::collections::HashSet<(u32, u32)>,
+    pub scan_outline: ScanOutline,
     /// Findings worth telling the user (inconsistent orientation, degenerate shells).
     pub warnings: Vec<String>,
+    /// Findings worth a log line only.
+    pub notes: Vec<String>,
 }
 
 /// `measured_elements[e]`: element e faces the scan (only shells count). Faces are the shell
@@ -91,10 +92,10 @@ pub fn surface(model: &FeModel, measured_elements: &[bool], scan_vertices: usize
         Ok(mut surface) => {
             let report = surface.orient();
             if !report.flipped.is_empty() {
-                tracing::info!(
+                s.notes.push(format!(
                     "{} shell elements are numbered against their neighbours; normals use the consistent orientation",
                     report.flipped.len()
-                );
+                ));
             }
             for (component, face) in &report.inconsistent {
                 let id = model.elements[s.face_elements[*face as usize] as usize].id;
@@ -108,11 +109,6 @@ pub fn surface(model: &FeModel, measured_elements: &[bool], scan_vertices: usize
     }
     s.faces = faces.iter().map(|f| f.nodes().to_vec()).collect();
     s.fe_perimeter = mesh_info::boundary_nodes(n, &s.faces);
-    s.scan_boundary_vertices = vec![false; scan_vertices];
-    for [a, b] in twinmorph_geom::topo::EdgeTable::new(scan_faces).boundary_edges() {
-        s.scan_boundary_vertices[a as usize] = true;
-        s.scan_boundary_vertices[b as usize] = true;
-        s.scan_boundary_edges.insert((a.min(b), a.max(b)));
-    }
+    s.scan_outline = ScanOutline::of(scan_vertices, scan_faces);
     s
 }

@@ -2,8 +2,8 @@
 //! length and centre of mass, register each pair with CPD (plus the slip fix) and return the
 //! target position of every matched FE perimeter node.
 
-use super::params::PerimeterParams;
-use super::report::PerimeterSummary;
+use crate::params::PerimeterParams;
+use crate::report::PerimeterSummary;
 use twinmorph_geom::topo::EdgeTable;
 use twinmorph_geom::{perimeters, Perimeter};
 use twinmorph_registration::{register_part, CpdParams, MatchParams, Polyline, RegParams};
@@ -30,7 +30,6 @@ pub fn register(
     element_size: f64,
     params: &PerimeterParams,
 ) -> Registered {
-    let started = std::time::Instant::now();
     let mut summary =
         PerimeterSummary { fe_perimeters: 0, scan_perimeters: 0, matched: 0, nodes_with_vectors: 0, details: vec![], seconds: 0.0 };
     if !params.enabled {
@@ -138,7 +137,6 @@ pub fn register(
     targets.sort_by_key(|t| t.0);
     targets.dedup_by_key(|t| t.0);
     summary.nodes_with_vectors = targets.len();
-    summary.seconds = started.elapsed().as_secs_f64();
     Registered { targets, summary }
 }
 

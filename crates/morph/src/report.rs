@@ -1,7 +1,7 @@
 //! What a morph reports: distance statistics per iteration (Eq. 1 RMS, max, p99), the BC
 //! counts by kind and role, quality failures and timings; serialised as `report.json`.
 
-use super::boundary::NodeRole;
+use crate::boundary::NodeRole;
 use serde::{Deserialize, Serialize};
 
 /// Distance statistics over the covered measured nodes.

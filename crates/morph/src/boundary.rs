@@ -2,9 +2,9 @@
 //! angle filter, scalar product, weight, search distance, rows, classes (a)–(c), coarsening.
 //! Pure: plain arrays in, a load case and a per-node "why" out.
 
-use super::params::{Coarsening, StageValues};
+use crate::params::{Coarsening, StageValues};
+use twinmorph_fe::{LoadCase, Prescribed};
 use twinmorph_geom::vec::{dot, sub};
-use twinmorph_solver_api::{LoadCase, Prescribed};
 
 /// The closest point on the scan for one FE node.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -228,7 +228,7 @@ fn coarsen(list: &[(u32, f64)], n: usize, how: Coarsening, g: &NodeGeometry<'_>)
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::morph::params::MorphParams;
+    use crate::params::MorphParams;
 
     /// A flat 11×11 grid (h = 1) at z = 0, scan plane at z = dz.
     fn plate(dz: f64) -> (Vec<[f64; 3]>, Vec<Option<ScanMatch>>) {

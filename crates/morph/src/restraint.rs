@@ -3,12 +3,12 @@
 //! vector-BC nodes, three well-spread normal-BC nodes become full vectors (value·n, zero
 //! tangential part), which fixes those modes without restraining in-plane deformation.
 
+use twinmorph_fe::{FeModel, LoadCase, Prescribed};
 use twinmorph_geom::vec::{dot, sub};
-use twinmorph_solver_api::{FeModel, LoadCase, Prescribed};
 
 /// Returns the number of nodes converted.
 pub fn ensure_restrained(model: &FeModel, coords: &[[f64; 3]], load: &mut LoadCase) -> usize {
-    if twinmorph_solver_api::checks::check_restrained(model, load).is_ok() {
+    if twinmorph_fe::restraint::check_restrained(model, &model.coords, load).is_ok() {
         return 0;
     }
     let mut slot: std::collections::HashMap<u32, usize> = load.prescribed.iter().enumerate().map(|(k, (i, _))| (*i, k)).collect();

@@ -1,7 +1,7 @@
 //! The paper's parameter sets as presets (Table 1 parts 1–3, Table 2) next to the default;
 //! `decks/params/*.json` are these, checked by a test so the files cannot drift.
 
-use super::params::*;
+use crate::params::*;
 
 /// The paper's literal loop: every n-th node in list order, class (a) held at zero.
 fn paper_stage(search: f64, rows: usize, angle: f64, na: usize, nb: usize, nc: usize) -> StageValues {
@@ -79,7 +79,7 @@ mod tests {
     /// `TWINMORPH_WRITE_PRESETS=1 cargo test presets`).
     #[test]
     fn shipped_presets_match_the_code() {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("decks/params");
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../decks/params");
         for (name, p) in all() {
             p.validate().unwrap();
             let text = serde_json::to_string_pretty(&p).unwrap() + "\n";

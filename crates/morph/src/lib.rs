@@ -1,0 +1,19 @@
+//! The morph loop's pure core (Algorithm 1 of the paper): parameters, the problem and its setup,
+//! the per-iteration step, the reports. Slices in, values out: no files, processes or clocks.
+
+pub mod boundary;
+pub mod mesh_info;
+pub mod params;
+pub mod perimeters;
+pub mod presets;
+pub mod problem;
+pub mod quality;
+pub mod report;
+pub mod restraint;
+pub mod setup;
+pub mod step;
+
+pub use params::MorphParams;
+pub use problem::{Matches, Problem, ScanOutline, MIN_COVERED_FRACTION};
+pub use report::MorphReport;
+pub use step::{CoverageError, IterationView, Morph, MorphState};

@@ -1,0 +1,498 @@
+//! The morph loop's pure step (Algorithm 1 lines 13–28): the stage in force, the load case, the
+//! quality guard's verdict on a solve, the stage switch, the stop rule and the final report.
+
+use crate::boundary::{self, Boundary, BoundaryInputs, NodeGeometry, NodeRole, ScanMatch};
+use crate::mesh_info;
+use crate::params::{Condition, MorphParams, StageValues};
+use crate::problem::{signed_distances, Matches, Problem, MIN_COVERED_FRACTION};
+use crate::report::*;
+use std::collections::HashSet;
+use twinmorph_fe::{LoadCase, Prescribed};
+use twinmorph_geom::vec::{dot, sub};
+use twinmorph_geom::{BvhIndex, ClosestPoint, QueryOptions, QueryOrder, TriMesh};
+
+/// Why a morph cannot start: the scan does not cover the model.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CoverageError {
+    #[error("the scan covers none of the measured nodes (closest points are all farther than {search} mm or on the scan's outline): wrong scan, units or alignment?")]
+    NoCoverage { search: f64 },
+    #[error("the scan covers only {covered} of {measured} measured nodes (within {search} mm, off its outline): the rest would move by the FE solution alone. Wrong scan, units or alignment? If only part of the model was scanned, name its element sets with --measured")]
+    LowCoverage { covered: usize, measured: usize, search: f64 },
+}
+
+/// Node normals and local element sizes of the surface at some coordinates.
+#[derive(Debug, Clone)]
+pub struct Geometry {
+    pub normals: Vec<[f64; 3]>,
+    pub max_edge: Vec<f64>,
+    pub mean_edge: Vec<f64>,
+}
+
+impl Geometry {
+    pub fn of(coords: &[[f64; 3]], faces: &[Vec<u32>]) -> Geometry {
+        let (max_edge, mean_edge) = mesh_info::edge_lengths(coords, faces);
+        Geometry { normals: mesh_info::node_normals(coords, faces), max_edge, mean_edge }
+    }
+}
+
+/// The best iteration so far (lowest RMS; 0 = the nominal model).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Best {
+    pub iteration: usize,
+    pub rms: f64,
+    pub coords: Vec<[f64; 3]>,
+}
+
+/// What changes from iteration to iteration; a checkpoint saves exactly this.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MorphState {
+    pub coords: Vec<[f64; 3]>,
+    pub records: Vec<IterationRecord>,
+    /// Relaxing stages switched on (they stay on).
+    pub active: Vec<bool>,
+    pub best: Best,
+}
+
+/// One iteration's load case and how it was made.
+#[derive(Debug, Clone)]
+pub struct IterationPlan {
+    pub iteration: usize,
+    /// Index of the relaxing stage in force (0 = initial values).
+    pub stage_index: usize,
+    pub stage: StageValues,
+    pub boundary: Boundary,
+    /// Only the perimeters are prescribed (a large lateral shift still to be made).
+    pub perimeters_only: bool,
+    /// Normal BCs made full vectors to hold rigid-body modes.
+    pub restrained: usize,
+}
+
+/// A solve's displacements applied, and what the quality guard finds in the result.
+#[derive(Debug, Clone)]
+pub struct Attempt {
+    pub coords: Vec<[f64; 3]>,
+    /// Faces failing Table 4, and those of them that the nominal model passes.
+    pub failures: usize,
+    pub new_failures: usize,
+    pub inverted: usize,
+}
+
+/// The accepted solve of an iteration: its attempt and the damping that led to it.
+#[derive(Debug, Clone)]
+pub struct Solved {
+    pub attempt: Attempt,
+    pub retries: usize,
+    pub damping: f64,
+}
+
+/// What the per-iteration hook sees.
+pub struct IterationView<'a> {
+    pub iteration: usize,
+    /// Coordinates after the iteration.
+    pub coords: &'a [[f64; 3]],
+    pub normals: &'a [[f64; 3]],
+    /// Signed distance to the scan along the node normal after the iteration (NaN where
+    /// the node is not covered or not measured).
+    pub signed_distance: &'a [f64],
+    /// Why each node was or was not driven in this iteration, and its prescribed normal value.
+    pub roles: &'a [NodeRole],
+    pub values: &'a [f64],
+}
+
+/// The per-node fields of an iteration, owned (the nominal state has no boundary conditions).
+pub struct IterationFields {
+    pub signed_distance: Vec<f64>,
+    pub roles: Vec<NodeRole>,
+    pub values: Vec<f64>,
+}
+
+impl IterationFields {
+    pub fn view<'a>(&'a self, iteration: usize, coords: &'a [[f64; 3]], normals: &'a [[f64; 3]]) -> IterationView<'a> {
+        IterationView { iteration, coords, normals, signed_distance: &self.signed_distance, roles: &self.roles, values: &self.values }
+    }
+}
+
+/// The fixed context of one morph: the problem, its parameters and what follows from them.
+pub struct Morph<'p, 'a> {
+    pub problem: &'p Problem<'a>,
+    pub params: &'p MorphParams,
+    /// Median element edge of the nominal surface.
+    pub element_size: f64,
+    /// Query order of the model's nodes for closest-point batches.
+    pub order: QueryOrder,
+    /// Nodes farther than this from the scan are not covered (the statistics leave them out);
+    /// the initial stage's search distance. Each stage filters by its own `search_distance`.
+    pub coverage_distance: f64,
+    nominal_failures: HashSet<u32>,
+    pub nominal_geometry: Geometry,
+    pub nominal: Matches,
+}
+
+impl<'p, 'a> Morph<'p, 'a> {
+    /// Match the nominal model to the scan; refuse a scan that covers too little of it.
+    pub fn new(problem: &'p Problem<'a>, params: &'p MorphParams) -> Result<Self, CoverageError> {
+        let coords = &problem.model.coords;
+        let faces = &problem.faces;
+        let order = QueryOrder::morton(coords);
+        let coverage_distance = params.initial.search_distance;
+        let nominal_geometry = Geometry::of(coords, faces);
+        let nominal = problem.match_scan(coords, &order, &nominal_geometry.normals, &nominal_geometry.mean_edge, coverage_distance);
+        let covered = nominal.stats.covered;
+        if covered == 0 {
+            return Err(CoverageError::NoCoverage { search: coverage_distance });
+        }
+        let measured = problem.measured.iter().filter(|m| **m).count();
+        if (covered as f64) < MIN_COVERED_FRACTION * measured as f64 {
+            return Err(CoverageError::LowCoverage { covered, measured, search: coverage_distance });
+        }
+        Ok(Morph {
+            problem,
+            params,
+            element_size: mesh_info::median_edge(coords, faces),
+            order,
+            coverage_distance,
+            nominal_failures: crate::quality::table4_failures(coords, faces).into_iter().collect(),
+            nominal_geometry,
+            nominal,
+        })
+    }
+
+    /// The state before the first iteration.
+    pub fn start(&self) -> MorphState {
+        let coords = self.problem.model.coords.clone();
+        let best = Best { iteration: 0, rms: self.nominal.stats.rms, coords: coords.clone() };
+        MorphState { coords, records: Vec::new(), active: vec![false; self.params.relax.len()], best }
+    }
+
+    /// Can `state` (from a checkpoint) continue this morph? Says why not.
+    pub fn fits(&self, state: &MorphState) -> Result<(), String> {
+        if state.active.len() != self.params.relax.len() || state.best.iteration > state.records.len() {
+            return Err("its relax flags or best iteration do not fit its parameters".into());
+        }
+        if state.coords.len() != self.problem.model.coords.len() || state.best.coords.len() != state.coords.len() {
+            return Err("its node count does not fit the model".into());
+        }
+        Ok(())
+    }
+
+    pub fn match_scan(&self, coords: &[[f64; 3]], geometry: &Geometry) -> Matches {
+        self.problem.match_scan(coords, &self.order, &geometry.normals, &geometry.mean_edge, self.coverage_distance)
+    }
+
+    /// The iteration to run next, or `None` when the morph has stopped.
+    pub fn next_iteration(&self, state: &MorphState) -> Option<usize> {
+        let p = self.params;
+        let go = state.records.len() < p.max_iterations
+            && !self.converged(state)
+            && count_stagnant(&state.records, p.min_improvement) < p.patience.max(1);
+        go.then_some(state.records.len() + 1)
+    }
+
+    fn converged(&self, state: &MorphState) -> bool {
+        state.records.last().is_some_and(|r| r.after.rms < self.params.epsilon)
+    }
+
+    pub fn stop_reason(&self, state: &MorphState) -> StopReason {
+        let p = self.params;
+        if self.converged(state) {
+            StopReason::Converged
+        } else if count_stagnant(&state.records, p.min_improvement) >= p.patience.max(1) && state.records.len() < p.max_iterations {
+            StopReason::Stagnated
+        } else {
+            StopReason::IterationLimit
+        }
+    }
+
+    /// The stage values in force after `active` stages switched on.
+    pub fn stage(&self, active: &[bool]) -> (usize, StageValues) {
+        let mut v = self.params.initial.clone();
+        let mut idx = 0;
+        for (k, s) in self.params.relax.iter().enumerate() {
+            if active[k] {
+                s.apply(&mut v);
+                idx = k + 1;
+            }
+        }
+        (idx, v)
+    }
+
+    /// Build the next iteration's load case (Algorithm 1 lines 16–23) at the state's coordinates.
+    pub fn plan(&self, state: &MorphState, geometry: &Geometry, current: &Matches) -> IterationPlan {
+        let problem = self.problem;
+        let coords = &state.coords;
+        let (stage_index, stage) = self.stage(&state.active);
+        let blocked = self.blocked_rows(coords, geometry, current, &stage);
+        let perimeter = self.perimeter_vectors(coords, &stage);
+        let perimeters_only = self.params.perimeters.perimeters_first
+            && perimeters_lag(&perimeter, &current.matches, &problem.fe_perimeter, self.element_size);
+        let nobody = vec![false; coords.len()];
+        let inputs = BoundaryInputs {
+            geometry: NodeGeometry { coords, normals: &geometry.normals, max_edge: &geometry.max_edge, mean_edge: &geometry.mean_edge },
+            matches: &current.matches,
+            measured: if perimeters_only { &nobody } else { &problem.measured },
+            blocked: &blocked,
+            perimeter: &perimeter,
+            element_size: self.element_size,
+        };
+        let mut boundary = boundary::build(&inputs, &stage);
+        let restrained = crate::restraint::ensure_restrained(problem.model, coords, &mut boundary.load);
+        IterationPlan { iteration: state.records.len() + 1, stage_index, stage, boundary, perimeters_only, restrained }
+    }
+
+    /// Rows near FE perimeters and near the scan's coverage outline get no normal BCs.
+    fn blocked_rows(&self, coords: &[[f64; 3]], geometry: &Geometry, current: &Matches, stage: &StageValues) -> Vec<bool> {
+        let problem = self.problem;
+        let faces = &problem.faces;
+        let n = coords.len();
+        let uncovered: Vec<bool> = (0..n)
+            .map(|i| {
+                problem.measured[i]
+                    && match &current.matches[i] {
+                        None => true,
+                        Some(m) => m.distance > stage.search_distance || boundary::is_uncovered(m, coords[i], geometry.mean_edge[i]),
+                    }
+            })
+            .collect();
+        let near_perimeter = mesh_info::within_rows(&problem.fe_perimeter, stage.remove_rows, faces);
+        let near_outline =
+            if stage.outline_rows > 0 { mesh_info::within_rows(&uncovered, stage.outline_rows, faces) } else { vec![false; n] };
+        (0..n).map(|i| near_perimeter[i] || near_outline[i]).collect()
+    }
+
+    /// The registered perimeter moves still to be made, weighted by the stage's weight function.
+    fn perimeter_vectors(&self, coords: &[[f64; 3]], stage: &StageValues) -> Vec<(u32, [f64; 3])> {
+        let weighted = self.params.perimeters.weighted;
+        self.problem
+            .perimeter_targets
+            .iter()
+            .map(|&(i, target)| {
+                let r = sub(target, coords[i as usize]);
+                let w = if weighted { stage.weight.weight(dot(r, r).sqrt(), self.element_size) } else { 1.0 };
+                (i, [r[0] * w, r[1] * w, r[2] * w])
+            })
+            .collect()
+    }
+
+    /// Apply a solve's displacements `u` to `coords` and judge the result.
+    pub fn attempt(&self, coords: &[[f64; 3]], u: &[[f64; 3]]) -> Attempt {
+        let faces = &self.problem.faces;
+        let moved: Vec<[f64; 3]> = coords.iter().zip(u).map(|(x, d)| [x[0] + d[0], x[1] + d[1], x[2] + d[2]]).collect();
+        let failures = crate::quality::table4_failures(&moved, faces);
+        let new_failures = failures.iter().filter(|f| !self.nominal_failures.contains(f)).count();
+        let inverted = twinmorph_geom::inverted_elements(coords, &moved, faces).len();
+        Attempt { coords: moved, failures: failures.len(), new_failures, inverted }
+    }
+
+    /// Does the quality guard send this attempt back, to be redone with damped values?
+    pub fn redo(&self, attempt: &Attempt, retries: usize) -> bool {
+        let g = &self.params.quality_guard;
+        g.enabled && (attempt.new_failures > 0 || attempt.inverted > 0) && retries < g.max_retries
+    }
+
+    /// The record of an iteration (timings zero; the caller measures them).
+    pub fn record(&self, plan: &IterationPlan, solved: &Solved, after: &Matches) -> IterationRecord {
+        IterationRecord {
+            iteration: plan.iteration,
+            stage: plan.stage_index,
+            after: after.stats,
+            roles: RoleCounts::of(&plan.boundary.roles),
+            quality_failures: solved.attempt.failures,
+            inverted: solved.attempt.inverted,
+            damped_retries: solved.retries,
+            damping_factor: solved.damping,
+            perimeters_only: plan.perimeters_only,
+            max_prescribed: plan.boundary.load.max_magnitude() * solved.damping,
+            solver_seconds: 0.0,
+            closest_point_seconds: 0.0,
+            load_case_seconds: 0.0,
+            output_seconds: 0.0,
+            total_seconds: 0.0,
+        }
+    }
+
+    /// The per-node fields after an iteration.
+    pub fn fields(&self, plan: &IterationPlan, coords: &[[f64; 3]], geometry: &Geometry, after: &Matches) -> IterationFields {
+        IterationFields {
+            signed_distance: signed_distances(&after.matches, coords, &geometry.normals, &geometry.mean_edge, self.coverage_distance),
+            roles: plan.boundary.roles.clone(),
+            values: plan.boundary.values.clone(),
+        }
+    }
+
+    /// The per-node fields of the nominal model (iteration 0).
+    pub fn nominal_fields(&self) -> IterationFields {
+        let coords = &self.problem.model.coords;
+        let g = &self.nominal_geometry;
+        let signed = signed_distances(&self.nominal.matches, coords, &g.normals, &g.mean_edge, self.coverage_distance);
+        let roles = (0..coords.len())
+            .map(|i| match (self.problem.measured[i], signed[i].is_finite()) {
+                (false, _) => NodeRole::NotMeasured,
+                (true, false) => NodeRole::Uncovered,
+                (true, true) => NodeRole::Unassigned,
+            })
+            .collect();
+        IterationFields { signed_distance: signed, roles, values: vec![0.0; coords.len()] }
+    }
+
+    /// Take a finished iteration into the state: its coordinates, the best iteration, and the
+    /// relaxing stages that its result switches on (they stay on).
+    pub fn advance(&self, state: &mut MorphState, coords: Vec<[f64; 3]>, record: IterationRecord) {
+        state.coords = coords;
+        if record.after.rms < state.best.rms {
+            state.best = Best { iteration: record.iteration, rms: record.after.rms, coords: state.coords.clone() };
+        }
+        let perimeters_reached = self.problem.perimeter_targets.iter().all(|&(i, t)| {
+            let r = sub(t, state.coords[i as usize]);
+            dot(r, r).sqrt() <= 0.05f64.max(0.1 * record.max_prescribed)
+        });
+        for (k, s) in self.params.relax.iter().enumerate() {
+            state.active[k] = state.active[k]
+                || match s.when {
+                    Condition::MaxDistanceBelow(x) => record.after.max < x,
+                    Condition::RmsBelow(x) => record.after.rms < x,
+                    Condition::IterationAtLeast(it) => record.iteration + 1 >= it,
+                    Condition::PerimetersReached => perimeters_reached,
+                };
+        }
+        state.records.push(record);
+    }
+
+    /// The report of a stopped morph (`total_seconds` zero; the caller measures it).
+    pub fn report(&self, state: &MorphState, solver: &str) -> MorphReport {
+        let problem = self.problem;
+        let faces = &problem.faces;
+        let initial = self.nominal.stats;
+        let scan_to_model = scan_to_model(problem.scan.mesh(), &state.best.coords, faces, self.coverage_distance);
+        let node_max = state.records.get(state.best.iteration.max(1) - 1).map(|r| r.after.max).unwrap_or(initial.max);
+        let mut warnings = problem.warnings.clone();
+        if scan_to_model.max > 0.05 && scan_to_model.max > 5.0 * node_max {
+            warnings.push(format!(
+                "the scan deviates from the morphed surface by up to {:.3} mm between nodes (node distances are at most {:.4} mm): features smaller than the mesh resolution ({:.2} mm) are not represented",
+                scan_to_model.max, node_max, self.element_size
+            ));
+        }
+        MorphReport {
+            solver: solver.to_string(),
+            nodes: problem.model.coords.len(),
+            shell_elements: faces.len(),
+            measured_nodes: problem.measured.iter().filter(|m| **m).count(),
+            element_size: self.element_size,
+            initial,
+            initial_quality_failures: self.nominal_failures.len(),
+            perimeters: problem.perimeter_summary.clone(),
+            iterations: state.records.clone(),
+            scan_to_model,
+            warnings,
+            best_iteration: state.best.iteration,
+            stop: self.stop_reason(state),
+            total_seconds: 0.0,
+        }
+    }
+}
+
+/// The load case with every prescribed value times `f` (the quality guard's damping).
+pub fn damped(load: &LoadCase, f: f64) -> LoadCase {
+    LoadCase {
+        prescribed: load
+            .prescribed
+            .iter()
+            .map(|&(i, p)| {
+                let p = match p {
+                    Prescribed::Normal { normal, value } => Prescribed::Normal { normal, value: value * f },
+                    Prescribed::Vector(v) => Prescribed::Vector([v[0] * f, v[1] * f, v[2] * f]),
+                };
+                (i, p)
+            })
+            .collect(),
+    }
+}
+
+/// Distances of the scan vertices within `cover` to the FE surface (quads split in two).
+fn scan_to_model(scan: &TriMesh, coords: &[[f64; 3]], faces: &[Vec<u32>], cover: f64) -> DistanceStats {
+    let mut tris = Vec::with_capacity(faces.len() * 2);
+    for f in faces {
+        tris.push([f[0], f[1], f[2]]);
+        if f.len() == 4 {
+            tris.push([f[0], f[2], f[3]]);
+        }
+    }
+    let Some(fe) = TriMesh::new(coords.to_vec(), tris) else {
+        return DistanceStats::default();
+    };
+    let bvh = BvhIndex::build(&fe);
+    let order = QueryOrder::morton(&scan.vertices);
+    let hits = bvh.closest_batch(&scan.vertices, &order, &QueryOptions { max_dist: cover }, None, true);
+    let samples: Vec<(f64, f64)> = hits.iter().flatten().map(|h| (h.distance, 0.0)).collect();
+    DistanceStats::from_samples(&samples)
+}
+
+/// Do the perimeters still have to move much farther than the interior (a large lateral
+/// shift)? Max perimeter move > element size and > 2 × the median node-to-scan distance.
+fn perimeters_lag(perimeter: &[(u32, [f64; 3])], matches: &[Option<ScanMatch>], on_perimeter: &[bool], h: f64) -> bool {
+    let max_move = perimeter.iter().map(|(_, v)| dot(*v, *v).sqrt()).fold(0.0, f64::max);
+    let mut d: Vec<f64> =
+        matches.iter().enumerate().filter(|(i, _)| !on_perimeter[*i]).filter_map(|(_, m)| m.map(|m| m.distance)).collect();
+    if d.is_empty() || max_move <= h {
+        return false;
+    }
+    let mid = d.len() / 2;
+    let median = *d.select_nth_unstable_by(mid, f64::total_cmp).1;
+    max_move > 2.0 * median
+}
+
+/// Trailing iterations whose RMS improved by less than `min_improvement` (relative) on the best before them.
+pub fn count_stagnant(records: &[IterationRecord], min_improvement: f64) -> usize {
+    let mut best = f64::INFINITY;
+    let mut stagnant = 0;
+    for r in records {
+        if r.after.rms < best * (1.0 - min_improvement) {
+            stagnant = 0;
+        } else {
+            stagnant += 1;
+        }
+        best = best.min(r.after.rms);
+    }
+    stagnant
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rec(rms: f64) -> IterationRecord {
+        IterationRecord {
+            iteration: 0,
+            stage: 0,
+            after: DistanceStats { rms, ..Default::default() },
+            roles: RoleCounts::default(),
+            quality_failures: 0,
+            inverted: 0,
+            damped_retries: 0,
+            damping_factor: 1.0,
+            perimeters_only: false,
+            max_prescribed: 0.0,
+            solver_seconds: 0.0,
+            closest_point_seconds: 0.0,
+            load_case_seconds: 0.0,
+            output_seconds: 0.0,
+            total_seconds: 0.0,
+        }
+    }
+
+    #[test]
+    fn stagnation_counts_trailing_non_improving_iterations() {
+        let r: Vec<_> = [1.0, 0.5, 0.49, 0.6].iter().map(|&x| rec(x)).collect();
+        assert_eq!(count_stagnant(&r, 0.05), 2);
+        assert_eq!(count_stagnant(&r[..2], 0.05), 0);
+    }
+
+    #[test]
+    fn damping_scales_both_kinds() {
+        let lc = LoadCase {
+            prescribed: vec![(0, Prescribed::Normal { normal: [0.0, 0.0, 1.0], value: 2.0 }), (1, Prescribed::Vector([1.0, -2.0, 4.0]))],
+        };
+        let d = damped(&lc, 0.5);
+        assert_eq!(d.prescribed[0].1, Prescribed::Normal { normal: [0.0, 0.0, 1.0], value: 1.0 });
+        assert_eq!(d.prescribed[1].1, Prescribed::Vector([0.5, -1.0, 2.0]));
+    }
+}
