@@ -89,15 +89,15 @@ fn statistics_match_brute_force_and_the_construction() {
         model.coords[..21 * 13].iter().map(|&p| brute.closest(p, &QueryOptions::default(), None).unwrap().distance).collect();
     d.sort_by(f64::total_cmp);
     assert_eq!(r.distance.nodes, 21 * 13 + 6);
-    assert_eq!(r.distance.covered, 21 * 13);
-    assert!((r.distance.max - d[d.len() - 1]).abs() < 1e-12);
+    assert_eq!(r.distance.stats.covered, 21 * 13);
+    assert!((r.distance.stats.max - d[d.len() - 1]).abs() < 1e-12);
     let rms = (d.iter().map(|x| x * x).sum::<f64>() / d.len() as f64).sqrt();
-    assert!((r.distance.rms - rms).abs() < 1e-12);
-    assert!((r.distance.p99 - d[(0.99 * d.len() as f64).ceil() as usize - 1]).abs() < 1e-12);
-    assert_eq!(r.distance.over_tolerance, d.iter().filter(|&&x| x > 0.05).count());
+    assert!((r.distance.stats.rms - rms).abs() < 1e-12);
+    assert!((r.distance.stats.p99 - d[(0.99 * d.len() as f64).ceil() as usize - 1]).abs() < 1e-12);
+    assert_eq!(r.distance.stats.over_0_05, d.iter().filter(|&&x| x > 0.05).count());
     // the field is ≥ 0 and the plate normals are +z, so the signed distance is + the distance
-    assert!((r.distance.signed_mean - d.iter().sum::<f64>() / d.len() as f64).abs() < 1e-3);
-    assert!(r.distance.max > 0.55 && r.distance.max <= 0.6 + 1e-9, "{}", r.distance.max);
+    assert!((r.distance.stats.signed_mean - d.iter().sum::<f64>() / d.len() as f64).abs() < 1e-3);
+    assert!(r.distance.stats.max > 0.55 && r.distance.stats.max <= 0.6 + 1e-9, "{}", r.distance.stats.max);
 
     // Table 4: only the sliver fails (angles and shape factor)
     assert_eq!(r.quality.checked, 20 * 12 + 2);
@@ -139,7 +139,7 @@ fn nodes_beyond_a_cropped_scan_are_not_covered() {
     let (r, fields) = compare(&model, &scan, 5.0).unwrap();
     // Nodes exactly on the crop line (x = 60) lie on the scan's edge, not beside it: covered.
     let expect = (0..21).filter(|&i| (i as f64) * 5.0 <= 60.0).count() * 13;
-    assert_eq!(r.distance.covered, expect);
+    assert_eq!(r.distance.stats.covered, expect);
     for j in 0..13 {
         assert_eq!(fields.covered[j * 21 + 13], 0, "x = 65 must not be covered");
         assert_eq!(fields.covered[j * 21 + 11], 1, "x = 55 must be covered");

@@ -2,6 +2,7 @@
 //! the per-iteration step, the reports. Slices in, values out: no files, processes or clocks.
 
 pub mod boundary;
+pub mod compare;
 pub mod mesh_info;
 pub mod params;
 pub mod perimeters;

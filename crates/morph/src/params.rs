@@ -4,6 +4,10 @@
 
 use serde::{Deserialize, Serialize};
 
+/// The initial stage's search distance (mm), which is also the coverage distance of the
+/// morph's statistics and of `twinmorph compare`.
+pub const DEFAULT_SEARCH_DISTANCE: f64 = 10.0;
+
 /// Weight function applied to a matched normal distance b (Algorithm 1 line 7/21):
 /// the prescribed value is `w(|b|) · b`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -262,7 +266,7 @@ impl Default for MorphParams {
             patience: 2,
             measured_sets: vec![],
             initial: StageValues {
-                search_distance: 10.0,
+                search_distance: DEFAULT_SEARCH_DISTANCE,
                 normal_angle: 30.0,
                 remove_rows: 2,
                 outline_rows: 2,

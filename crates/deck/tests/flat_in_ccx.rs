@@ -2,7 +2,7 @@
 //! mesh in an include) written flat, a step appended as the solver adapters do, run by ccx.
 
 use std::process::Command;
-use twinmorph::deck::{LoadedDeck, ParseOptions};
+use twinmorph_deck::{LoadedDeck, ParseOptions};
 
 fn ccx_available() -> bool {
     let ok = Command::new("ccx").arg("-v").output().is_ok();

@@ -22,7 +22,7 @@ c = g.GetCell(1); print(*[c.GetPointId(k) for k in range(c.GetNumberOfPoints())]
 #[test]
 fn vtk_reads_mixed_tri_quad_file() {
     let Ok(py) = std::env::var("TWINMORPH_VTK_PYTHON") else {
-        eprintln!("\n*** SKIPPING geom_vtu_vtk: set TWINMORPH_VTK_PYTHON to a python with `vtk` to run it ***\n");
+        eprintln!("\n*** SKIPPING vtu_in_vtk: set TWINMORPH_VTK_PYTHON to a python with `vtk` to run it ***\n");
         return;
     };
     let pts = vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0], [2.0, 0.5, 0.25]];

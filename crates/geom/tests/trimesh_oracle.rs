@@ -7,7 +7,7 @@ use std::process::Command;
 use twinmorph_geom::{BvhIndex, ClosestPoint, QueryOptions, QueryOrder, TriMesh, V3};
 
 fn python() -> Option<PathBuf> {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let out = Command::new(root.join("scripts/python-venv")).output();
     match out {
         Ok(o) if o.status.success() => Some(PathBuf::from(String::from_utf8_lossy(&o.stdout).trim())),
@@ -15,7 +15,7 @@ fn python() -> Option<PathBuf> {
             if std::env::var("CI").is_ok_and(|v| v == "true") {
                 panic!("CI=true but the Python venv is unavailable: {other:?}");
             }
-            eprintln!("\n*** SKIPPING geom_trimesh: scripts/python-venv failed ({other:?}); set CI=true to make this an error ***\n");
+            eprintln!("\n*** SKIPPING trimesh_oracle: scripts/python-venv failed ({other:?}); set CI=true to make this an error ***\n");
             None
         }
     }
@@ -114,5 +114,5 @@ fn distances_and_vertex_normals_match_trimesh() {
         worst_deg = worst_deg.max(twinmorph_geom::vec::angle(*n, t).to_degrees());
     }
     assert!(worst_deg <= 1e-6, "max normal angle vs trimesh {worst_deg:e}°");
-    eprintln!("geom_trimesh: {} queries, max |Δd| {worst:.2e} mm, max normal angle {worst_deg:.2e}°", q.len());
+    eprintln!("trimesh_oracle: {} queries, max |Δd| {worst:.2e} mm, max normal angle {worst_deg:.2e}°", q.len());
 }

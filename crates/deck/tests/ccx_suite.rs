@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use twinmorph::deck::{flat::flatten, model::build_model, Deck, ErrorKind, LoadedDeck, ParseOptions};
+use twinmorph_deck::{flat::flatten, model::build_model, Deck, ErrorKind, LoadedDeck, ParseOptions};
 
 const SUITE: &str = "/usr/share/doc/calculix-ccx-test/examples/test";
 

@@ -4,7 +4,7 @@
 
 use proptest::prelude::*;
 use std::path::Path;
-use twinmorph::deck::{LoadedDeck, ParseOptions};
+use twinmorph_deck::{LoadedDeck, ParseOptions};
 
 #[derive(Debug, Clone)]
 struct Gen {

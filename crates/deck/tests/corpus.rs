@@ -5,7 +5,7 @@
 
 use std::collections::BTreeMap;
 use std::path::Path;
-use twinmorph::deck::{Deck, Dialect, LoadedDeck, ParseOptions};
+use twinmorph_deck::{Deck, Dialect, LoadedDeck, ParseOptions};
 
 struct Entry {
     file: String,
@@ -15,7 +15,7 @@ struct Entry {
 }
 
 fn manifest() -> Vec<Entry> {
-    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/corpus/manifest.tsv")).unwrap();
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/corpus/manifest.tsv")).unwrap();
     let mut lines = text.lines();
     let head: Vec<&str> = lines.next().unwrap().split('\t').collect();
     let col = |name: &str| head.iter().position(|h| *h == name).unwrap_or_else(|| panic!("manifest has no column {name}"));
@@ -59,7 +59,7 @@ fn examine(path: &Path, e: &Entry) -> Option<String> {
 
 /// Decks refused on purpose (tests/corpus/known-refusals.tsv): file → words of the refusal.
 fn known_refusals() -> BTreeMap<String, String> {
-    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/corpus/known-refusals.tsv")).unwrap();
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/corpus/known-refusals.tsv")).unwrap();
     text.lines()
         .skip(1)
         .filter_map(|l| l.split_once('\t'))
