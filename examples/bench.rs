@@ -89,24 +89,10 @@ fn plate(n: usize) -> (FeModel, String, LoadCase, Vec<[f64; 3]>) {
     (m, deck, load, normals)
 }
 
-fn solve_once<S: Solver>(
-    solver: &mut S,
-    m: &FeModel,
-    deck: &str,
-    load: &LoadCase,
-    normals: &[[f64; 3]],
-    dir: &std::path::Path,
-) -> (f64, Displacements) {
+fn solve_once<S: Solver>(solver: &mut S, m: &FeModel, load: &LoadCase, normals: &[[f64; 3]]) -> (f64, Displacements) {
     let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().unwrap();
-    let job = SolveJob {
-        name: "bench",
-        workdir: dir,
-        model: m,
-        model_deck: deck,
-        load,
-        normals: Some(normals),
-        limits: Limits { threads: 2, ..Limits::default() },
-    };
+    let limits = Limits { threads: 2, ..Limits::default() };
+    let job = SolveJob { name: "bench", model: m, coords: &m.coords, load, normals: Some(normals), limits };
     let t = Instant::now();
     let u = rt.block_on(solver.solve(&job)).unwrap_or_else(|e| panic!("{e}"));
     (t.elapsed().as_secs_f64(), u)
@@ -131,7 +117,7 @@ fn main() {
             let (first, second, u) = match args[3].as_str() {
                 "builtin" => {
                     let mut s = twinmorph_builtin::BuiltinSolver::new();
-                    let (t1, u1) = solve_once(&mut s, &m, &deck, &load, &normals, dir.path());
+                    let (t1, u1) = solve_once(&mut s, &m, &load, &normals);
                     // A second iteration: same topology, other values (symbolic reuse).
                     let load2 = LoadCase {
                         prescribed: load
@@ -143,7 +129,7 @@ fn main() {
                             })
                             .collect(),
                     };
-                    let (t2, _) = solve_once(&mut s, &m, &deck, &load2, &normals, dir.path());
+                    let (t2, _) = solve_once(&mut s, &m, &load2, &normals);
                     if let Some(st) = &s.last_stats {
                         split = format!(
                             ",\"reuse_split_s\":{{\"assembly\":{:.3},\"numeric\":{:.3},\"solve\":{:.3}}},\"ndof\":{},\"nnz_l\":{}",
@@ -157,8 +143,9 @@ fn main() {
                     (t1, t2, u1)
                 }
                 "calculix" => {
-                    let mut s = twinmorph_calculix::CalculixSolver::new();
-                    let (t1, u) = solve_once(&mut s, &m, &deck, &load, &normals, dir.path());
+                    let jobs = twinmorph_solver_api::ExternalJobs::fixed(dir.path(), deck.clone());
+                    let mut s = twinmorph_calculix::CalculixSolver::new().with_jobs(jobs);
+                    let (t1, u) = solve_once(&mut s, &m, &load, &normals);
                     (t1, f64::NAN, u)
                 }
                 other => panic!("unknown solver {other}"),
@@ -205,7 +192,10 @@ fn main() {
             let t = Instant::now();
             let out = match args[3].as_str() {
                 "builtin" => rt.block_on(cases::run::morph_case(&case, &params, &mut twinmorph_builtin::BuiltinSolver::new(), &dir)),
-                "calculix" => rt.block_on(cases::run::morph_case(&case, &params, &mut twinmorph_calculix::CalculixSolver::new(), &dir)),
+                "calculix" => {
+                    let mut solver = twinmorph_calculix::CalculixSolver::new().with_jobs(cases::run::external_jobs(&case, &dir));
+                    rt.block_on(cases::run::morph_case(&case, &params, &mut solver, &dir))
+                }
                 other => panic!("unknown solver {other}"),
             }
             .unwrap_or_else(|e| panic!("{e}"));

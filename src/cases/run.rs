@@ -4,9 +4,29 @@
 use super::{deck_out, Case};
 use crate::morph::{self, MorphError, MorphOutcome, MorphParams, RunOptions};
 use twinmorph_geom::{BvhIndex, TriMesh};
-use twinmorph_solver_api::{Limits, Solver};
+use twinmorph_solver_api::{ExternalJobs, Limits, Solver};
 
-/// Run the morph of `case` with `solver`; outputs (checkpoints, solver work dirs) go to `out_dir`.
+/// Where an external solver runs the jobs of a morph of `case` into `out_dir`, and the case's
+/// model definition it writes.
+pub fn external_jobs(case: &Case, out_dir: &std::path::Path) -> ExternalJobs {
+    let parts = case.parts.clone();
+    let welds = case.welds.clone();
+    let model_deck = move |coords: &[[f64; 3]]| -> Result<String, String> {
+        let mut parts = parts.clone();
+        let mut k = 0;
+        for p in &mut parts {
+            for c in &mut p.mesh.coords {
+                *c = coords[k];
+                k += 1;
+            }
+        }
+        Ok(deck_out::model_definition("morph step model", &parts, &welds))
+    };
+    ExternalJobs { dir: out_dir.join("solver"), model_deck: std::sync::Arc::new(model_deck) }
+}
+
+/// Run the morph of `case` with `solver` (external ones set up with [`external_jobs`]);
+/// checkpoints go to `out_dir`.
 pub async fn morph_case<S: Solver>(
     case: &Case,
     params: &MorphParams,
@@ -18,26 +38,11 @@ pub async fn morph_case<S: Solver>(
         .ok_or(MorphError::Coverage(morph::step::CoverageError::NoCoverage { search: params.initial.search_distance }))?;
     let bvh = BvhIndex::build(&mesh);
     let problem = morph::set_up(&model, &case.measured_elements(), &bvh, &params.perimeters);
-    let parts = case.parts.clone();
-    let welds = case.welds.clone();
-    let deck = move |coords: &[[f64; 3]]| {
-        let mut parts = parts.clone();
-        let mut k = 0;
-        for p in &mut parts {
-            for c in &mut p.mesh.coords {
-                *c = coords[k];
-                k += 1;
-            }
-        }
-        Ok(deck_out::model_definition("morph step model", &parts, &welds))
-    };
     let mut on_iteration = |_: &morph::IterationView<'_>| Ok(());
     let mut opts = RunOptions {
         out_dir,
         resume: false,
         input_hash: "generated".into(),
-        model_deck: &deck,
-        in_process: solver.probe().is_ok_and(|c| c.in_process),
         on_iteration: &mut on_iteration,
         limits: Limits { threads: 2, ..Limits::default() },
         progress: false,

@@ -11,7 +11,7 @@ use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
 use twinmorph_deck::Dialect;
 use twinmorph_geom::{BvhIndex, ReadOptions};
-use twinmorph_solver_api::{Limits, Solver};
+use twinmorph_solver_api::{ExternalJobs, Limits, Solver};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum SolverChoice {
@@ -196,20 +196,14 @@ pub fn run(args: MorphArgs) -> Result<Outcome, CliError> {
         .map_err(|e| CliError::Output(anyhow!("cannot start the runtime: {e}")))?;
     let outcome = rt.block_on(async {
         let _ = twinmorph_solver_api::runner::forward_termination_signals();
-        let job = Job {
-            args: &args,
-            params: &params,
-            deck: &deck,
-            model: &model,
-            measured_elements: &measured_elements,
-            scan: &scan.mesh,
-            hash,
-            limits,
-        };
+        let job =
+            Job { args: &args, params: &params, model: &model, measured_elements: &measured_elements, scan: &scan.mesh, hash, limits };
         match args.solver {
             SolverChoice::Builtin => job.run(twinmorph_builtin::BuiltinSolver::new()).await,
-            SolverChoice::Calculix => job.run(twinmorph_calculix::CalculixSolver::new()).await,
-            SolverChoice::Abaqus => job.run(twinmorph_abaqus::AbaqusSolver::new()).await,
+            SolverChoice::Calculix => {
+                job.run(twinmorph_calculix::CalculixSolver::new().with_jobs(external_jobs(&args, &deck, &model))).await
+            }
+            SolverChoice::Abaqus => job.run(twinmorph_abaqus::AbaqusSolver::new().with_jobs(external_jobs(&args, &deck, &model))).await,
         }
     })?;
     // The morphed deck: the input with only node coordinates changed.
@@ -301,10 +295,22 @@ fn deck_precision(c: [f64; 3]) -> [f64; 3] {
     c.map(|x| twinmorph_deck::edit::round_significant(x, DECK_DIGITS))
 }
 
+/// Where an external solver runs its jobs (`OUT/solver/iter_NNN`), and the flat model
+/// definition it writes there: the deck's model data at the job's coordinates, rounded as
+/// in the morphed deck, without what the morph leaves out.
+fn external_jobs(args: &MorphArgs, deck: &twinmorph_deck::LoadedDeck, model: &twinmorph_solver_api::FeModel) -> ExternalJobs {
+    let deck = std::sync::Arc::new(deck.clone());
+    let ids = model.node_ids.clone();
+    let model_deck = move |coords: &[[f64; 3]]| {
+        let pairs: Vec<(i64, [f64; 3])> = ids.iter().copied().zip(coords.iter().map(|&c| deck_precision(c))).collect();
+        deck.flat_model_deck_with(&pairs, crate::fe_model::MORPH_LEAVES_OUT).map(|d| d.0).map_err(|e| e.to_string())
+    };
+    ExternalJobs { dir: args.output.join("solver"), model_deck: std::sync::Arc::new(model_deck) }
+}
+
 struct Job<'a> {
     args: &'a MorphArgs,
     params: &'a MorphParams,
-    deck: &'a twinmorph_deck::LoadedDeck,
     model: &'a twinmorph_solver_api::FeModel,
     measured_elements: &'a [bool],
     scan: &'a twinmorph_geom::TriMesh,
@@ -314,15 +320,9 @@ struct Job<'a> {
 
 impl Job<'_> {
     async fn run<S: Solver>(self, mut solver: S) -> Result<morph::MorphOutcome, CliError> {
-        let caps = solver.probe().map_err(|e| CliError::Usage(anyhow!("{} solver unavailable: {e}", solver.id())))?;
+        solver.probe().map_err(|e| CliError::Usage(anyhow!("{} solver unavailable: {e}", solver.id())))?;
         let bvh = BvhIndex::build(self.scan);
         let problem = morph::set_up(self.model, self.measured_elements, &bvh, &self.params.perimeters);
-        let deck = self.deck;
-        let ids = &self.model.node_ids;
-        let model_deck = move |coords: &[[f64; 3]]| {
-            let pairs: Vec<(i64, [f64; 3])> = ids.iter().copied().zip(coords.iter().map(|&c| deck_precision(c))).collect();
-            deck.flat_model_deck_with(&pairs, crate::fe_model::MORPH_LEAVES_OUT).map(|d| d.0).map_err(|e| e.to_string())
-        };
         let mut writer = IterationWriter::new(&self.args.output, problem.faces.clone());
         if self.args.resume {
             writer.adopt_existing(self.params.max_iterations);
@@ -332,8 +332,6 @@ impl Job<'_> {
             out_dir: &self.args.output,
             resume: self.args.resume,
             input_hash: self.hash.clone(),
-            model_deck: &model_deck,
-            in_process: caps.in_process,
             on_iteration: &mut on_iteration,
             limits: self.limits,
             progress: !self.args.json,

@@ -9,19 +9,12 @@ use twinmorph_morph::step::{damped, Attempt, CoverageError, Geometry, IterationP
 use twinmorph_morph::{IterationView, MorphParams, Problem};
 use twinmorph_solver_api::{Limits, SolveError, SolveJob, Solver};
 
-/// Writes the model-definition deck text for the given coordinates, or says why it cannot.
-pub type ModelDeckFn<'a> = dyn Fn(&[[f64; 3]]) -> Result<String, String> + Sync + 'a;
-
 /// I/O the loop needs from its caller.
 pub struct RunOptions<'a> {
     pub out_dir: &'a Path,
     pub resume: bool,
     /// Hash of all inputs (model files, scan, parameters, solver); a resume must match it.
     pub input_hash: String,
-    /// Model-definition deck text for the given coordinates (external solvers only).
-    pub model_deck: &'a ModelDeckFn<'a>,
-    /// The solver runs in this process: no job directories, no deck text.
-    pub in_process: bool,
     /// Per-iteration hook (VTU output), called after each finished iteration.
     pub on_iteration: &'a mut (dyn FnMut(&IterationView<'_>) -> std::io::Result<()> + Send),
     pub limits: Limits,
@@ -48,8 +41,6 @@ pub enum MorphError {
     Checkpoint(#[from] CheckpointError),
     #[error("interrupted after iteration {after} (state kept; rerun with --resume)")]
     Interrupted { after: usize },
-    #[error("cannot write the model deck for the solver: {0}")]
-    ModelDeck(String),
 }
 
 impl MorphError {
@@ -103,7 +94,6 @@ pub async fn run<S: Solver>(
     pb.set_position(state.records.len() as u64);
     let mut geometry = Geometry::of(&state.coords, &problem.faces);
     let mut current = morph.match_scan(&state.coords, &geometry);
-    let mut solve_model = problem.model.clone();
     while let Some(iteration) = morph.next_iteration(&state) {
         if twinmorph_solver_api::CancelToken::global().is_cancelled() {
             return Err(MorphError::Interrupted { after: state.records.len() });
@@ -114,7 +104,7 @@ pub async fn run<S: Solver>(
             tracing::debug!("iteration {iteration}: {} normal BCs made full vectors to hold rigid-body modes", plan.restrained);
         }
         let load_case_seconds = t_iter.elapsed().as_secs_f64();
-        let (solved, solver_seconds) = solve_guarded(&morph, &plan, &state.coords, &geometry, solver, opts, &mut solve_model).await?;
+        let (solved, solver_seconds) = solve_guarded(&morph, &plan, &state.coords, &geometry, solver, opts.limits).await?;
         let coords = solved.attempt.coords.clone();
         geometry = Geometry::of(&coords, &problem.faces);
         let t_match = Instant::now();
@@ -161,29 +151,15 @@ async fn solve_guarded<S: Solver>(
     coords: &[[f64; 3]],
     geometry: &Geometry,
     solver: &mut S,
-    opts: &RunOptions<'_>,
-    solve_model: &mut twinmorph_solver_api::FeModel,
+    limits: Limits,
 ) -> Result<(Solved, f64), MorphError> {
     let iteration = plan.iteration;
-    let job_name = format!("iter_{iteration:03}");
-    let workdir = opts.out_dir.join("solver").join(&job_name);
-    let deck = if opts.in_process { String::new() } else { (opts.model_deck)(coords).map_err(MorphError::ModelDeck)? };
-    solve_model.coords.clone_from_slice(coords);
+    let name = format!("iter_{iteration:03}");
     let (mut damping, mut retries, mut seconds) = (1.0, 0, 0.0);
     loop {
         let load = damped(&plan.boundary.load, damping);
-        if !opts.in_process {
-            std::fs::create_dir_all(&workdir).map_err(|e| MorphError::Io { path: workdir.clone(), source: e })?;
-        }
-        let job = SolveJob {
-            name: &job_name,
-            workdir: &workdir,
-            model: solve_model,
-            model_deck: &deck,
-            load: &load,
-            normals: Some(&geometry.normals),
-            limits: opts.limits,
-        };
+        let model = morph.problem.model;
+        let job = SolveJob { name: &name, model, coords, load: &load, normals: Some(&geometry.normals), limits };
         let t = Instant::now();
         let u = solver.solve(&job).await.map_err(|source| MorphError::Solver { iteration, source })?;
         seconds += t.elapsed().as_secs_f64();

@@ -155,6 +155,22 @@ pub struct FeModel {
 }
 
 impl FeModel {
+    /// Do two models agree in everything but their coordinates (the same mesh, sections,
+    /// materials and constraints)? A solver that keeps a model across solves checks this.
+    pub fn same_except_coords(&self, other: &FeModel) -> bool {
+        let FeModel { node_ids, coords, elements, properties, materials, equations, mpcs, ties, nodal_thickness, unsupported } = self;
+        coords.len() == other.coords.len()
+            && *node_ids == other.node_ids
+            && *elements == other.elements
+            && *properties == other.properties
+            && *materials == other.materials
+            && *equations == other.equations
+            && *mpcs == other.mpcs
+            && *ties == other.ties
+            && *nodal_thickness == other.nodal_thickness
+            && *unsupported == other.unsupported
+    }
+
     pub fn node_count(&self) -> usize {
         self.coords.len()
     }

@@ -1,5 +1,5 @@
-//! Abaqus adapter: the same flat deck idiom as CalculiX (`*EQUATION` + one dummy node) plus
-//! an ASCII `.fil` request; `abaqus job=J … interactive`; results from `.fil` (or `.dat`).
+//! Abaqus adapter: the shared `.inp` morph step (`*EQUATION` + one dummy node) plus an ASCII
+//! `.fil` request; `abaqus job=J … interactive`; results from `.fil` (or `.dat`).
 //!
 //! Abaqus is not licensed on the development machine: the readers and success rules are tested
 //! on real public files, the invocation by snapshot, the run itself with stand-in scripts.
@@ -11,10 +11,10 @@ pub mod status;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
-use twinmorph_calculix::deck as idiom;
+use twinmorph_solver_api::inp_step as idiom;
 use twinmorph_solver_api::{
-    check_physics, check_restrained, resolve_launcher, CancelToken, Capabilities, Displacements, Finished, Invocation, Launcher,
-    LauncherSpec, PhysicsTolerance, ProcessRunner, RunOptions, SolveError, SolveJob, Solver,
+    check_physics, check_restrained, resolve_launcher, CancelToken, Capabilities, Displacements, ExternalJobs, Finished, Invocation,
+    Launcher, LauncherSpec, PhysicsTolerance, ProcessRunner, RunOptions, SolveError, SolveJob, Solver,
 };
 
 /// Environment variable naming the Abaqus command (e.g. `/opt/SIMULIA/Commands/abq2023`).
@@ -26,9 +26,9 @@ pub fn fil_request() -> String {
 }
 
 /// The deck Abaqus reads: model definition + the shared morph step + `.fil` request.
-pub fn full_deck(job: &SolveJob<'_>) -> Result<String, SolveError> {
-    idiom::check_model_deck(job.model_deck, None)?;
-    let mut deck = job.model_deck.to_string();
+pub fn full_deck(job: &SolveJob<'_>, model_deck: &str) -> Result<String, SolveError> {
+    idiom::check_model_deck(model_deck, None)?;
+    let mut deck = model_deck.to_string();
     if !deck.ends_with('\n') {
         deck.push('\n');
     }
@@ -41,14 +41,14 @@ pub fn launcher_spec(configured: Option<Vec<String>>) -> LauncherSpec {
 }
 
 /// `abaqus job=J input=J.inp cpus=N scratch=<job dir> ask_delete=OFF interactive`.
-pub fn invocation(launcher: &Launcher, job: &SolveJob<'_>) -> Result<Invocation, SolveError> {
-    let deck = full_deck(job)?;
+pub fn invocation(launcher: &Launcher, job: &SolveJob<'_>, dir: &Path, model_deck: &str) -> Result<Invocation, SolveError> {
+    let deck = full_deck(job, model_deck)?;
     let mut args = launcher.args.clone();
     args.extend([
         format!("job={}", job.name),
         format!("input={}.inp", job.name),
         format!("cpus={}", job.limits.threads.max(1)),
-        format!("scratch={}", job.workdir.display()),
+        format!("scratch={}", dir.display()),
         "ask_delete=OFF".into(),
         "interactive".into(),
     ]);
@@ -56,7 +56,7 @@ pub fn invocation(launcher: &Launcher, job: &SolveJob<'_>) -> Result<Invocation,
         program: launcher.program.clone(),
         args,
         env: vec![],
-        cwd: job.workdir.to_path_buf(),
+        cwd: dir.to_path_buf(),
         files: vec![(PathBuf::from(format!("{}.inp", job.name)), deck)],
         stdout_file: format!("{}.stdout", job.name).into(),
         stderr_file: format!("{}.stderr", job.name).into(),
@@ -65,13 +65,13 @@ pub fn invocation(launcher: &Launcher, job: &SolveJob<'_>) -> Result<Invocation,
 
 /// `abaqus job=J terminate`, run after a timeout before the group is killed (old releases
 /// hang on exit and leave `standard` running).
-pub fn terminate_invocation(launcher: &Launcher, job: &SolveJob<'_>) -> Invocation {
+pub fn terminate_invocation(launcher: &Launcher, job: &SolveJob<'_>, dir: &Path) -> Invocation {
     let mut args = launcher.args.clone();
     args.extend([format!("job={}", job.name), "terminate".into()]);
     Invocation {
         program: launcher.program.clone(),
         args,
-        cwd: job.workdir.to_path_buf(),
+        cwd: dir.to_path_buf(),
         stdout_file: format!("{}.terminate.stdout", job.name).into(),
         stderr_file: format!("{}.terminate.stderr", job.name).into(),
         ..Default::default()
@@ -86,9 +86,9 @@ pub fn output_files(name: &str) -> Vec<String> {
         .collect()
 }
 
-pub fn clean_stale(job: &SolveJob<'_>) -> Result<(), SolveError> {
-    for f in output_files(job.name) {
-        let p = job.workdir.join(f);
+pub fn clean_stale(name: &str, dir: &Path) -> Result<(), SolveError> {
+    for f in output_files(name) {
+        let p = dir.join(f);
         match std::fs::remove_file(&p) {
             Ok(()) => {}
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
@@ -107,10 +107,10 @@ fn read_opt(p: &Path) -> Option<String> {
 }
 
 /// Read the job's files from its directory.
-pub fn read_logs(job: &SolveJob<'_>, fin: &Finished) -> status::AbaqusLogs {
-    let f = |ext: &str| read_opt(&job.workdir.join(format!("{}.{ext}", job.name)));
+pub fn read_logs(job: &SolveJob<'_>, dir: &Path, fin: &Finished) -> status::AbaqusLogs {
+    let f = |ext: &str| read_opt(&dir.join(format!("{}.{ext}", job.name)));
     status::AbaqusLogs {
-        dir: job.workdir.to_path_buf(),
+        dir: dir.to_path_buf(),
         job: job.name.to_string(),
         stdout: f("stdout").unwrap_or_else(|| fin.stdout_tail.join("\n")),
         stderr: f("stderr").unwrap_or_else(|| fin.stderr_tail.join("\n")),
@@ -124,12 +124,12 @@ pub fn read_logs(job: &SolveJob<'_>, fin: &Finished) -> status::AbaqusLogs {
 /// Success rule, then displacements from the `.fil` (last increment, full precision) or,
 /// without a `.fil`, from the last U table of the `.dat` (omitted rows = zero), then the
 /// physics check.
-pub fn collect(job: &SolveJob<'_>, fin: &Finished) -> Result<Displacements, SolveError> {
-    let logs = read_logs(job, fin);
+pub fn collect(job: &SolveJob<'_>, dir: &Path, fin: &Finished) -> Result<Displacements, SolveError> {
+    let logs = read_logs(job, dir, fin);
     status::check_abaqus(fin, &logs, job.limits.timeout)?;
-    let inp_path = job.workdir.join(format!("{}.inp", job.name));
+    let inp_path = dir.join(format!("{}.inp", job.name));
     for ext in ["fil", "dat", "sta"] {
-        let p = job.workdir.join(format!("{}.{ext}", job.name));
+        let p = dir.join(format!("{}.{ext}", job.name));
         if let (Some(r), Some(i)) = (mtime(&p), mtime(&inp_path)) {
             if r < i {
                 return Err(SolveError::ResultsInvalid {
@@ -140,12 +140,12 @@ pub fn collect(job: &SolveJob<'_>, fin: &Finished) -> Result<Displacements, Solv
             }
         }
     }
-    let fil_path = job.workdir.join(format!("{}.fil", job.name));
+    let fil_path = dir.join(format!("{}.fil", job.name));
     let u = match read_opt(&fil_path) {
         Some(text) => displacements_from_fil(job.model.node_ids.as_slice(), &text)
             .map_err(|(line, message)| SolveError::ResultsInvalid { path: fil_path, line, message })?,
         None => {
-            let dat_path = job.workdir.join(format!("{}.dat", job.name));
+            let dat_path = dir.join(format!("{}.dat", job.name));
             let text = logs.dat.as_deref().ok_or(SolveError::ResultsMissing { path: dat_path.clone() })?;
             displacements_from_dat(job.model.node_ids.as_slice(), text).map_err(|(line, message)| SolveError::ResultsInvalid {
                 path: dat_path,
@@ -229,6 +229,8 @@ pub struct AbaqusSolver {
     pub runner: ProcessRunner,
     /// Token observed instead of the global one (tests).
     pub cancel: Option<CancelToken>,
+    /// Where jobs run and how the model definition is written; a solve without it is refused.
+    pub jobs: Option<ExternalJobs>,
 }
 
 impl AbaqusSolver {
@@ -240,21 +242,27 @@ impl AbaqusSolver {
         AbaqusSolver { command: Some(words), ..Self::default() }
     }
 
+    pub fn with_jobs(self, jobs: ExternalJobs) -> Self {
+        AbaqusSolver { jobs: Some(jobs), ..self }
+    }
+
     pub fn launcher(&self) -> Result<Launcher, SolveError> {
         resolve_launcher(&launcher_spec(self.command.clone()))
     }
 
     pub async fn run_job(&self, job: &SolveJob<'_>) -> Result<Displacements, SolveError> {
-        check_restrained(job.model, job.load)?;
+        check_restrained(job.model, job.coords, job.load)?;
+        let jobs = self.jobs.as_ref().ok_or_else(|| SolveError::ModelRefused("the Abaqus adapter has no job directory".into()))?;
         let launcher = self.launcher()?;
-        let inv = invocation(&launcher, job)?;
-        let opts = RunOptions { cancel: self.cancel.clone(), on_timeout: Some(terminate_invocation(&launcher, job)) };
+        let (dir, model_deck) = jobs.prepare(job)?;
+        let inv = invocation(&launcher, job, &dir, &model_deck)?;
+        let opts = RunOptions { cancel: self.cancel.clone(), on_timeout: Some(terminate_invocation(&launcher, job, &dir)) };
         let token = self.cancel.clone().unwrap_or_else(|| CancelToken::global().clone());
         let mut attempt = 0;
         loop {
-            clean_stale(job)?;
+            clean_stale(job.name, &dir)?;
             let fin = self.runner.run_with(&inv, &job.limits, &opts).await?;
-            match collect(job, &fin) {
+            match collect(job, &dir, &fin) {
                 Err(e @ SolveError::Licence { .. }) if attempt < self.licence.retries => {
                     attempt += 1;
                     tracing::warn!("{e}; retry {attempt} of {} in {:?}", self.licence.retries, self.licence.wait);

@@ -8,7 +8,8 @@ use std::time::{Duration, Instant};
 use twinmorph_abaqus::{invocation, terminate_invocation, AbaqusSolver, LicencePolicy};
 use twinmorph_solver_api::runner::group_alive;
 use twinmorph_solver_api::{
-    CancelToken, Element, ElementFamily, FeModel, Launcher, LauncherSource, Limits, LoadCase, Prescribed, SolveError, SolveJob,
+    CancelToken, Element, ElementFamily, ExternalJobs, FeModel, Launcher, LauncherSource, Limits, LoadCase, Prescribed, SolveError,
+    SolveJob,
 };
 
 /// 2 × 2 S4R plate, node ids 1..9; perimeter fixed, centre node pushed by `d` along z.
@@ -54,12 +55,11 @@ fn success_body() -> String {
     )
 }
 
-fn job<'a>(dir: &'a Path, m: &'a FeModel, load: &'a LoadCase, deck: &'a str, timeout_ms: u64) -> SolveJob<'a> {
+fn job<'a>(m: &'a FeModel, load: &'a LoadCase, timeout_ms: u64) -> SolveJob<'a> {
     SolveJob {
         name: "iter_003",
-        workdir: dir,
         model: m,
-        model_deck: deck,
+        coords: &m.coords,
         load,
         normals: None,
         limits: Limits { timeout: Duration::from_millis(timeout_ms), grace: Duration::from_secs(2), threads: 4 },
@@ -73,9 +73,10 @@ fn rt() -> tokio::runtime::Runtime {
 #[test]
 fn invocation_snapshot() {
     let (m, load, deck) = plate(0.5);
-    let j = job(Path::new("/scratch/run/iter_003"), &m, &load, &deck, 1000);
+    let j = job(&m, &load, 1000);
     let l = Launcher { program: "/opt/abaqus/Commands/abq2023".into(), args: vec![], source: LauncherSource::Configured };
-    let inv = invocation(&l, &j).unwrap();
+    let dir = Path::new("/scratch/run/iter_003");
+    let inv = invocation(&l, &j, dir, &deck).unwrap();
     assert_eq!(inv.program, Path::new("/opt/abaqus/Commands/abq2023"));
     assert_eq!(
         inv.args,
@@ -93,7 +94,7 @@ fn invocation_snapshot() {
          *NODE FILE, NSET=TWINMORPH_NODES, GLOBAL=YES\nU\n*END STEP\n"
     );
     assert!(text.contains("*EQUATION\n2\n5, 3, 1.000000000000e0, 10, 1, -5.000000000000e-1\n"), "{text}");
-    let t = terminate_invocation(&l, &j);
+    let t = terminate_invocation(&l, &j, dir);
     assert_eq!(t.args, vec!["job=iter_003", "terminate"]);
 }
 
@@ -104,15 +105,16 @@ fn stand_in_success_reads_the_dat_with_omitted_zero_rows() {
     let work = d.path().join("w");
     std::fs::create_dir(&work).unwrap();
     let (m, load, deck) = plate(0.0);
-    let solver = AbaqusSolver::with_command(vec![fake.display().to_string()]);
-    let u = rt().block_on(solver.run_job(&job(&work, &m, &load, &deck, 10_000))).unwrap();
+    let solver = AbaqusSolver::with_command(vec![fake.display().to_string()]).with_jobs(ExternalJobs::fixed(&work, deck));
+    let u = rt().block_on(solver.run_job(&job(&m, &load, 10_000))).unwrap();
     assert_eq!(u.u, vec![[0.0; 3]; 9]);
-    // The stand-in saw the flat deck with the morph step.
+    // The stand-in saw the flat deck with the morph step, in the job's own directory.
+    let work = work.join("iter_003");
     let inp = std::fs::read_to_string(work.join("iter_003.inp")).unwrap();
     assert!(inp.starts_with("*NODE, NSET=NALL") && inp.contains("*FILE FORMAT, ASCII"));
 
     // Results older than the deck (a run that left them behind) are refused by collect.
-    let j = job(&work, &m, &load, &deck, 10_000);
+    let j = job(&m, &load, 10_000);
     let fin = twinmorph_solver_api::Finished {
         exit_code: Some(0),
         signal: None,
@@ -121,14 +123,15 @@ fn stand_in_success_reads_the_dat_with_omitted_zero_rows() {
         stderr_tail: vec![],
         timed_out: false,
     };
-    twinmorph_abaqus::collect(&j, &fin).unwrap();
+    twinmorph_abaqus::collect(&j, &work, &fin).unwrap();
     std::thread::sleep(Duration::from_millis(20));
     std::fs::write(work.join("iter_003.inp"), "a newer deck").unwrap();
-    assert!(twinmorph_abaqus::collect(&j, &fin).unwrap_err().to_string().contains("stale"));
+    assert!(twinmorph_abaqus::collect(&j, &work, &fin).unwrap_err().to_string().contains("stale"));
 
     // Same stand-in, but the load asks for 0.5 mm: the all-zero table fails the physics check.
     let (m, load, deck) = plate(0.5);
-    let e = rt().block_on(solver.run_job(&job(&work, &m, &load, &deck, 10_000))).unwrap_err();
+    let solver = solver.with_jobs(ExternalJobs::fixed(d.path(), deck));
+    let e = rt().block_on(solver.run_job(&job(&m, &load, 10_000))).unwrap_err();
     assert!(matches!(e, SolveError::PhysicsCheck(_)), "{e:?}");
 }
 
@@ -146,15 +149,15 @@ fn licence_failure_is_retried_by_policy() {
     solver.cancel = Some(CancelToken::new());
 
     let w1 = d.path().join("no-retry");
-    std::fs::create_dir(&w1).unwrap();
-    let e = rt().block_on(solver.run_job(&job(&w1, &m, &load, &deck, 10_000))).unwrap_err();
+    solver.jobs = Some(ExternalJobs::fixed(&w1, deck.clone()));
+    let e = rt().block_on(solver.run_job(&job(&m, &load, 10_000))).unwrap_err();
     assert!(matches!(e, SolveError::Licence { .. }), "{e:?}");
 
     let w2 = d.path().join("retry");
-    std::fs::create_dir(&w2).unwrap();
+    solver.jobs = Some(ExternalJobs::fixed(&w2, deck));
     solver.licence = LicencePolicy { retries: 2, wait: Duration::from_millis(10) };
-    rt().block_on(solver.run_job(&job(&w2, &m, &load, &deck, 10_000))).unwrap();
-    assert!(w2.join("first-attempt").exists());
+    rt().block_on(solver.run_job(&job(&m, &load, 10_000))).unwrap();
+    assert!(w2.join("iter_003/first-attempt").exists());
 }
 
 #[test]
@@ -163,13 +166,14 @@ fn timeout_runs_terminate_then_kills_the_group() {
     let body = format!("{ARGS}\nif [ $T = 1 ]; then echo \"$J\" > terminate-called; exit 0; fi\necho $$ > pid\nsleep 30 &\nsleep 30\nwait");
     let fake = script(d.path(), "abaqus", &body);
     let (m, load, deck) = plate(0.0);
-    let mut solver = AbaqusSolver::with_command(vec![fake.display().to_string()]);
+    let mut solver = AbaqusSolver::with_command(vec![fake.display().to_string()]).with_jobs(ExternalJobs::fixed(d.path(), deck));
     solver.cancel = Some(CancelToken::new());
     let t0 = Instant::now();
-    let e = rt().block_on(solver.run_job(&job(d.path(), &m, &load, &deck, 400))).unwrap_err();
+    let e = rt().block_on(solver.run_job(&job(&m, &load, 400))).unwrap_err();
     assert!(matches!(e, SolveError::TimedOut { .. }), "{e:?}");
     assert!(t0.elapsed() < Duration::from_secs(5));
-    assert_eq!(std::fs::read_to_string(d.path().join("terminate-called")).unwrap().trim(), "iter_003");
-    let pgid: u32 = std::fs::read_to_string(d.path().join("pid")).unwrap().trim().parse().unwrap();
+    let dir = d.path().join("iter_003");
+    assert_eq!(std::fs::read_to_string(dir.join("terminate-called")).unwrap().trim(), "iter_003");
+    let pgid: u32 = std::fs::read_to_string(dir.join("pid")).unwrap().trim().parse().unwrap();
     assert!(!group_alive(pgid));
 }

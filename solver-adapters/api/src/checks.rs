@@ -4,10 +4,10 @@
 use crate::{Displacements, FeModel, LoadCase, Prescribed, SolveError};
 use twinmorph_geom::vec::norm;
 
-/// Refuse a load case that leaves a rigid-body mode of some mesh component free at the
-/// model's coordinates (see [`twinmorph_fe::restraint::check_restrained`]).
-pub fn check_restrained(model: &FeModel, load: &LoadCase) -> Result<(), SolveError> {
-    twinmorph_fe::restraint::check_restrained(model, &model.coords, load).map_err(SolveError::ModelRefused)
+/// Refuse a load case that leaves a rigid-body mode of some mesh component free at `coords`
+/// (see [`twinmorph_fe::restraint::check_restrained`]).
+pub fn check_restrained(model: &FeModel, coords: &[[f64; 3]], load: &LoadCase) -> Result<(), SolveError> {
+    twinmorph_fe::restraint::check_restrained(model, coords, load).map_err(SolveError::ModelRefused)
 }
 
 /// Bounds of [`check_physics`].
@@ -108,14 +108,14 @@ mod tests {
     fn three_non_collinear_vector_nodes_hold_a_plate() {
         let m = plate(3);
         let lc = LoadCase { prescribed: [0u32, 3, 12].map(|i| (i, Prescribed::Vector([0.0; 3]))).to_vec() };
-        check_restrained(&m, &lc).unwrap();
+        check_restrained(&m, &m.coords, &lc).unwrap();
     }
 
     #[test]
     fn collinear_vector_nodes_leave_the_rotation_about_their_line() {
         let m = plate(3);
         let lc = LoadCase { prescribed: [0u32, 1, 3].map(|i| (i, Prescribed::Vector([0.0; 3]))).to_vec() };
-        let e = check_restrained(&m, &lc).unwrap_err().to_string();
+        let e = check_restrained(&m, &m.coords, &lc).unwrap_err().to_string();
         assert!(e.contains("1 rigid-body mode(s) free"), "{e}");
         assert!(e.contains("rotation about axis (1.000, 0.000, 0.000)"), "{e}");
     }
@@ -123,7 +123,7 @@ mod tests {
     #[test]
     fn normal_only_flat_plate_has_three_in_plane_modes() {
         let m = plate(3);
-        let e = check_restrained(&m, &normal_z(&m)).unwrap_err().to_string();
+        let e = check_restrained(&m, &m.coords, &normal_z(&m)).unwrap_err().to_string();
         assert!(e.contains("3 rigid-body mode(s) free"), "{e}");
         assert!(e.contains("component 1 of 1"), "{e}");
     }
@@ -143,7 +143,7 @@ mod tests {
             m.elements.push(e);
         }
         let lc = LoadCase { prescribed: [0u32, 2, 6].map(|i| (i, Prescribed::Vector([0.0; 3]))).to_vec() };
-        let e = check_restrained(&m, &lc).unwrap_err().to_string();
+        let e = check_restrained(&m, &m.coords, &lc).unwrap_err().to_string();
         assert!(e.contains("component 2 of 2") && e.contains("node ids 101, 102"), "{e}");
         assert!(e.contains("6 rigid-body mode(s)"), "{e}");
     }
@@ -159,14 +159,14 @@ mod tests {
         let lc = LoadCase {
             prescribed: m.coords.iter().enumerate().map(|(i, &x)| (i as u32, Prescribed::Normal { normal: x, value: 0.0 })).collect(),
         };
-        let e = check_restrained(&m, &lc).unwrap_err().to_string();
+        let e = check_restrained(&m, &m.coords, &lc).unwrap_err().to_string();
         assert!(e.contains("3 rigid-body mode(s)") && !e.contains("translation"), "{e}");
         // On a cylinder (normals in xz-plane) plus one fully fixed node: axial translation and
         // rotation about the axis are removed by that node; held.
         let mut lc2 = lc.clone();
         lc2.prescribed[0].1 = Prescribed::Vector([0.0; 3]);
         lc2.prescribed[15].1 = Prescribed::Vector([0.0; 3]);
-        check_restrained(&m, &lc2).unwrap();
+        check_restrained(&m, &m.coords, &lc2).unwrap();
     }
 
     #[test]

@@ -7,6 +7,7 @@
 //! field is named `*_id`. Adapters translate to deck ids when they write a deck.
 
 pub mod checks;
+pub mod inp_step;
 pub mod launcher;
 pub mod runner;
 
@@ -19,7 +20,8 @@ pub use runner::{forward_termination_signals, CancelToken, Finished, Invocation,
 pub use twinmorph_fe::*;
 
 use std::future::Future;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::Duration;
 
 /// Resource limits of one solve.
@@ -48,21 +50,50 @@ impl Default for Limits {
 pub struct SolveJob<'a> {
     /// Job name, a valid file stem without blanks (e.g. `iter_007`).
     pub name: &'a str,
-    /// The job's own directory, created by the caller unless the solver is
-    /// [`Capabilities::in_process`]; the adapter may write anything there.
-    pub workdir: &'a std::path::Path,
-    /// The flattened model as plain arrays, with the current coordinates.
+    /// The flattened model as plain arrays: mesh, sections, materials and constraints. Its
+    /// own coordinates are not the job's: solve at [`SolveJob::coords`].
     pub model: &'a FeModel,
-    /// Model-definition deck text (no `*STEP`), flat (no `*INCLUDE`, no `*Part`), with the
-    /// current coordinates (empty for an [`Capabilities::in_process`] solver). External
-    /// adapters append their own morph step to it.
-    pub model_deck: &'a str,
+    /// The node coordinates to solve at, one per model node.
+    pub coords: &'a [[f64; 3]],
     /// The morph load case.
     pub load: &'a LoadCase,
     /// Averaged unit nodal normals (one per node) the driver uses; adapters that support it
     /// write them as `*NORMAL` so that the solver does not create knots at bends.
     pub normals: Option<&'a [[f64; 3]]>,
     pub limits: Limits,
+}
+
+/// Writes the model-definition deck text for given node coordinates: no `*STEP`, flat (no
+/// `*INCLUDE`, no `*Part`); or says why it cannot.
+pub type ModelDeckWriter = Arc<dyn Fn(&[[f64; 3]]) -> Result<String, String> + Send + Sync>;
+
+/// What an external adapter needs besides the job: the directory its job directories go in
+/// (one per job name) and the writer of the model definition it appends its morph step to.
+#[derive(Clone)]
+pub struct ExternalJobs {
+    pub dir: PathBuf,
+    pub model_deck: ModelDeckWriter,
+}
+
+impl std::fmt::Debug for ExternalJobs {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ExternalJobs").field("dir", &self.dir).finish_non_exhaustive()
+    }
+}
+
+impl ExternalJobs {
+    /// The job's directory (created) and its model-definition text at the job's coordinates.
+    pub fn prepare(&self, job: &SolveJob<'_>) -> Result<(PathBuf, String), SolveError> {
+        let dir = self.dir.join(job.name);
+        std::fs::create_dir_all(&dir).map_err(|e| SolveError::io(&dir, e))?;
+        let deck = (self.model_deck)(job.coords).map_err(|e| SolveError::ModelRefused(format!("cannot write the model deck: {e}")))?;
+        Ok((dir, deck))
+    }
+
+    /// For a single solve of a model deck written beforehand (tests, `twinmorph solve`).
+    pub fn fixed(dir: &Path, model_deck: String) -> ExternalJobs {
+        ExternalJobs { dir: dir.to_path_buf(), model_deck: Arc::new(move |_: &[[f64; 3]]| Ok(model_deck.clone())) }
+    }
 }
 
 /// What an adapter reports about itself before the loop starts.
@@ -72,8 +103,7 @@ pub struct Capabilities {
     pub version: String,
     /// The executable or wrapper that will be run, if any.
     pub program: Option<PathBuf>,
-    /// Solves in this process from [`SolveJob::model`] alone: the caller need not create a
-    /// job directory nor write the model deck text.
+    /// Solves in this process from the job alone (no job directory, no deck text).
     pub in_process: bool,
 }
 

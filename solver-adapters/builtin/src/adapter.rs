@@ -1,5 +1,5 @@
 //! The [`Solver`] implementation: runs the [`Engine`] in `tokio::task::spawn_blocking`, keeps
-//! it (and so the symbolic factorisation) across morph iterations, enforces the time limit.
+//! it (and so the symbolic factorisation) and its copy of the model across morph iterations.
 
 use crate::case::StaticCase;
 use crate::engine::{Engine, Stats};
@@ -10,6 +10,8 @@ use twinmorph_solver_api::{Capabilities, Displacements, FeModel, SolveError, Sol
 #[derive(Debug, Default)]
 pub struct BuiltinSolver {
     engine: Option<Engine>,
+    /// The model of the last solve, kept so that a solve at new coordinates copies only them.
+    model: Option<FeModel>,
     /// Statistics of the last successful solve.
     pub last_stats: Option<Stats>,
 }
@@ -39,6 +41,23 @@ impl BuiltinSolver {
     }
 }
 
+impl BuiltinSolver {
+    /// The job's model at the job's coordinates: the kept copy when only the coordinates
+    /// changed, a new copy otherwise.
+    fn model_for(&mut self, job: &SolveJob<'_>) -> Result<FeModel, SolveError> {
+        if job.coords.len() != job.model.node_count() {
+            let message = format!("{} coordinates for {} nodes", job.coords.len(), job.model.node_count());
+            return Err(SolveError::ModelRefused(message));
+        }
+        let mut model = match self.model.take() {
+            Some(kept) if kept.same_except_coords(job.model) => kept,
+            _ => job.model.clone(),
+        };
+        model.coords.copy_from_slice(job.coords);
+        Ok(model)
+    }
+}
+
 pub fn version() -> String {
     format!("twinmorph built-in {} (MITC4 quads, DKT+OPT triangles, B31 beams, faer LLT)", env!("CARGO_PKG_VERSION"))
 }
@@ -55,14 +74,14 @@ impl Solver for BuiltinSolver {
     async fn solve(&mut self, job: &SolveJob<'_>) -> Result<Displacements, SolveError> {
         let threads = job.limits.threads.max(1);
         let mut engine = self.engine.take().unwrap_or_else(|| Engine::new(threads));
-        let model = job.model.clone();
+        let model = self.model_for(job)?;
         let case = StaticCase::from_load_case(job.load);
         let name = job.name.to_string();
         let handle = tokio::task::spawn_blocking(move || {
             let r = engine.solve(&model, &case);
-            (engine, r)
+            (engine, model, r)
         });
-        let (engine, result) = match tokio::time::timeout(job.limits.timeout, handle).await {
+        let (engine, model, result) = match tokio::time::timeout(job.limits.timeout, handle).await {
             Err(_) => {
                 // the blocking task cannot be cancelled; it finishes in the background and its
                 // engine is dropped, so the next solve starts with a fresh symbolic analysis
@@ -74,6 +93,7 @@ impl Solver for BuiltinSolver {
             Ok(Ok(v)) => v,
         };
         self.engine = Some(engine);
+        self.model = Some(model);
         let sol = result.map_err(SolveError::from)?;
         let s = &sol.stats;
         tracing::info!(

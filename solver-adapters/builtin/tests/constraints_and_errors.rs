@@ -176,26 +176,47 @@ fn adapter_solves_in_process() {
         load.prescribed.push((node(&spec, 4, j), Prescribed::Vector([0.0, 0.0, 0.0])));
     }
     load.prescribed.push((node(&spec, 2, 2), Prescribed::Normal { normal: [0.0, 0.0, 1.0], value: 1.5 }));
-    let dir = std::env::temp_dir();
     let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(1).enable_all().build().unwrap();
     let mut s = BuiltinSolver::new();
     assert_eq!(s.id(), "builtin");
+    let limits = Limits { threads: 1, ..Default::default() };
+    let mut first = None;
     for _ in 0..2 {
-        let job = SolveJob {
-            name: "iter_000",
-            workdir: &dir,
-            model: &m,
-            model_deck: "",
-            load: &load,
-            normals: None,
-            limits: Limits { threads: 1, ..Default::default() },
-        };
+        let job = SolveJob { name: "iter_000", model: &m, coords: &m.coords, load: &load, normals: None, limits };
         let d = rt.block_on(s.solve(&job)).unwrap();
         assert_eq!(d.u.len(), m.coords.len());
         assert!((d.u[node(&spec, 2, 2) as usize][2] - 1.5).abs() < 1e-12);
         assert!(d.u[node(&spec, 2, 1) as usize][2] > 0.1);
+        first = Some(d);
     }
     assert!(s.last_stats.as_ref().unwrap().symbolic_reused);
+
+    // The job's coordinates are the ones solved at, whatever the model's own are; a model that
+    // differs in more than its coordinates is taken afresh.
+    let stretched: Vec<[f64; 3]> = m.coords.iter().map(|x| [2.0 * x[0], x[1], x[2]]).collect();
+    let job = SolveJob { name: "iter_001", model: &m, coords: &stretched, load: &load, normals: None, limits };
+    let at_job_coords = rt.block_on(s.solve(&job)).unwrap();
+    let m2 = twinmorph_solver_api::FeModel { coords: stretched.clone(), ..m.clone() };
+    let mut fresh = BuiltinSolver::new();
+    let job = SolveJob { name: "iter_001", model: &m2, coords: &m2.coords, load: &load, normals: None, limits };
+    assert_eq!(at_job_coords, rt.block_on(fresh.solve(&job)).unwrap());
+    assert_ne!(Some(&at_job_coords), first.as_ref());
+    let mut thicker = m.clone();
+    thicker.properties = thicker
+        .properties
+        .iter()
+        .cloned()
+        .map(|p| match p {
+            twinmorph_solver_api::Property::Shell { thickness, material, offset, opaque, elset } => {
+                twinmorph_solver_api::Property::Shell { thickness: 2.0 * thickness, material, offset, opaque, elset }
+            }
+            other => other,
+        })
+        .collect();
+    let job = SolveJob { name: "iter_002", model: &thicker, coords: &thicker.coords, load: &load, normals: None, limits };
+    let t = rt.block_on(s.solve(&job)).unwrap();
+    let mut fresh = BuiltinSolver::new();
+    assert_eq!(t, rt.block_on(fresh.solve(&job)).unwrap());
 }
 
 /// OFFSET = 0.5 (nodes on the top face) must equal a mid-surface shell whose nodes are joined

@@ -3,6 +3,7 @@
 //!
 //! `solve` = [`check_restrained`] → [`invocation`] (pure) → [`clean_stale`] → the process
 //! runner → [`collect`] (reads the job directory only). Each step is testable on its own.
+//! The job directories and the model definition come from [`ExternalJobs`].
 
 pub mod dat;
 pub mod deck;
@@ -12,8 +13,8 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 use twinmorph_solver_api::{
-    check_physics, check_restrained, resolve_launcher, Capabilities, Displacements, Finished, Invocation, Launcher, LauncherSpec,
-    PhysicsTolerance, ProcessRunner, RunOptions, SolveError, SolveJob, Solver,
+    check_physics, check_restrained, resolve_launcher, Capabilities, Displacements, ExternalJobs, Finished, Invocation, Launcher,
+    LauncherSpec, PhysicsTolerance, ProcessRunner, RunOptions, SolveError, SolveJob, Solver,
 };
 
 /// Environment variable naming the ccx command (e.g. `srun -n1 /opt/ccx/bin/ccx_2.21`).
@@ -33,10 +34,13 @@ pub fn launcher_spec(configured: Option<Vec<String>>) -> LauncherSpec {
     LauncherSpec { adapter: "calculix".into(), env_var: ENV_VAR.into(), default_program: "ccx".into(), configured }
 }
 
-/// The command line of one job: `<launcher> -i <name>` in the job directory, with the deck
-/// as the one file to write and `OMP_NUM_THREADS` from the limits.
-pub fn invocation(launcher: &Launcher, job: &SolveJob<'_>) -> Result<Invocation, SolveError> {
-    let deck = deck::full_deck(job)?;
+/// The command line of one job: `<launcher> -i <name>` in the job directory `dir`, with the
+/// deck (`model_deck` + morph step) as the one file to write and `OMP_NUM_THREADS` from the limits.
+pub fn invocation(launcher: &Launcher, job: &SolveJob<'_>, dir: &Path, model_deck: &str) -> Result<Invocation, SolveError> {
+    if dir.to_string_lossy().contains(char::is_whitespace) {
+        return Err(SolveError::ModelRefused(format!("job directory {} contains blanks; ccx strips them", dir.display())));
+    }
+    let deck = deck::full_deck(job, model_deck)?;
     let mut args = launcher.args.clone();
     args.extend(["-i".to_string(), job.name.to_string()]);
     Ok(Invocation {
@@ -47,7 +51,7 @@ pub fn invocation(launcher: &Launcher, job: &SolveJob<'_>) -> Result<Invocation,
             // Unbuffered Fortran output: the stdout tail survives a kill.
             ("GFORTRAN_UNBUFFERED_PRECONNECTED".into(), "y".into()),
         ],
-        cwd: job.workdir.to_path_buf(),
+        cwd: dir.to_path_buf(),
         files: vec![(PathBuf::from(format!("{}.inp", job.name)), deck)],
         stdout_file: format!("{}.stdout", job.name).into(),
         stderr_file: format!("{}.stderr", job.name).into(),
@@ -56,9 +60,9 @@ pub fn invocation(launcher: &Launcher, job: &SolveJob<'_>) -> Result<Invocation,
 
 /// Remove outputs of an earlier run in the job directory (ccx overwrites some, not all, and
 /// writes `spooles.out` whatever the job name).
-pub fn clean_stale(job: &SolveJob<'_>) -> Result<(), SolveError> {
-    for f in output_files(job.name) {
-        let p = job.workdir.join(&f);
+pub fn clean_stale(name: &str, dir: &Path) -> Result<(), SolveError> {
+    for f in output_files(name) {
+        let p = dir.join(&f);
         match std::fs::remove_file(&p) {
             Ok(()) => tracing::debug!(path = %p.display(), "removed stale output"),
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
@@ -78,8 +82,7 @@ fn mtime(p: &Path) -> Option<std::time::SystemTime> {
 
 /// Read a finished job: success rule on the logs, then the single `U` block of the print
 /// set (every model node, global axes, finite), then the physics check.
-pub fn collect(job: &SolveJob<'_>, fin: &Finished) -> Result<Displacements, SolveError> {
-    let dir = job.workdir;
+pub fn collect(job: &SolveJob<'_>, dir: &Path, fin: &Finished) -> Result<Displacements, SolveError> {
     let stdout_path = dir.join(format!("{}.stdout", job.name));
     let logs = status::RunLogs {
         stdout: read_opt(&stdout_path).unwrap_or_else(|| fin.stdout_tail.join("\n")),
@@ -150,6 +153,8 @@ pub struct CalculixSolver {
     pub runner: ProcessRunner,
     /// Observed instead of the global cancellation token when set (tests).
     pub run_options: RunOptions,
+    /// Where jobs run and how the model definition is written; a solve without it is refused.
+    pub jobs: Option<ExternalJobs>,
 }
 
 impl CalculixSolver {
@@ -161,18 +166,24 @@ impl CalculixSolver {
         CalculixSolver { command: Some(words), ..Self::default() }
     }
 
+    pub fn with_jobs(self, jobs: ExternalJobs) -> Self {
+        CalculixSolver { jobs: Some(jobs), ..self }
+    }
+
     pub fn launcher(&self) -> Result<Launcher, SolveError> {
         resolve_launcher(&launcher_spec(self.command.clone()))
     }
 
     /// The whole solve; see the crate docs for the steps.
     pub async fn run_job(&self, job: &SolveJob<'_>) -> Result<Displacements, SolveError> {
-        check_restrained(job.model, job.load)?;
+        check_restrained(job.model, job.coords, job.load)?;
+        let jobs = self.jobs.as_ref().ok_or_else(|| SolveError::ModelRefused("the CalculiX adapter has no job directory".into()))?;
         let launcher = self.launcher()?;
-        let inv = invocation(&launcher, job)?;
-        clean_stale(job)?;
+        let (dir, model_deck) = jobs.prepare(job)?;
+        let inv = invocation(&launcher, job, &dir, &model_deck)?;
+        clean_stale(job.name, &dir)?;
         let fin = self.runner.run_with(&inv, &job.limits, &self.run_options).await?;
-        collect(job, &fin)
+        collect(job, &dir, &fin)
     }
 }
 

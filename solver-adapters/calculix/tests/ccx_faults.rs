@@ -4,7 +4,7 @@
 mod common;
 use common::*;
 use std::time::{Duration, Instant};
-use twinmorph_calculix::{collect, CalculixSolver};
+use twinmorph_calculix::collect;
 use twinmorph_solver_api::runner::group_alive;
 use twinmorph_solver_api::{Displacements, Prescribed, SolveError};
 
@@ -12,9 +12,9 @@ fn run(deck: &str, dir: &std::path::Path) -> Result<Displacements, SolveError> {
     let ccx = ccx().expect("checked by caller");
     let p = patch(Shape::Cylinder, Kind::S4R, true);
     let load = bump_load(&p, 1.0);
-    let solver = CalculixSolver::with_command(vec![ccx.display().to_string()]);
+    let solver = solver_in(&ccx, dir, deck);
     let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().unwrap();
-    rt.block_on(solver.run_job(&job("fault", dir, &p, deck, &load)))
+    rt.block_on(solver.run_job(&job("fault", &p, &load)))
 }
 
 fn base() -> String {
@@ -98,12 +98,12 @@ fn mechanism_is_refused_before_running() {
             .map(|k| (k, Prescribed::Normal { normal: p.normals[k as usize], value: 0.1 }))
             .collect(),
     };
-    let solver = CalculixSolver::with_command(vec![ccx().unwrap().display().to_string()]);
+    let solver = solver_in(&ccx().unwrap(), d.path(), &p.deck);
     let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().unwrap();
-    let e = rt.block_on(solver.run_job(&job("mech", d.path(), &p, &p.deck, &load))).unwrap_err();
+    let e = rt.block_on(solver.run_job(&job("mech", &p, &load))).unwrap_err();
     let s = e.to_string();
     assert!(matches!(e, SolveError::ModelRefused(_)) && s.contains("component 1 of 1") && s.contains("3 rigid-body"), "{s}");
-    assert!(!d.path().join("mech.inp").exists(), "ccx must not have been started");
+    assert!(!d.path().join("mech/mech.inp").exists(), "ccx must not have been started");
 }
 
 #[test]
@@ -112,11 +112,10 @@ fn timeout_of_a_sleeping_wrapper_kills_its_group() {
     let w = script(d.path(), "slow-ccx", "echo $$ > pid\nsleep 30 &\nsleep 30\nwait");
     let p = patch(Shape::Flat, Kind::S4, true);
     let load = rigid_load(&p);
-    let work = d.path().join("job");
-    std::fs::create_dir(&work).unwrap();
-    let mut j = job("slow", &work, &p, &p.deck, &load);
+    let work = d.path().join("slow");
+    let mut j = job("slow", &p, &load);
     j.limits = limits(Duration::from_millis(500));
-    let solver = CalculixSolver::with_command(vec![w.display().to_string()]);
+    let solver = solver_in(&w, d.path(), &p.deck);
     let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().unwrap();
     let t0 = Instant::now();
     let e = rt.block_on(solver.run_job(&j)).unwrap_err();
@@ -134,7 +133,7 @@ fn stale_results_are_never_read() {
     let d = tempfile::tempdir().unwrap();
     // A good run leaves fault.dat/.sta/.stdout behind …
     run(&base(), d.path()).unwrap();
-    assert!(d.path().join("fault.dat").exists());
+    assert!(d.path().join("fault/fault.dat").exists());
     // … the next run in the same directory fails before writing results: they must not be used.
     let r = run(&(base() + "*INCLUDE, INPUT=gone.inp\n"), d.path());
     assert!(matches!(r, Err(SolveError::Reported { .. })), "{r:?}");
@@ -143,7 +142,8 @@ fn stale_results_are_never_read() {
     run(&base(), d.path()).unwrap();
     let p = patch(Shape::Cylinder, Kind::S4R, true);
     let load = bump_load(&p, 1.0);
-    let j = job("fault", d.path(), &p, "", &load);
+    let j = job("fault", &p, &load);
+    let dir = d.path().join("fault");
     let fin = twinmorph_solver_api::Finished {
         exit_code: Some(0),
         signal: None,
@@ -152,9 +152,9 @@ fn stale_results_are_never_read() {
         stderr_tail: vec![],
         timed_out: false,
     };
-    collect(&j, &fin).unwrap();
+    collect(&j, &dir, &fin).unwrap();
     std::thread::sleep(Duration::from_millis(20));
-    std::fs::write(d.path().join("fault.inp"), "newer deck").unwrap();
-    let e = collect(&j, &fin).unwrap_err().to_string();
+    std::fs::write(dir.join("fault.inp"), "newer deck").unwrap();
+    let e = collect(&j, &dir, &fin).unwrap_err().to_string();
     assert!(e.contains("stale"), "{e}");
 }

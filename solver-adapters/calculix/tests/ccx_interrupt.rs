@@ -5,7 +5,6 @@
 mod common;
 use common::*;
 use std::time::{Duration, Instant};
-use twinmorph_calculix::CalculixSolver;
 use twinmorph_solver_api::runner::{forward_termination_signals, group_alive};
 use twinmorph_solver_api::{CancelToken, SolveError};
 
@@ -16,12 +15,11 @@ fn sigterm_to_twinmorph_stops_the_job_group() {
     // A site wrapper that leaves a helper running (like an MPI daemon), runs the real ccx and
     // then keeps going (like a long solve).
     let w = script(d.path(), "ccx-wrapper", &format!("echo $$ > pid\nsleep 60 &\n{} \"$@\"\nsleep 60", ccx.display()));
-    let work = d.path().join("job");
-    std::fs::create_dir(&work).unwrap();
+    let work = d.path().join("term");
     let p = patch(Shape::Bend, Kind::S4, true);
     let load = rigid_load(&p);
-    let j = job("term", &work, &p, &p.deck, &load);
-    let solver = CalculixSolver::with_command(vec![w.display().to_string()]);
+    let j = job("term", &p, &load);
+    let solver = solver_in(&w, d.path(), &p.deck);
     let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().unwrap();
     let r = rt.block_on(async {
         forward_termination_signals().unwrap();

@@ -10,9 +10,9 @@ fn solve_rigid(shape: Shape, kind: Kind) {
     let p = patch(shape, kind, true);
     let load = rigid_load(&p);
     let dir = tempfile::tempdir().unwrap();
-    let solver = CalculixSolver::with_command(vec![ccx.display().to_string()]);
+    let solver = solver_in(&ccx, dir.path(), &p.deck);
     let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().unwrap();
-    let j = job("rigid", dir.path(), &p, &p.deck, &load);
+    let j = job("rigid", &p, &load);
     let u = rt.block_on(solver.run_job(&j)).unwrap_or_else(|e| panic!("{shape:?} {kind:?}: {e}"));
     let mut worst: f64 = 0.0;
     let mut tangential: f64 = 0.0;
@@ -83,9 +83,9 @@ fn solve_bump(shape: Shape, kind: Kind) {
     let p = patch(shape, kind, true);
     let load = bump_load(&p, 2.0);
     let dir = tempfile::tempdir().unwrap();
-    let solver = CalculixSolver::with_command(vec![ccx.display().to_string()]);
+    let solver = solver_in(&ccx, dir.path(), &p.deck);
     let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().unwrap();
-    let j = job("bump", dir.path(), &p, &p.deck, &load);
+    let j = job("bump", &p, &load);
     let u = rt.block_on(solver.run_job(&j)).unwrap_or_else(|e| panic!("{shape:?} {kind:?}: {e}"));
     let mut worst_bc: f64 = 0.0;
     let mut max_t: f64 = 0.0;
@@ -156,12 +156,12 @@ fn normal_cards_remove_knots_at_a_sharp_bend() {
     let Some(ccx) = ccx() else { return };
     let p = patch(Shape::SharpBend, Kind::S4, true);
     let load = rigid_load(&p);
-    let solver = CalculixSolver::with_command(vec![ccx.display().to_string()]);
     let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().unwrap();
     let mut counts = Vec::new();
     for with_normals in [false, true] {
         let dir = tempfile::tempdir().unwrap();
-        let mut j = job("knot", dir.path(), &p, &p.deck, &load);
+        let solver = solver_in(&ccx, dir.path(), &p.deck);
+        let mut j = job("knot", &p, &load);
         if !with_normals {
             j.normals = None;
         }
@@ -178,7 +178,7 @@ fn normal_cards_remove_knots_at_a_sharp_bend() {
             })
             .fold(0.0, f64::max);
         assert!(worst < 1e-6, "with_normals={with_normals}: {worst:e}");
-        counts.push(equation_count(&std::fs::read_to_string(dir.path().join("knot.stdout")).unwrap()));
+        counts.push(equation_count(&std::fs::read_to_string(dir.path().join("knot/knot.stdout")).unwrap()));
     }
     eprintln!("equations without *NORMAL: {}, with: {}", counts[0], counts[1]);
     // One extra equation per knot node: the two bend rows of 5 nodes each.
@@ -206,10 +206,10 @@ fn solve_through_the_trait() {
     let p = patch(Shape::Cylinder, Kind::S3, true);
     let load = bump_load(&p, 1.5);
     let dir = tempfile::tempdir().unwrap();
-    let mut solver = CalculixSolver::with_command(vec![ccx.display().to_string()]);
+    let mut solver = solver_in(&ccx, dir.path(), &p.deck);
     assert_eq!(solver.id(), "calculix");
     let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().unwrap();
-    let j = job("trait", dir.path(), &p, &p.deck, &load);
+    let j = job("trait", &p, &load);
     let fut = solver.solve(&j);
     fn assert_send<T: Send>(_: &T) {}
     assert_send(&fut);

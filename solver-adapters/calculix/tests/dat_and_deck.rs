@@ -71,9 +71,8 @@ fn morph_step_snapshot() {
     let normals = vec![[0.0, 0.0, 1.0]; 4];
     let job = SolveJob {
         name: "iter_001",
-        workdir: Path::new("/work/job"),
         model: &m,
-        model_deck: "*NODE\n...",
+        coords: &m.coords,
         load: &load,
         normals: Some(&normals),
         limits: Limits { timeout: Duration::from_secs(60), grace: Duration::from_secs(1), threads: 3 },
@@ -115,7 +114,7 @@ U
     assert_eq!(text, expected, "\n--- got ---\n{text}");
 
     let launcher = Launcher { program: "/opt/bin/srun".into(), args: vec!["-n1".into(), "ccx".into()], source: LauncherSource::Configured };
-    let inv = invocation(&launcher, &job).unwrap();
+    let inv = invocation(&launcher, &job, Path::new("/work/job"), "*NODE\n...").unwrap();
     assert_eq!(inv.program, Path::new("/opt/bin/srun"));
     assert_eq!(inv.args, vec!["-n1", "ccx", "-i", "iter_001"]);
     assert_eq!(inv.cwd, Path::new("/work/job"));
@@ -131,7 +130,7 @@ fn bad_jobs_are_refused_with_the_node_named() {
     let m = tiny_model();
     let mk = |p: Prescribed| LoadCase { prescribed: vec![(3, p)] };
     let base = |load: &LoadCase, name: &'static str| {
-        let job = SolveJob { name, workdir: Path::new("/w"), model: &m, model_deck: "", load, normals: None, limits: Limits::default() };
+        let job = SolveJob { name, model: &m, coords: &m.coords, load, normals: None, limits: Limits::default() };
         deck::morph_step(&job, "").map(|_| ()).map_err(|e| e.to_string())
     };
     let zero = mk(Prescribed::Normal { normal: [0.0; 3], value: 1.0 });

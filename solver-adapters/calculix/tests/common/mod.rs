@@ -208,16 +208,14 @@ pub fn limits(timeout: Duration) -> Limits {
     Limits { timeout, grace: Duration::from_secs(2), threads: 1 }
 }
 
-pub fn job<'a>(name: &'a str, dir: &'a Path, p: &'a Patch, deck: &'a str, load: &'a LoadCase) -> SolveJob<'a> {
-    SolveJob {
-        name,
-        workdir: dir,
-        model: &p.model,
-        model_deck: deck,
-        load,
-        normals: Some(&p.normals),
-        limits: limits(Duration::from_secs(60)),
-    }
+pub fn job<'a>(name: &'a str, p: &'a Patch, load: &'a LoadCase) -> SolveJob<'a> {
+    SolveJob { name, model: &p.model, coords: &p.model.coords, load, normals: Some(&p.normals), limits: limits(Duration::from_secs(60)) }
+}
+
+/// The adapter running `command` with job directories `dir/NAME` and `deck` as the model definition.
+pub fn solver_in(command: &Path, dir: &Path, deck: &str) -> twinmorph_calculix::CalculixSolver {
+    let jobs = twinmorph_solver_api::ExternalJobs::fixed(dir, deck.to_string());
+    twinmorph_calculix::CalculixSolver::with_command(vec![command.display().to_string()]).with_jobs(jobs)
 }
 
 /// The ccx executable, or `None` (with a loud message) when it is missing and CI is unset.

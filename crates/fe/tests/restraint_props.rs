@@ -2,7 +2,8 @@
 //! the configuration, not of where it sits in space or of its size.
 
 use proptest::prelude::*;
-use twinmorph_solver_api::{check_restrained, Element, ElementFamily, FeModel, LoadCase, Prescribed};
+use twinmorph_fe::restraint::check_restrained;
+use twinmorph_fe::{Element, ElementFamily, FeModel, LoadCase, Prescribed};
 
 /// 4 × 4 quad grid of spacing `h`, placed by rotation (axis, angle) and translation.
 fn placed_plate(axis: [f64; 3], angle: f64, t: [f64; 3], h: f64) -> (FeModel, impl Fn([f64; 3]) -> [f64; 3]) {
@@ -38,7 +39,7 @@ fn placed_plate(axis: [f64; 3], angle: f64, t: [f64; 3], h: f64) -> (FeModel, im
 }
 
 fn free_modes(m: &FeModel, lc: &LoadCase) -> usize {
-    match check_restrained(m, lc) {
+    match check_restrained(m, &m.coords, lc) {
         Ok(()) => 0,
         Err(e) => {
             let s = e.to_string();

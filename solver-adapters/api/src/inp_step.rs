@@ -1,0 +1,303 @@
+//! The morph step as `.inp` text that ccx and Abaqus both read: normal BCs as `*EQUATION`s on one
+//! dummy node, vector BCs as `*BOUNDARY` DOFs 1–3, `*NORMAL` against knots, `*NODE PRINT`.
+
+use crate::{ElementFamily, FeModel, Prescribed, SolveError, SolveJob};
+use std::collections::HashSet;
+use std::fmt::Write as _;
+
+/// Node set printed by the morph step; every node of the model, in dense order.
+pub const PRINT_NSET: &str = "TWINMORPH_NODES";
+
+/// Coefficients below this fraction of the largest normal component are dropped.
+const TINY_COMPONENT: f64 = 1e-14;
+
+/// One normal constraint as written: terms (node id, dof, coefficient), largest first, and
+/// the coefficient of the dummy node (absent when d = 0).
+#[derive(Debug, Clone, PartialEq)]
+pub struct NormalEquation {
+    pub terms: Vec<(i64, u8, f64)>,
+    pub dummy_coefficient: Option<f64>,
+}
+
+/// Deck numbers: 12 decimals keep double precision relevant digits and fit ccx's 20-character
+/// fields (`-1.234567890123e-300` is 20).
+pub fn num(x: f64) -> String {
+    if x == 0.0 {
+        "0.".into()
+    } else {
+        format!("{x:.12e}")
+    }
+}
+
+/// The dummy node id: one above the largest model node id.
+pub fn dummy_node_id(model: &FeModel) -> i64 {
+    model.node_ids.iter().copied().max().unwrap_or(0).max(0) + 1
+}
+
+/// Validate the job's names, indices and vectors; everything here would otherwise surface as
+/// a cryptic solver error or a silently wrong deck.
+pub fn validate(job: &SolveJob<'_>) -> Result<(), SolveError> {
+    let refuse = |m: String| Err(SolveError::ModelRefused(m));
+    let name_ok =
+        !job.name.is_empty() && !job.name.starts_with('-') && job.name.chars().all(|c| c.is_ascii_alphanumeric() || "_-.".contains(c));
+    if !name_ok {
+        return refuse(format!("job name {:?} must be a plain file stem (letters, digits, _ - .)", job.name));
+    }
+    let n = job.model.node_count();
+    if job.model.node_ids.len() != n || job.coords.len() != n {
+        return refuse(format!("model has {} node ids and {n} nodes, the job {} coordinates", job.model.node_ids.len(), job.coords.len()));
+    }
+    if let Some(e) = job.model.elements.iter().find(|e| e.nodes.iter().any(|&k| k as usize >= n)) {
+        return refuse(format!("element {} names a node index outside the model ({n} nodes)", e.id));
+    }
+    if let Some(normals) = job.normals {
+        if normals.len() != n {
+            return refuse(format!("{} nodal normals for {n} nodes", normals.len()));
+        }
+        // Only shell nodes get a `*NORMAL`; a node on no shell (a coupling's reference node, a
+        // beam-only node) has none and follows the solution.
+        let on_shell = job.model.elements.iter().filter(|e| e.family.is_shell()).flat_map(|e| e.nodes.iter().copied());
+        if let Some(i) = on_shell.into_iter().find(|&i| normals.get(i as usize).is_some_and(|v| !unit_ok(*v))) {
+            return refuse(format!("nodal normal of shell node {} is zero or not finite", job.model.node_ids[i as usize]));
+        }
+    }
+    let mut seen = HashSet::new();
+    for (i, p) in &job.load.prescribed {
+        let Some(&id) = job.model.node_ids.get(*i as usize) else {
+            return refuse(format!("load case names node index {i}, model has {n} nodes"));
+        };
+        if !seen.insert(*i) {
+            return refuse(format!("node {id} is prescribed twice in the load case"));
+        }
+        let ok = match p {
+            Prescribed::Normal { normal, value } => unit_ok(*normal) && value.is_finite(),
+            Prescribed::Vector(v) => v.iter().all(|c| c.is_finite()),
+        };
+        if !ok {
+            return refuse(format!("prescribed displacement of node {id} has a zero normal or non-finite values"));
+        }
+    }
+    Ok(())
+}
+
+fn unit_ok(v: [f64; 3]) -> bool {
+    let l = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    l.is_finite() && l > 1e-12
+}
+
+/// The equation of one normal BC u·n̂ = d: the largest |n̂ₖ| not already dependent in a
+/// model `*EQUATION` comes first (ccx eliminates the first term); −d goes on the dummy.
+pub fn normal_equation(id: i64, normal: [f64; 3], value: f64, taken: &HashSet<(i64, u8)>) -> Result<NormalEquation, SolveError> {
+    let l = (normal[0] * normal[0] + normal[1] * normal[1] + normal[2] * normal[2]).sqrt();
+    let n = normal.map(|c| c / l);
+    let big = n.iter().fold(0.0f64, |m, c| m.max(c.abs()));
+    let mut dofs: Vec<usize> = (0..3).filter(|&k| n[k].abs() > TINY_COMPONENT * big).collect();
+    dofs.sort_by(|&a, &b| n[b].abs().total_cmp(&n[a].abs()));
+    let first = dofs.iter().position(|&k| !taken.contains(&(id, k as u8 + 1))).ok_or_else(|| {
+        SolveError::ModelRefused(format!("node {id}: every DOF of its normal BC is already the dependent DOF of a model *EQUATION"))
+    })?;
+    let lead = dofs.remove(first);
+    dofs.insert(0, lead);
+    Ok(NormalEquation {
+        terms: dofs.iter().map(|&k| (id, k as u8 + 1, n[k])).collect(),
+        dummy_coefficient: (value != 0.0).then_some(-value),
+    })
+}
+
+/// Geometric normal of a shell element at its `k`-th corner (right-hand rule on node order).
+fn corner_normal(coords: &[[f64; 3]], nodes: &[u32], k: usize) -> [f64; 3] {
+    let m = nodes.len();
+    let x = |i: usize| coords[nodes[i % m] as usize];
+    let (p, a, b) = (x(k), x(k + 1), x(k + m - 1));
+    let u = [a[0] - p[0], a[1] - p[1], a[2] - p[2]];
+    let v = [b[0] - p[0], b[1] - p[1], b[2] - p[2]];
+    [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]]
+}
+
+/// The deck text appended to the model definition: dummy node, print set, `*NORMAL`,
+/// `*EQUATION`s and the `*STEP`. `extra_output` lines go inside the step after `*NODE PRINT`
+/// (the Abaqus adapter adds its `.fil` request there).
+pub fn morph_step(job: &SolveJob<'_>, extra_output: &str) -> Result<String, SolveError> {
+    validate(job)?;
+    let model = job.model;
+    let ids = &model.node_ids;
+    let dummy = dummy_node_id(model);
+    let taken: HashSet<(i64, u8)> = model
+        .equations
+        .iter()
+        .filter_map(|e| e.terms.first())
+        .filter_map(|&(i, dof, _)| ids.get(i as usize).map(|&id| (id, dof)))
+        .collect();
+
+    let mut equations = Vec::new();
+    let mut vectors = Vec::new();
+    for (i, p) in &job.load.prescribed {
+        let id = ids[*i as usize];
+        match *p {
+            Prescribed::Normal { normal, value } => equations.push(normal_equation(id, normal, value, &taken)?),
+            Prescribed::Vector(v) => {
+                if let Some(dof) = (1..=3u8).find(|d| taken.contains(&(id, *d))) {
+                    return Err(SolveError::ModelRefused(format!(
+                        "node {id}: DOF {dof} is the dependent DOF of a model *EQUATION and cannot also be prescribed"
+                    )));
+                }
+                vectors.push((id, v));
+            }
+        }
+    }
+    let uses_dummy = equations.iter().any(|e| e.dummy_coefficient.is_some());
+
+    let mut s = String::new();
+    let w = &mut s;
+    let _ = writeln!(w, "**\n** ---- twinmorph morph step: everything below is generated ----\n**");
+    if uses_dummy {
+        let _ = writeln!(w, "** dummy node: DOF 1 = 1 carries the prescribed normal displacements");
+        let _ = writeln!(w, "*NODE\n{dummy}, 0., 0., 0.");
+    }
+    let _ = writeln!(w, "*NSET, NSET={PRINT_NSET}");
+    for chunk in ids.chunks(16) {
+        let line: Vec<String> = chunk.iter().map(|i| i.to_string()).collect();
+        let _ = writeln!(w, "{},", line.join(", "));
+    }
+    if let Some(normals) = job.normals {
+        write_normals(w, model, job.coords, normals)?;
+    }
+    if !equations.is_empty() {
+        let _ = writeln!(w, "*EQUATION");
+        for e in &equations {
+            let count = e.terms.len() + usize::from(e.dummy_coefficient.is_some());
+            let mut fields: Vec<String> = e.terms.iter().map(|(id, dof, c)| format!("{id}, {dof}, {}", num(*c))).collect();
+            if let Some(c) = e.dummy_coefficient {
+                fields.push(format!("{dummy}, 1, {}", num(c)));
+            }
+            let _ = writeln!(w, "{count}\n{}", fields.join(", "));
+        }
+    }
+    let _ = writeln!(w, "*STEP\n*STATIC\n*BOUNDARY");
+    for (id, v) in &vectors {
+        for (k, c) in v.iter().enumerate() {
+            let _ = writeln!(w, "{id}, {d}, {d}, {}", num(*c), d = k + 1);
+        }
+    }
+    if uses_dummy {
+        let _ = writeln!(w, "{dummy}, 1, 1, 1.");
+    }
+    let _ = writeln!(w, "*NODE PRINT, NSET={PRINT_NSET}, GLOBAL=YES\nU");
+    s.push_str(extra_output);
+    s.push_str("*END STEP\n");
+    Ok(s)
+}
+
+/// `*NORMAL` for every (shell element, node) pair, each oriented like the element itself so
+/// that the expanded solid is never inverted; ccx then sees one normal per node and makes no knot.
+fn write_normals(w: &mut String, model: &FeModel, coords: &[[f64; 3]], normals: &[[f64; 3]]) -> Result<(), SolveError> {
+    let mut any = false;
+    for e in model.elements.iter().filter(|e| e.family.is_shell()) {
+        let corners = e.nodes.len().min(if e.family == ElementFamily::Shell3 { 3 } else { 4 });
+        for k in 0..corners {
+            let node = e.nodes[k];
+            let Some(&n) = normals.get(node as usize) else {
+                return Err(SolveError::ModelRefused(format!("element {} names node index {node} outside the model", e.id)));
+            };
+            let g = corner_normal(coords, &e.nodes[..corners], k);
+            let sign = if g[0] * n[0] + g[1] * n[1] + g[2] * n[2] < 0.0 { -1.0 } else { 1.0 };
+            let l = sign / (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+            if !any {
+                let _ = writeln!(w, "*NORMAL");
+                any = true;
+            }
+            let _ = writeln!(w, "{}, {}, {}, {}, {}", e.id, model.node_ids[node as usize], num(n[0] * l), num(n[1] * l), num(n[2] * l));
+        }
+    }
+    Ok(())
+}
+
+/// Refuse a model definition that ccx would misread, naming the line: a `*STEP` (the morph
+/// step's model-level cards must come before any step), or a numeric field over 20
+/// characters — ccx reads each data field into 20 characters and **silently truncates**
+/// longer numbers (measured on 2.20: `-2.000000000000000000e-1` is read as -2.0; other cut
+/// numbers fail with `*ERROR reading`). `max_field`: `Some(20)` for ccx, `None` for solvers
+/// without that limit.
+pub fn check_model_deck(model_deck: &str, max_field: Option<usize>) -> Result<(), SolveError> {
+    let mut free_text = false;
+    for (k, line) in model_deck.lines().enumerate() {
+        let t = line.trim_start();
+        if t.starts_with("**") {
+            continue;
+        }
+        if t.starts_with('*') {
+            let kw: String = t.chars().take_while(|&c| c != ',').filter(|c| !c.is_whitespace()).collect();
+            if kw.eq_ignore_ascii_case("*STEP") {
+                return Err(SolveError::ModelRefused(format!(
+                    "model definition line {}: *STEP found; the model deck must end before the first step",
+                    k + 1
+                )));
+            }
+            free_text = kw.eq_ignore_ascii_case("*HEADING");
+            continue;
+        }
+        let Some(max_field) = max_field else { continue };
+        if free_text {
+            continue;
+        }
+        for field in t.split(',') {
+            let f: String = field.chars().filter(|c| !c.is_whitespace()).collect();
+            let numeric = f.starts_with(|c: char| c.is_ascii_digit() || c == '-' || c == '+' || c == '.');
+            if numeric && f.len() > max_field {
+                return Err(SolveError::ModelRefused(format!(
+                    "model definition line {}: field {f:?} has {} characters; ccx reads {max_field} and \
+                     would silently truncate it (write at most 13 significant digits)",
+                    k + 1,
+                    f.len()
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn largest_component_first_and_d_on_the_dummy() {
+        let e = normal_equation(7, [0.1449, -0.5642, 0.8128], 0.25, &HashSet::new()).unwrap();
+        assert_eq!(e.terms.iter().map(|t| t.1).collect::<Vec<_>>(), vec![3, 2, 1]);
+        let l = (0.1449f64.powi(2) + 0.5642f64.powi(2) + 0.8128f64.powi(2)).sqrt();
+        assert!((e.terms[0].2 - 0.8128 / l).abs() < 1e-15);
+        assert_eq!(e.dummy_coefficient, Some(-0.25));
+        let zero = normal_equation(7, [0.0, 0.0, -2.0], 0.0, &HashSet::new()).unwrap();
+        assert_eq!(zero.terms, vec![(7, 3, -1.0)]);
+        assert_eq!(zero.dummy_coefficient, None);
+    }
+
+    #[test]
+    fn dependent_dof_of_a_model_equation_is_avoided() {
+        let taken: HashSet<(i64, u8)> = [(7, 3)].into_iter().collect();
+        let e = normal_equation(7, [0.1, -0.5, 0.8], 1.0, &taken).unwrap();
+        assert_eq!(e.terms[0].1, 2);
+        let all: HashSet<(i64, u8)> = [(7, 1), (7, 2), (7, 3)].into_iter().collect();
+        assert!(normal_equation(7, [0.1, -0.5, 0.8], 1.0, &all).is_err());
+    }
+
+    #[test]
+    fn over_long_numbers_in_the_model_are_refused() {
+        let ok = "*HEADING\n a heading with a very long free text 0.1234567890123456789012345\n*NODE\n1, -1.234567890123e-300, 0., 0.\n";
+        check_model_deck(ok, Some(20)).unwrap();
+        let step = "*NODE\n1, 0., 0., 0.\n * step , name=old\n*STATIC\n";
+        assert!(check_model_deck(step, None).unwrap_err().to_string().contains("line 3: *STEP"));
+        let bad = "*NODE\n1, 0., 0., 0.\n** comment -0.12345678901234567890123\n2, -2.000000000000000000e-1, 0., 0.\n";
+        let e = check_model_deck(bad, Some(20)).unwrap_err().to_string();
+        check_model_deck(bad, None).unwrap();
+        assert!(e.contains("line 4") && e.contains("24 characters"), "{e}");
+    }
+
+    #[test]
+    fn numbers_fit_ccx_fields() {
+        for x in [-1.234567890123456e-300, 1.0, -0.5, 123456789.0, f64::MIN_POSITIVE] {
+            assert!(num(x).len() <= 20, "{}", num(x));
+            assert_eq!(num(x).parse::<f64>().unwrap(), format!("{x:.12e}").parse::<f64>().unwrap());
+        }
+    }
+}
