@@ -10,6 +10,15 @@ use twinmorph_solver_api::{
     BeamProfile, Element, ElementFamily, FeModel, LinearConstraint, Material, Mpc, Property, Tie, UnsupportedFeature,
 };
 
+/// Why a deck's model cannot be used; the message names the file and line.
+#[derive(Debug, thiserror::Error)]
+pub enum ModelError {
+    #[error(transparent)]
+    Deck(#[from] twinmorph_deck::DeckError),
+    #[error("{0}")]
+    Refused(String),
+}
+
 /// Model-definition keywords that change stiffness but are not part of the plain arrays.
 const STIFFNESS_KEYWORDS: &[&str] = &[
     "CONTACTPAIR",
@@ -63,7 +72,7 @@ pub fn leave_out_for_morph(deck: &LoadedDeck, fe: &mut FeModel) -> Vec<String> {
 
 /// Read a deck and keep it (for editing and writing) together with its [`FeModel`]. Dense
 /// index `i` of the model is `deck.flat.nodes[i]`, global id `model.node_ids[i]`.
-pub fn load_deck_and_model(path: &Path, opts: &ParseOptions) -> anyhow::Result<(LoadedDeck, FeModel)> {
+pub fn load_deck_and_model(path: &Path, opts: &ParseOptions) -> Result<(LoadedDeck, FeModel), ModelError> {
     let deck = LoadedDeck::load(path, opts)?;
     let fe = to_fe_model(&deck);
     Ok((deck, fe))
@@ -78,44 +87,8 @@ pub fn dense_index(flat: &FlatModel) -> HashMap<i64, u32> {
 pub fn to_fe_model(d: &LoadedDeck) -> FeModel {
     let flat = &d.flat;
     let index = dense_index(flat);
-    let materials: Vec<Material> = flat
-        .materials
-        .iter()
-        .map(|m| Material {
-            name: m.name.clone(),
-            young: m.elastic.map(|e| e.0),
-            poisson: m.elastic.map(|e| e.1),
-            other_behaviours: m.other.clone(),
-        })
-        .collect();
-    let material_of = |name: &Option<String>| -> Option<u32> {
-        let n = name.as_ref()?;
-        materials.iter().position(|m| m.name.eq_ignore_ascii_case(n)).map(|i| i as u32)
-    };
-    let properties: Vec<Property> = flat
-        .sections
-        .iter()
-        .map(|s| match &s.kind {
-            SectionKind::Shell { thickness, offset, composite } => Property::Shell {
-                thickness: thickness.unwrap_or(0.0),
-                material: material_of(&s.material),
-                offset: *offset,
-                opaque: *composite || thickness.is_none(),
-                elset: s.elset.clone(),
-            },
-            SectionKind::Beam { section, dims, direction, general } => {
-                let g = |k: usize| dims.get(k).copied().unwrap_or(0.0);
-                let profile = match section.as_str() {
-                    "RECT" => BeamProfile::Rect { a: g(0), b: g(1) },
-                    "CIRC" => BeamProfile::Circ { r: g(0) },
-                    "GENERAL" if *general => BeamProfile::General { area: g(0), i11: g(1), i12: g(2), i22: g(3), j: g(4) },
-                    other => BeamProfile::Other(other.to_string()),
-                };
-                Property::Beam { profile, material: material_of(&s.material), orientation: *direction, elset: s.elset.clone() }
-            }
-            SectionKind::Other(k) => Property::Other { keyword: k.clone(), elset: s.elset.clone() },
-        })
-        .collect();
+    let materials = materials(flat);
+    let properties = properties(flat, &materials);
     // First section naming an element's elset wins (Abaqus rejects double assignment).
     let mut property_of: HashMap<i64, u32> = HashMap::new();
     for (pi, s) in flat.sections.iter().enumerate() {
@@ -134,35 +107,7 @@ pub fn to_fe_model(d: &LoadedDeck) -> FeModel {
             property: property_of.get(&e.id).copied(),
         })
         .collect();
-    let dense = |ids: &[i64]| -> Vec<u32> { ids.iter().filter_map(|n| index.get(n).copied()).collect() };
-    let equations = flat
-        .equations
-        .iter()
-        .map(|t| LinearConstraint { terms: t.iter().filter_map(|(n, d, c)| Some((*index.get(n)?, *d, *c))).collect() })
-        .collect();
-    let mpcs = flat
-        .mpcs
-        .iter()
-        .map(|(kind, nodes)| {
-            let n = dense(nodes);
-            match (kind.as_str(), n.as_slice()) {
-                ("BEAM", [a, b]) => Mpc::Beam { nodes: [*a, *b] },
-                ("TIE", _) => Mpc::Tie { nodes: n },
-                _ => Mpc::Other { kind: kind.clone(), nodes: n },
-            }
-        })
-        .collect();
-    let ties = flat
-        .ties
-        .iter()
-        .map(|t| Tie {
-            name: t.name.clone(),
-            slave_nodes: dense(&t.slave_nodes),
-            master_faces: t.master_faces.iter().map(|f| dense(f)).collect(),
-            position_tolerance: t.position_tolerance,
-            adjust: t.adjust,
-        })
-        .collect();
+    let (equations, mpcs, ties) = constraints(flat, &index);
     let nodal_thickness = (!flat.nodal_thickness.is_empty()).then(|| {
         let mut v = vec![None; flat.nodes.len()];
         for (n, t) in &flat.nodal_thickness {
@@ -193,16 +138,93 @@ pub fn to_fe_model(d: &LoadedDeck) -> FeModel {
     }
 }
 
+fn materials(flat: &FlatModel) -> Vec<Material> {
+    flat.materials
+        .iter()
+        .map(|m| Material {
+            name: m.name.clone(),
+            young: m.elastic.map(|e| e.0),
+            poisson: m.elastic.map(|e| e.1),
+            other_behaviours: m.other.clone(),
+        })
+        .collect()
+}
+
+/// One property per deck section, in deck order.
+fn properties(flat: &FlatModel, materials: &[Material]) -> Vec<Property> {
+    let material_of = |name: &Option<String>| -> Option<u32> {
+        let n = name.as_ref()?;
+        materials.iter().position(|m| m.name.eq_ignore_ascii_case(n)).map(|i| i as u32)
+    };
+    flat.sections
+        .iter()
+        .map(|s| match &s.kind {
+            SectionKind::Shell { thickness, offset, composite } => Property::Shell {
+                thickness: thickness.unwrap_or(0.0),
+                material: material_of(&s.material),
+                offset: *offset,
+                opaque: *composite || thickness.is_none(),
+                elset: s.elset.clone(),
+            },
+            SectionKind::Beam { section, dims, direction, general } => {
+                let g = |k: usize| dims.get(k).copied().unwrap_or(0.0);
+                let profile = match section.as_str() {
+                    "RECT" => BeamProfile::Rect { a: g(0), b: g(1) },
+                    "CIRC" => BeamProfile::Circ { r: g(0) },
+                    "GENERAL" if *general => BeamProfile::General { area: g(0), i11: g(1), i12: g(2), i22: g(3), j: g(4) },
+                    other => BeamProfile::Other(other.to_string()),
+                };
+                Property::Beam { profile, material: material_of(&s.material), orientation: *direction, elset: s.elset.clone() }
+            }
+            SectionKind::Other(k) => Property::Other { keyword: k.clone(), elset: s.elset.clone() },
+        })
+        .collect()
+}
+
+/// The deck's `*EQUATION`s, `*MPC`s and `*TIE`s on dense node indices.
+fn constraints(flat: &FlatModel, index: &HashMap<i64, u32>) -> (Vec<LinearConstraint>, Vec<Mpc>, Vec<Tie>) {
+    let dense = |ids: &[i64]| -> Vec<u32> { ids.iter().filter_map(|n| index.get(n).copied()).collect() };
+    let equations = flat
+        .equations
+        .iter()
+        .map(|t| LinearConstraint { terms: t.iter().filter_map(|(n, d, c)| Some((*index.get(n)?, *d, *c))).collect() })
+        .collect();
+    let mpcs = flat
+        .mpcs
+        .iter()
+        .map(|(kind, nodes)| {
+            let n = dense(nodes);
+            match (kind.as_str(), n.as_slice()) {
+                ("BEAM", [a, b]) => Mpc::Beam { nodes: [*a, *b] },
+                ("TIE", _) => Mpc::Tie { nodes: n },
+                _ => Mpc::Other { kind: kind.clone(), nodes: n },
+            }
+        })
+        .collect();
+    let ties = flat
+        .ties
+        .iter()
+        .map(|t| Tie {
+            name: t.name.clone(),
+            slave_nodes: dense(&t.slave_nodes),
+            master_faces: t.master_faces.iter().map(|f| dense(f)).collect(),
+            position_tolerance: t.position_tolerance,
+            adjust: t.adjust,
+        })
+        .collect();
+    (equations, mpcs, ties)
+}
+
 /// What the built-in solver will refuse, found before a morph or solve starts: sections,
 /// materials, element types (its `prepare`) and every element's geometry, reported as an input
 /// error at the element's deck line rather than as a failed first iteration.
-pub fn check_builtin_solvable(deck: &LoadedDeck, fe: &FeModel) -> anyhow::Result<()> {
+pub fn check_builtin_solvable(deck: &LoadedDeck, fe: &FeModel) -> Result<(), ModelError> {
     use twinmorph_builtin::BuiltinError;
-    let located = |id: i64, what: &str| -> anyhow::Error {
-        match deck.flat.elements.iter().find(|e| e.id == id) {
-            Some(e) => anyhow::anyhow!("{}: element {id} ({}): {what}", deck.deck.location(e.src.file, e.src.line), e.type_name),
-            None => anyhow::anyhow!("element {id}: {what}"),
-        }
+    let located = |id: i64, what: &str| -> ModelError {
+        ModelError::Refused(match deck.flat.elements.iter().find(|e| e.id == id) {
+            Some(e) => format!("{}: element {id} ({}): {what}", deck.deck.location(e.src.file, e.src.line), e.type_name),
+            None => format!("element {id}: {what}"),
+        })
     };
     let root = deck.deck.location(0, 0).file;
     let flat = &deck.flat;
@@ -211,7 +233,8 @@ pub fn check_builtin_solvable(deck: &LoadedDeck, fe: &FeModel) -> anyhow::Result
         let at = deck.deck.location(sec.src.file, sec.src.line);
         if let Some(m) = &sec.material {
             if !flat.materials.iter().any(|d| d.name.eq_ignore_ascii_case(m)) {
-                anyhow::bail!("{at}: section on element set {} names material {m}, which no *MATERIAL defines", sec.elset);
+                let message = format!("{at}: section on element set {} names material {m}, which no *MATERIAL defines", sec.elset);
+                return Err(ModelError::Refused(message));
             }
         }
         let Some((_, ids)) = flat.elsets.iter().find(|(k, _)| k.eq_ignore_ascii_case(&sec.elset)) else { continue };
@@ -219,24 +242,24 @@ pub fn check_builtin_solvable(deck: &LoadedDeck, fe: &FeModel) -> anyhow::Result
             if let Some(prev) = section_of.insert(id, si) {
                 if prev != si {
                     let p = &flat.sections[prev];
-                    anyhow::bail!(
+                    return Err(ModelError::Refused(format!(
                         "{at}: element {id} already has a section (element set {}, {}); an element takes one section",
                         p.elset,
                         deck.deck.location(p.src.file, p.src.line)
-                    );
+                    )));
                 }
             }
         }
     }
     twinmorph_builtin::BuiltinSolver::check(fe).map_err(|e| match e {
         BuiltinError::Element { id, message, .. } => located(id, &message),
-        other => anyhow::anyhow!("{}: {other}", root.display()),
+        other => ModelError::Refused(format!("{}: {other}", root.display())),
     })
 }
 
 /// A node far outside its elements' scale (a typo such as `1e15`): found by the element edge
 /// that exceeds 10⁴ × the median edge, naming its farther node. Every solver needs this.
-pub fn check_node_placement(deck: &LoadedDeck, fe: &FeModel) -> anyhow::Result<()> {
+pub fn check_node_placement(deck: &LoadedDeck, fe: &FeModel) -> Result<(), ModelError> {
     let dist = |a: u32, b: u32| twinmorph_geom::vec::norm(twinmorph_geom::vec::sub(fe.coords[a as usize], fe.coords[b as usize]));
     let longest = |e: &twinmorph_solver_api::Element| -> Option<(f64, u32, u32)> {
         let n = &e.nodes;
@@ -261,13 +284,13 @@ pub fn check_node_placement(deck: &LoadedDeck, fe: &FeModel) -> anyhow::Result<(
             };
             let node_at = located(deck.flat.node_index.get(&id).map(|&k| deck.flat.nodes[k].origin.src));
             let element_at = located(deck.flat.elements.iter().find(|x| x.id == e.id).map(|x| x.src));
-            anyhow::bail!(
+            return Err(ModelError::Refused(format!(
                 "{node_at}: node {id} at ({:e}, {:e}, {:e}) is misplaced: element {} ({element_at}) has an edge of {len:.3e} against a median element edge of {median:.3e}",
                 c[0],
                 c[1],
                 c[2],
                 e.id
-            );
+            )));
         }
     }
     Ok(())

@@ -1,16 +1,6 @@
-//! The known smooth deformation fields that turn a nominal part into its "measured" shape,
-//! and the small vector helpers the case generator uses.
+//! The known smooth deformation fields that turn a nominal part into its "measured" shape.
 
-/// `a / |a|` (dividing, unlike `geom::vec::normalize`, so that generated cases keep their
-/// bits), or zero for a zero vector.
-pub fn normalize(a: [f64; 3]) -> [f64; 3] {
-    let l = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
-    if l > 0.0 {
-        [a[0] / l, a[1] / l, a[2] / l]
-    } else {
-        [0.0; 3]
-    }
-}
+pub use twinmorph_geom::vec::unit_or_zero as normalize;
 
 /// A smooth field over the box `[lo, hi]`: out-of-plane bending and twist (up to about
 /// `amplitude` mm) plus a smaller in-plane stretch/shear, as a springback-like deviation.

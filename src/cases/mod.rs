@@ -12,7 +12,7 @@ pub use field::KnownField;
 pub use shapes::ShellMesh;
 
 /// Which generated part.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum CaseKind {
     BeadPanel,
     HatRail,

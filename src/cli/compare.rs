@@ -53,7 +53,7 @@ pub fn run(args: CompareArgs) -> Result<Outcome, CliError> {
         }
     }
     let opts = super::dialect::options(args.dialect, &args.model, None, false);
-    let model = crate::fe_model::load_deck_and_model(&args.model, &opts).map_err(CliError::Input)?.1;
+    let model = crate::fe_model::load_deck_and_model(&args.model, &opts).map_err(|e| CliError::Input(e.into()))?.1;
     let opts = ReadOptions { scale: args.scan_scale.unwrap_or(1.0), ..Default::default() };
     let scan = read_scan_with(&args.scan, &opts).map_err(|e| CliError::Input(e.into()))?;
     if args.scan_scale.is_none() {

@@ -5,11 +5,31 @@ use crate::cases::{generate, CaseKind, ScanVariant};
 use anyhow::Context;
 use std::path::PathBuf;
 
+/// The generated parts, as the command line names them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum CaseArg {
+    BeadPanel,
+    HatRail,
+    BentBracket,
+    Assembly,
+}
+
+impl From<CaseArg> for CaseKind {
+    fn from(c: CaseArg) -> CaseKind {
+        match c {
+            CaseArg::BeadPanel => CaseKind::BeadPanel,
+            CaseArg::HatRail => CaseKind::HatRail,
+            CaseArg::BentBracket => CaseKind::BentBracket,
+            CaseArg::Assembly => CaseKind::Assembly,
+        }
+    }
+}
+
 #[derive(Debug, clap::Args)]
 pub struct GenerateArgs {
     /// Which part.
     #[arg(value_enum)]
-    pub case: CaseKind,
+    pub case: CaseArg,
     /// Output directory (model.inp, scan.stl).
     #[arg(short, long)]
     pub output: PathBuf,
@@ -50,7 +70,7 @@ pub fn run(args: GenerateArgs) -> Result<Outcome, CliError> {
     if args.shift_x.is_nan() || args.shift_x.abs() > 1e4 {
         return Err(CliError::Usage(anyhow::anyhow!("--shift-x must be a number of at most 10000 mm in size, got {}", args.shift_x)));
     }
-    let cells = crate::cases::estimated_cells(args.case, args.element_size);
+    let cells = crate::cases::estimated_cells(args.case.into(), args.element_size);
     if cells > MAX_CELLS {
         return Err(CliError::Usage(anyhow::anyhow!(
             "--element-size {} would make about {:.1e} elements and scan triangles (at most {MAX_CELLS:.0e}); give a larger size",
@@ -66,7 +86,7 @@ pub fn run(args: GenerateArgs) -> Result<Outcome, CliError> {
         dent: args.dent,
         seed: args.seed,
     };
-    let case = generate(args.case, args.element_size, variant);
+    let case = generate(args.case.into(), args.element_size, variant);
     if case.scan_tris.is_empty() {
         return Err(CliError::Usage(anyhow::anyhow!("--crop {} mm removes the whole scan", args.crop)));
     }

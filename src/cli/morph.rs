@@ -128,64 +128,9 @@ fn input_hash(deck_files: &[(PathBuf, Vec<u8>)], scan: &Path, params: &MorphPara
 pub fn run(args: MorphArgs) -> Result<Outcome, CliError> {
     let params = load_params(&args)?;
     let threads = super::limits::thread_count(args.threads)?;
-    let reader = match args.solver {
-        SolverChoice::Builtin => None,
-        SolverChoice::Calculix => Some(Dialect::Calculix),
-        SolverChoice::Abaqus => Some(Dialect::Abaqus),
-    };
-    let opts = super::dialect::options(args.dialect, &args.model, reader, args.allow_include_outside);
-    let (mut deck, mut model) = load_deck_and_model(&args.model, &opts).map_err(CliError::Input)?;
-    for w in deck.warnings() {
-        eprintln!("warning: {w}");
-    }
-    for w in crate::fe_model::leave_out_for_morph(&deck, &mut model) {
-        eprintln!("warning: {w}");
-    }
-    if !model.elements.iter().any(|e| e.family.is_shell()) {
-        const SECOND_ORDER_SHELLS: &[&str] = &["S6", "S8", "S8R", "S8R5", "S9R5", "STRI65"];
-        let second = deck.flat.elements.iter().find(|e| SECOND_ORDER_SHELLS.contains(&e.type_name.to_ascii_uppercase().as_str()));
-        return Err(CliError::Input(match second {
-            Some(e) => anyhow!(
-                "{}: its shells are second-order ({}, element {}); twinmorph morphs first-order shells (S3, S3R, S4, S4R, STRI3) so far",
-                args.model.display(),
-                e.type_name,
-                e.id
-            ),
-            None => anyhow!("{}: the model has no shell elements (S3, S3R, S4, S4R, STRI3) to morph", args.model.display()),
-        }));
-    }
-    crate::fe_model::check_node_placement(&deck, &model).map_err(CliError::Input)?;
-    if args.solver == SolverChoice::Builtin {
-        crate::fe_model::check_builtin_solvable(&deck, &model).map_err(CliError::Input)?;
-    }
-    // Measured sets → element mask.
-    let mut measured_elements = vec![params.measured_sets.is_empty(); model.elements.len()];
-    if !params.measured_sets.is_empty() {
-        let index: std::collections::HashMap<i64, usize> = model.elements.iter().enumerate().map(|(i, e)| (e.id, i)).collect();
-        for name in &params.measured_sets {
-            let found = deck.flat.elsets.iter().find(|(k, _)| k.eq_ignore_ascii_case(name));
-            let Some((_, ids)) = found else {
-                let known: Vec<&str> = deck.flat.elsets.keys().map(String::as_str).collect();
-                return Err(CliError::Input(anyhow!(
-                    "{}: measured set {name} does not exist (element sets: {})",
-                    args.model.display(),
-                    known.join(", ")
-                )));
-            };
-            for id in ids {
-                if let Some(&i) = index.get(id) {
-                    measured_elements[i] = true;
-                }
-            }
-        }
-    }
-    let scan = twinmorph_geom::read_scan_with(&args.scan, &ReadOptions { scale: args.scan_scale.unwrap_or(1.0), ..ReadOptions::default() })
-        .map_err(|e| CliError::Input(anyhow!("{e}")))?;
-    if args.scan_scale.is_none() {
-        if let (Some(mb), Some(sb)) = (twinmorph_geom::vec::bbox(&model.coords), scan.mesh.bbox()) {
-            twinmorph_geom::check_units(mb, sb).map_err(|e| CliError::Input(anyhow!("{}: {e}", args.scan.display())))?;
-        }
-    }
+    let (mut deck, model) = load_model(&args)?;
+    let measured_elements = measured_elements(&args, &deck, &model, &params)?;
+    let scan = load_scan(&args, &model)?;
     let hash = input_hash(&deck.write_files(), &args.scan, &params, args.solver)?;
     let limits = Limits { timeout: super::limits::solve_timeout(args.timeout, model.coords.len())?, threads, ..Limits::default() };
     let _lock = claim_output(&args, &deck)?;
@@ -206,24 +151,7 @@ pub fn run(args: MorphArgs) -> Result<Outcome, CliError> {
             SolverChoice::Abaqus => job.run(twinmorph_abaqus::AbaqusSolver::new().with_jobs(external_jobs(&args, &deck, &model))).await,
         }
     })?;
-    // The morphed deck: the input with only node coordinates changed.
-    let root_out = args.output.join("morphed.inp");
-    let files = if deck.has_parts() && args.flatten {
-        deck.set_flat_coordinates(&node_coords(&model, &outcome.coords)).map_err(|e| CliError::Input(anyhow!("{e}")))?;
-        vec![(root_out.clone(), deck.flattened_deck().0.into_bytes())]
-    } else {
-        deck.set_dense_coordinates_rounded(&outcome.coords, DECK_DIGITS)
-            .map_err(|e| CliError::Input(anyhow!("{e} (use --flatten to write the deck flattened)")))?;
-        let (placed, skipped) = deck.files_for_output(&root_out);
-        for s in skipped {
-            tracing::warn!(
-                "include {} lies outside the model directory and was not written; its nodes are unchanged in the output",
-                s.display()
-            );
-        }
-        placed
-    };
-    write_deck_files(&files).with_context(|| format!("cannot write {}", root_out.display())).map_err(CliError::Output)?;
+    write_morphed_deck(&args, &mut deck, &model, &outcome.coords)?;
     let report = serde_json::to_vec_pretty(&outcome.report).unwrap_or_default();
     crate::atomic::write_atomic(&args.output.join("report.json"), &report)
         .with_context(|| format!("cannot write {}", args.output.join("report.json").display()))
@@ -237,6 +165,111 @@ pub fn run(args: MorphArgs) -> Result<Outcome, CliError> {
         morph::report::StopReason::Converged => Outcome::Ok,
         _ => Outcome::NotConverged,
     })
+}
+
+/// The deck and its model, in the dialect asked for or detected, refused before any output
+/// when the chosen solver cannot morph it.
+fn load_model(args: &MorphArgs) -> Result<(twinmorph_deck::LoadedDeck, twinmorph_solver_api::FeModel), CliError> {
+    let reader = match args.solver {
+        SolverChoice::Builtin => None,
+        SolverChoice::Calculix => Some(Dialect::Calculix),
+        SolverChoice::Abaqus => Some(Dialect::Abaqus),
+    };
+    let opts = super::dialect::options(args.dialect, &args.model, reader, args.allow_include_outside);
+    let (deck, mut model) = load_deck_and_model(&args.model, &opts).map_err(|e| CliError::Input(e.into()))?;
+    for w in deck.warnings() {
+        eprintln!("warning: {w}");
+    }
+    for w in crate::fe_model::leave_out_for_morph(&deck, &mut model) {
+        eprintln!("warning: {w}");
+    }
+    if !model.elements.iter().any(|e| e.family.is_shell()) {
+        const SECOND_ORDER_SHELLS: &[&str] = &["S6", "S8", "S8R", "S8R5", "S9R5", "STRI65"];
+        let second = deck.flat.elements.iter().find(|e| SECOND_ORDER_SHELLS.contains(&e.type_name.to_ascii_uppercase().as_str()));
+        return Err(CliError::Input(match second {
+            Some(e) => anyhow!(
+                "{}: its shells are second-order ({}, element {}); twinmorph morphs first-order shells (S3, S3R, S4, S4R, STRI3) so far",
+                args.model.display(),
+                e.type_name,
+                e.id
+            ),
+            None => anyhow!("{}: the model has no shell elements (S3, S3R, S4, S4R, STRI3) to morph", args.model.display()),
+        }));
+    }
+    crate::fe_model::check_node_placement(&deck, &model).map_err(|e| CliError::Input(e.into()))?;
+    if args.solver == SolverChoice::Builtin {
+        crate::fe_model::check_builtin_solvable(&deck, &model).map_err(|e| CliError::Input(e.into()))?;
+    }
+    Ok((deck, model))
+}
+
+/// The element mask of the measured sets (all elements when none are named).
+fn measured_elements(
+    args: &MorphArgs,
+    deck: &twinmorph_deck::LoadedDeck,
+    model: &twinmorph_solver_api::FeModel,
+    params: &MorphParams,
+) -> Result<Vec<bool>, CliError> {
+    let mut measured_elements = vec![params.measured_sets.is_empty(); model.elements.len()];
+    if params.measured_sets.is_empty() {
+        return Ok(measured_elements);
+    }
+    let index: std::collections::HashMap<i64, usize> = model.elements.iter().enumerate().map(|(i, e)| (e.id, i)).collect();
+    for name in &params.measured_sets {
+        let found = deck.flat.elsets.iter().find(|(k, _)| k.eq_ignore_ascii_case(name));
+        let Some((_, ids)) = found else {
+            let known: Vec<&str> = deck.flat.elsets.keys().map(String::as_str).collect();
+            return Err(CliError::Input(anyhow!(
+                "{}: measured set {name} does not exist (element sets: {})",
+                args.model.display(),
+                known.join(", ")
+            )));
+        };
+        for id in ids {
+            if let Some(&i) = index.get(id) {
+                measured_elements[i] = true;
+            }
+        }
+    }
+    Ok(measured_elements)
+}
+
+/// The scan, scaled as asked; without a scale, refused when its size says other units.
+fn load_scan(args: &MorphArgs, model: &twinmorph_solver_api::FeModel) -> Result<twinmorph_geom::Scan, CliError> {
+    let scan = twinmorph_geom::read_scan_with(&args.scan, &ReadOptions { scale: args.scan_scale.unwrap_or(1.0), ..ReadOptions::default() })
+        .map_err(|e| CliError::Input(anyhow!("{e}")))?;
+    if args.scan_scale.is_none() {
+        if let (Some(mb), Some(sb)) = (twinmorph_geom::vec::bbox(&model.coords), scan.mesh.bbox()) {
+            twinmorph_geom::check_units(mb, sb).map_err(|e| CliError::Input(anyhow!("{}: {e}", args.scan.display())))?;
+        }
+    }
+    Ok(scan)
+}
+
+/// The morphed deck: the input with only node coordinates changed (flattened on request).
+fn write_morphed_deck(
+    args: &MorphArgs,
+    deck: &mut twinmorph_deck::LoadedDeck,
+    model: &twinmorph_solver_api::FeModel,
+    coords: &[[f64; 3]],
+) -> Result<(), CliError> {
+    let root_out = args.output.join("morphed.inp");
+    let files = if deck.has_parts() && args.flatten {
+        deck.set_flat_coordinates(&node_coords(model, coords)).map_err(|e| CliError::Input(anyhow!("{e}")))?;
+        vec![(root_out.clone(), deck.flattened_deck().0.into_bytes())]
+    } else {
+        deck.set_dense_coordinates_rounded(coords, DECK_DIGITS)
+            .map_err(|e| CliError::Input(anyhow!("{e} (use --flatten to write the deck flattened)")))?;
+        let (placed, skipped) = deck.files_for_output(&root_out);
+        for s in skipped {
+            tracing::warn!(
+                "include {} lies outside the model directory and was not written; its nodes are unchanged in the output",
+                s.display()
+            );
+        }
+        placed
+    };
+    write_deck_files(&files).with_context(|| format!("cannot write {}", root_out.display())).map_err(CliError::Output)
 }
 
 /// Every input file of the run: the deck's files, the scan and the parameter file.

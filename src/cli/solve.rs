@@ -238,12 +238,12 @@ fn to_case(model: &FeModel, steps: &Steps, s: &StepData) -> anyhow::Result<Stati
 
 pub fn run(args: SolveArgs) -> Result<Outcome, CliError> {
     let (loaded, model) = crate::fe_model::load_deck_and_model(&args.deck, &super::dialect::options(args.dialect, &args.deck, None, false))
-        .map_err(CliError::Input)?;
+        .map_err(|e| CliError::Input(e.into()))?;
     let path = args.output.clone().unwrap_or_else(|| args.deck.with_extension("dat"));
     let inputs: Vec<PathBuf> = loaded.write_files().into_iter().map(|(p, _)| p).collect();
     crate::outdir::refuse_replacing_inputs(std::slice::from_ref(&path), &inputs).map_err(|e| CliError::Usage(anyhow!("{e}")))?;
-    crate::fe_model::check_node_placement(&loaded, &model).map_err(CliError::Input)?;
-    crate::fe_model::check_builtin_solvable(&loaded, &model).map_err(CliError::Input)?;
+    crate::fe_model::check_node_placement(&loaded, &model).map_err(|e| CliError::Input(e.into()))?;
+    crate::fe_model::check_builtin_solvable(&loaded, &model).map_err(|e| CliError::Input(e.into()))?;
     let steps = read_steps(&loaded).map_err(CliError::Input)?;
     if steps.steps.is_empty() {
         return Err(CliError::Input(anyhow!("{}: no *STEP … *END STEP to solve", args.deck.display())));

@@ -1,19 +1,14 @@
 //! `*Instance` placement: a translation, then an optional rotation by an angle (degrees,
 //! right-hand rule) about the axis through points a and b (Abaqus data lines 1 and 2).
 
+use twinmorph_geom::vec::{add, norm, sub};
+
 /// Instance placement; `Transform::default()` is the identity.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Transform {
     pub translation: [f64; 3],
     /// (a, b, angle in degrees) about the axis a→b, applied after the translation.
     pub rotation: Option<([f64; 3], [f64; 3], f64)>,
-}
-
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
 }
 
 impl Transform {
@@ -27,7 +22,7 @@ impl Transform {
             return [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
         };
         let d = sub(b, a);
-        let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+        let len = norm(d);
         if len == 0.0 {
             return [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
         }

@@ -45,6 +45,17 @@ pub fn normalize(a: V3) -> Option<V3> {
         None
     }
 }
+/// `a / |a|` by division (not by the reciprocal, so that the bits differ from
+/// [`normalize`]'s), or zero for a zero vector. The generated cases are built with it.
+#[inline]
+pub fn unit_or_zero(a: V3) -> V3 {
+    let l = norm(a);
+    if l > 0.0 {
+        [a[0] / l, a[1] / l, a[2] / l]
+    } else {
+        [0.0; 3]
+    }
+}
 /// `a + t (b - a)`.
 #[inline]
 pub fn lerp(a: V3, b: V3, t: f64) -> V3 {

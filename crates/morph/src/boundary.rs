@@ -114,39 +114,13 @@ pub fn build(inp: &BoundaryInputs<'_>, stage: &StageValues) -> Boundary {
         if has_vector[i] || !inp.measured[i] {
             continue;
         }
-        let x = inp.geometry.coords[i];
-        let nrm = inp.geometry.normals[i];
-        let h = inp.geometry.max_edge[i];
-        let Some(m) = inp.matches[i] else {
-            roles[i] = NodeRole::Uncovered;
-            continue;
-        };
-        if m.distance > stage.search_distance {
-            roles[i] = NodeRole::FilteredSearchDistance;
-            continue;
-        }
-        if is_uncovered(&m, x, inp.geometry.mean_edge[i]) {
-            roles[i] = NodeRole::Uncovered;
-            continue;
-        }
-        let d = sub(m.point, x);
-        let dn = dot(d, nrm);
-        let b = if m.distance < h {
-            // High-curvature edge case (§3.3): below the local mesh resolution the scalar
-            // product (and with it the normal comparison) is skipped.
-            dn.signum() * m.distance
-        } else {
-            // Lines, not vectors: the scan's triangle orientation is arbitrary.
-            if dot(nrm, m.normal).abs() < cos_max {
-                roles[i] = NodeRole::FilteredAngle;
+        let b = match filtered_distance(inp, stage, i, cos_max) {
+            Ok(b) => b,
+            Err(role) => {
+                roles[i] = role;
                 continue;
             }
-            dn
         };
-        if inp.blocked[i] {
-            roles[i] = NodeRole::FilteredRows;
-            continue;
-        }
         let class = if b.abs() <= a_up {
             0
         } else if b.abs() <= b_up {
@@ -173,6 +147,38 @@ pub fn build(inp: &BoundaryInputs<'_>, stage: &StageValues) -> Boundary {
     }
     load.prescribed.sort_by_key(|p| p.0);
     Boundary { load, roles, values }
+}
+
+/// The matched normal distance b of measured node `i` through the filters (search distance,
+/// coverage, normal angle, removed rows), or the role of the filter that drops it.
+fn filtered_distance(inp: &BoundaryInputs<'_>, stage: &StageValues, i: usize, cos_max: f64) -> Result<f64, NodeRole> {
+    let x = inp.geometry.coords[i];
+    let nrm = inp.geometry.normals[i];
+    let h = inp.geometry.max_edge[i];
+    let m = inp.matches[i].ok_or(NodeRole::Uncovered)?;
+    if m.distance > stage.search_distance {
+        return Err(NodeRole::FilteredSearchDistance);
+    }
+    if is_uncovered(&m, x, inp.geometry.mean_edge[i]) {
+        return Err(NodeRole::Uncovered);
+    }
+    let d = sub(m.point, x);
+    let dn = dot(d, nrm);
+    let b = if m.distance < h {
+        // High-curvature edge case (§3.3): below the local mesh resolution the scalar
+        // product (and with it the normal comparison) is skipped.
+        dn.signum() * m.distance
+    } else {
+        // Lines, not vectors: the scan's triangle orientation is arbitrary.
+        if dot(nrm, m.normal).abs() < cos_max {
+            return Err(NodeRole::FilteredAngle);
+        }
+        dn
+    };
+    if inp.blocked[i] {
+        return Err(NodeRole::FilteredRows);
+    }
+    Ok(b)
 }
 
 /// Every n-th member of a class: literally in list (node) order, or spatially even.

@@ -6,7 +6,7 @@ use crate::params::PerimeterParams;
 use crate::report::PerimeterSummary;
 use twinmorph_geom::topo::EdgeTable;
 use twinmorph_geom::{perimeters, Perimeter};
-use twinmorph_registration::{register_part, CpdParams, MatchParams, Polyline, RegParams};
+use twinmorph_registration::{register_part, CpdParams, MatchParams, Pair, PerimeterRegistration, Polyline, RegParams};
 
 /// Perimeters shorter than this many median element edges are noise (scan) or too small to
 /// register (FE); they are reported, not matched.
@@ -57,6 +57,67 @@ pub fn register(
     let scan_pts = owned(scan_vertices, &scan);
     let fe_lines: Vec<Polyline> = fe_pts.iter().map(|(p, c)| Polyline::new(p, *c)).collect();
     let scan_lines: Vec<Polyline> = scan_pts.iter().map(|(p, c)| Polyline::new(p, *c)).collect();
+    let (mp, rp) = registration_params(params);
+    let part = match register_part(&fe_lines, &scan_lines, &mp, &rp) {
+        Ok(p) => p,
+        Err(e) => {
+            summary.details.push(format!("perimeter registration skipped: {e}"));
+            return Registered { targets: vec![], summary };
+        }
+    };
+    for u in &part.matching.unmatched {
+        summary.details.push(format!("unmatched {:?} perimeter {}: {}", u.side, u.index, u.reason));
+    }
+    let mut targets = Vec::new();
+    for (pair, reg) in &part.perimeters {
+        let r = match reg {
+            Ok(r) => r,
+            Err(e) => {
+                summary.details.push(format!("FE perimeter {} not registered: {e}", pair.fe));
+                continue;
+            }
+        };
+        let reach = mp.coverage_dist * part.matching.part_size;
+        let kept = kept_targets(coords, &fe[pair.fe], &scan_pts[pair.scan], &r.targets, reach);
+        let share = kept.len() as f64 / fe[pair.fe].nodes.len().max(1) as f64;
+        let below = share < mp.min_coverage;
+        summary.details.push(pair_detail(pair, (&fe[pair.fe], &scan[pair.scan]), r, (kept.len(), reach), below));
+        if share >= mp.min_coverage {
+            summary.matched += 1;
+            targets.extend(kept);
+        }
+    }
+    targets.sort_by_key(|t| t.0);
+    targets.dedup_by_key(|t| t.0);
+    summary.nodes_with_vectors = targets.len();
+    Registered { targets, summary }
+}
+
+/// The report line of one registered perimeter pair; `kept`: (nodes kept, their reach).
+fn pair_detail(pair: &Pair, (fe, scan): (&Perimeter, &Perimeter), r: &PerimeterRegistration, kept: (usize, f64), below: bool) -> String {
+    format!(
+        "FE perimeter {} ({} nodes, {:.1} mm) ↔ scan perimeter {} ({:.1} mm): centroid distance {:.3} mm, length ratio {:.4}{}; CPD {} iterations, σ² {:.2e}, RMS to scan {:.4} mm, max element-length change {:.2} %; {} of {} nodes move within {:.2} mm of the perimeter's median move{}",
+        pair.fe,
+        fe.nodes.len(),
+        fe.length,
+        pair.scan,
+        scan.length,
+        pair.centroid_distance,
+        pair.length_ratio,
+        if pair.partial { " (partial)" } else { "" },
+        r.iterations.nonrigid,
+        r.sigma2,
+        r.rms_to_scan,
+        100.0 * r.max_element_length_change,
+        kept.0,
+        fe.nodes.len(),
+        kept.1,
+        if below { " — below the coverage threshold, no vector BCs" } else { "" }
+    )
+}
+
+/// Matching and registration parameters from the morph's perimeter parameters.
+fn registration_params(params: &PerimeterParams) -> (MatchParams, RegParams) {
     let mp = MatchParams {
         centroid_tol: params.centroid_tolerance,
         length_tol: params.length_tolerance,
@@ -72,72 +133,28 @@ pub fn register(
         ..rp.nonrigid
     };
     rp.pre.w = params.cpd_w;
-    let part = match register_part(&fe_lines, &scan_lines, &mp, &rp) {
-        Ok(p) => p,
-        Err(e) => {
-            summary.details.push(format!("perimeter registration skipped: {e}"));
-            return Registered { targets: vec![], summary };
-        }
-    };
-    for u in &part.matching.unmatched {
-        summary.details.push(format!("unmatched {:?} perimeter {}: {}", u.side, u.index, u.reason));
-    }
-    let mut targets = Vec::new();
-    for (pair, reg) in &part.perimeters {
-        match reg {
-            Ok(r) => {
-                // CPD and the slip fix place the targets along the scan perimeter; each is snapped
-                // onto the scan's boundary curve itself so perimeter nodes end up on the scan.
-                let curve = &scan_pts[pair.scan];
-                let reach = mp.coverage_dist * part.matching.part_size;
-                let snapped: Vec<[f64; 3]> = r.targets.iter().map(|&t| closest_on_polyline(&curve.0, curve.1, t)).collect();
-                let moves: Vec<f64> =
-                    fe[pair.fe].nodes.iter().zip(&snapped).map(|(&node, &t)| twinmorph_geom::vec::dist(coords[node as usize], t)).collect();
-                let mut sorted = moves.clone();
-                sorted.sort_by(f64::total_cmp);
-                let typical = sorted[sorted.len() / 2];
-                let mut kept = Vec::new();
-                for (k, &node) in fe[pair.fe].nodes.iter().enumerate() {
-                    // A node that must move much farther than the rest of its perimeter lies
-                    // where the scan's border is not the part's perimeter (a cropped or
-                    // unmeasured border): no vector BC there. A whole perimeter shifted
-                    // laterally keeps all its nodes (they all move alike).
-                    if (moves[k] - typical).abs() <= reach {
-                        kept.push((node, snapped[k]));
-                    }
-                }
-                let share = kept.len() as f64 / fe[pair.fe].nodes.len().max(1) as f64;
-                summary.details.push(format!(
-                    "FE perimeter {} ({} nodes, {:.1} mm) ↔ scan perimeter {} ({:.1} mm): centroid distance {:.3} mm, length ratio {:.4}{}; CPD {} iterations, σ² {:.2e}, RMS to scan {:.4} mm, max element-length change {:.2} %; {} of {} nodes move within {:.2} mm of the perimeter's median move{}",
-                    pair.fe,
-                    fe[pair.fe].nodes.len(),
-                    fe[pair.fe].length,
-                    pair.scan,
-                    scan[pair.scan].length,
-                    pair.centroid_distance,
-                    pair.length_ratio,
-                    if pair.partial { " (partial)" } else { "" },
-                    r.iterations.nonrigid,
-                    r.sigma2,
-                    r.rms_to_scan,
-                    100.0 * r.max_element_length_change,
-                    kept.len(),
-                    fe[pair.fe].nodes.len(),
-                    reach,
-                    if share < mp.min_coverage { " — below the coverage threshold, no vector BCs" } else { "" }
-                ));
-                if share >= mp.min_coverage {
-                    summary.matched += 1;
-                    targets.extend(kept);
-                }
-            }
-            Err(e) => summary.details.push(format!("FE perimeter {} not registered: {e}", pair.fe)),
-        }
-    }
-    targets.sort_by_key(|t| t.0);
-    targets.dedup_by_key(|t| t.0);
-    summary.nodes_with_vectors = targets.len();
-    Registered { targets, summary }
+    (mp, rp)
+}
+
+/// The registered targets of one FE perimeter's nodes, snapped onto the scan's boundary curve
+/// (CPD and the slip fix place them along it), without the nodes that must move farther than
+/// `reach` beyond the perimeter's median move.
+fn kept_targets(
+    coords: &[[f64; 3]],
+    fe: &Perimeter,
+    curve: &(Vec<[f64; 3]>, bool),
+    targets: &[[f64; 3]],
+    reach: f64,
+) -> Vec<(u32, [f64; 3])> {
+    let snapped: Vec<[f64; 3]> = targets.iter().map(|&t| closest_on_polyline(&curve.0, curve.1, t)).collect();
+    let moves: Vec<f64> = fe.nodes.iter().zip(&snapped).map(|(&node, &t)| twinmorph_geom::vec::dist(coords[node as usize], t)).collect();
+    let mut sorted = moves.clone();
+    sorted.sort_by(f64::total_cmp);
+    let typical = sorted[sorted.len() / 2];
+    // A node that must move much farther than the rest of its perimeter lies where the scan's
+    // border is not the part's perimeter (a cropped or unmeasured border): no vector BC there.
+    // A whole perimeter shifted laterally keeps all its nodes (they all move alike).
+    fe.nodes.iter().enumerate().filter(|&(k, _)| (moves[k] - typical).abs() <= reach).map(|(k, &node)| (node, snapped[k])).collect()
 }
 
 /// Closest point to `p` on a polyline (closed: including the closing segment).

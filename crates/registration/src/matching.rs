@@ -2,7 +2,8 @@
 //! (paper §3.3, Fig. 4), with partial-coverage handling and a reasoned report of every decision.
 
 use crate::error::{RegError, Side};
-use crate::polyline::{bbox, dist, validate_points, validate_scan_curve, Polyline};
+use crate::polyline::{bbox, validate_points, validate_scan_curve, Polyline};
+use twinmorph_geom::vec::dist;
 
 /// Matching tolerances; the distances are fractions of the part size (the bounding-box diagonal
 /// of all FE perimeters), so the defaults work without tuning.

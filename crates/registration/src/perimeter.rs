@@ -4,8 +4,9 @@
 use crate::cpd::{cpd, CpdParams, Model, Normaliser, Transform};
 use crate::error::{RegError, Side};
 use crate::matching::{match_perimeters, MatchParams, MatchReport, Pair};
-use crate::polyline::{sub, validate_points, validate_scan_curve, Polyline};
+use crate::polyline::{validate_points, validate_scan_curve, Polyline};
 use crate::slip::{max_element_length_change, reparametrise, SlipParams};
+use twinmorph_geom::vec::sub;
 
 /// Global alignment run before the non-rigid stage.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -100,7 +101,7 @@ impl PerimeterRegistration {
         self.displacements
             .iter()
             .map(|d| {
-                let f = weight(crate::polyline::norm(*d));
+                let f = weight(twinmorph_geom::vec::norm(*d));
                 d.map(|v| v * f)
             })
             .collect()
@@ -120,7 +121,7 @@ fn subdivide(pl: &Polyline, k: usize) -> Vec<[f64; 3]> {
     for e in 0..pl.n_segments() {
         let (a, b) = pl.segment(e);
         for j in 0..k {
-            v.push(crate::polyline::lerp(a, b, j as f64 / k as f64));
+            v.push(twinmorph_geom::vec::lerp(a, b, j as f64 / k as f64));
         }
     }
     if !pl.closed {
@@ -252,7 +253,7 @@ impl std::fmt::Display for PerimeterRegistration {
     /// The per-perimeter report as one line.
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let pre: Vec<String> = self.iterations.pre.iter().map(|(m, i)| format!("{m:?} {i}")).collect();
-        let dmax = self.displacements.iter().map(|d| crate::polyline::norm(*d)).fold(0.0, f64::max);
+        let dmax = self.displacements.iter().map(|d| twinmorph_geom::vec::norm(*d)).fold(0.0, f64::max);
         write!(
             f,
             "{} nodes, |d| ≤ {:.3}; CPD iterations {}{}non-rigid {}; σ² {:.3e}; RMS to scan {:.3} (max {:.3}); element length change {:.2} % (CPD alone {:.2} %); {} anchor(s)",

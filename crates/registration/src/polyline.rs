@@ -3,6 +3,7 @@
 
 use crate::error::{RegError, Side};
 use rayon::prelude::*;
+use twinmorph_geom::vec::{cross, dist, dot, lerp, norm, sub};
 
 /// A perimeter: points in order along the curve; `closed` joins the last point to the first.
 #[derive(Debug, Clone, Copy)]
@@ -258,39 +259,9 @@ pub fn mean(pts: &[[f64; 3]]) -> [f64; 3] {
     c.map(|v| v / n)
 }
 
-#[inline]
-pub fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-#[inline]
-pub fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
-}
-#[inline]
-pub fn scale(a: [f64; 3], s: f64) -> [f64; 3] {
-    [a[0] * s, a[1] * s, a[2] * s]
-}
-#[inline]
-pub fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-#[inline]
-pub fn norm(a: [f64; 3]) -> f64 {
-    dot(a, a).sqrt()
-}
-#[inline]
-pub fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
-    norm(sub(a, b))
-}
-#[inline]
-pub fn lerp(a: [f64; 3], b: [f64; 3], t: f64) -> [f64; 3] {
-    [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]), a[2] + t * (b[2] - a[2])]
-}
-
 /// Angle between two vectors, robust near 0 and π (atan2 of |a×b| and a·b).
 pub fn angle_between(a: [f64; 3], b: [f64; 3]) -> f64 {
-    let c = [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
-    norm(c).atan2(dot(a, b))
+    norm(cross(a, b)).atan2(dot(a, b))
 }
 
 pub fn dist_point_segment(p: [f64; 3], a: [f64; 3], b: [f64; 3]) -> f64 {

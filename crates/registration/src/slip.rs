@@ -13,7 +13,8 @@
 //! contains unmeasured nodes is filled from its trusted anchors outward with the stretch of the
 //! fully measured intervals (a uniform stretch across the gap would shift measured nodes too).
 
-use crate::polyline::{lerp, Polyline};
+use crate::polyline::Polyline;
+use twinmorph_geom::vec::lerp;
 
 /// Parameters of the slip fix.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -288,14 +289,14 @@ mod tests {
         let r = reparametrise(&pl, &id, &SlipParams::default(), None);
         assert_eq!(r.anchors, 4);
         for (a, b) in r.positions.iter().zip(&pts) {
-            assert!(crate::polyline::dist(*a, *b) < 1e-9);
+            assert!(twinmorph_geom::vec::dist(*a, *b) < 1e-9);
         }
         let (c, s) = (0.3f64.cos(), 0.3f64.sin());
         let rot = |z: &[[f64; 3]]| z.iter().map(|p| [c * p[0] - s * p[1] + 2.0, s * p[0] + c * p[1], p[2] + 1.0]).collect::<Vec<_>>();
         let r = reparametrise(&pl, &rot, &SlipParams::default(), None);
         let want = rot(&pts);
         for (a, b) in r.positions.iter().zip(&want) {
-            assert!(crate::polyline::dist(*a, *b) < 1e-9);
+            assert!(twinmorph_geom::vec::dist(*a, *b) < 1e-9);
         }
     }
 
@@ -321,7 +322,7 @@ mod tests {
         assert!(raw_change > 0.2, "the test map should bunch elements ({raw_change})");
         assert!(fixed_change < 1e-6, "slip fix left {fixed_change}");
         for (a, b) in r.positions.iter().zip(&pts) {
-            assert!(crate::polyline::dist(*a, *b) < 1e-6);
+            assert!(twinmorph_geom::vec::dist(*a, *b) < 1e-6);
         }
     }
 
@@ -345,14 +346,14 @@ mod tests {
         let r = reparametrise(&pl, &turn, &SlipParams::default(), None);
         assert_eq!(r.anchors, 0);
         for (a, b) in r.positions.iter().zip(&turn(&circ)) {
-            assert!(crate::polyline::dist(*a, *b) < 1e-3);
+            assert!(twinmorph_geom::vec::dist(*a, *b) < 1e-3);
         }
         let chain: Vec<[f64; 3]> = (0..20).map(|i| [i as f64 * (1.0 + 0.02 * i as f64), (i as f64 * 0.3).sin(), 0.0]).collect();
         let pc = Polyline::new(&chain, false);
         let stretch = |z: &[[f64; 3]]| z.iter().map(|p| [1.1 * p[0], p[1], p[2]]).collect::<Vec<_>>();
         let r = reparametrise(&pc, &stretch, &SlipParams::default(), None);
         let want = stretch(&chain);
-        assert!(crate::polyline::dist(r.positions[0], want[0]) < 1e-12);
-        assert!(crate::polyline::dist(r.positions[19], want[19]) < 1e-9);
+        assert!(twinmorph_geom::vec::dist(r.positions[0], want[0]) < 1e-12);
+        assert!(twinmorph_geom::vec::dist(r.positions[19], want[19]) < 1e-9);
     }
 }

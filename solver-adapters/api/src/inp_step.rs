@@ -4,6 +4,7 @@
 use crate::{ElementFamily, FeModel, Prescribed, SolveError, SolveJob};
 use std::collections::HashSet;
 use std::fmt::Write as _;
+use twinmorph_geom::vec::{cross, norm, sub};
 
 /// Node set printed by the morph step; every node of the model, in dense order.
 pub const PRINT_NSET: &str = "TWINMORPH_NODES";
@@ -81,14 +82,14 @@ pub fn validate(job: &SolveJob<'_>) -> Result<(), SolveError> {
 }
 
 fn unit_ok(v: [f64; 3]) -> bool {
-    let l = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    let l = norm(v);
     l.is_finite() && l > 1e-12
 }
 
 /// The equation of one normal BC u·n̂ = d: the largest |n̂ₖ| not already dependent in a
 /// model `*EQUATION` comes first (ccx eliminates the first term); −d goes on the dummy.
 pub fn normal_equation(id: i64, normal: [f64; 3], value: f64, taken: &HashSet<(i64, u8)>) -> Result<NormalEquation, SolveError> {
-    let l = (normal[0] * normal[0] + normal[1] * normal[1] + normal[2] * normal[2]).sqrt();
+    let l = norm(normal);
     let n = normal.map(|c| c / l);
     let big = n.iter().fold(0.0f64, |m, c| m.max(c.abs()));
     let mut dofs: Vec<usize> = (0..3).filter(|&k| n[k].abs() > TINY_COMPONENT * big).collect();
@@ -109,9 +110,7 @@ fn corner_normal(coords: &[[f64; 3]], nodes: &[u32], k: usize) -> [f64; 3] {
     let m = nodes.len();
     let x = |i: usize| coords[nodes[i % m] as usize];
     let (p, a, b) = (x(k), x(k + 1), x(k + m - 1));
-    let u = [a[0] - p[0], a[1] - p[1], a[2] - p[2]];
-    let v = [b[0] - p[0], b[1] - p[1], b[2] - p[2]];
-    [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]]
+    cross(sub(a, p), sub(b, p))
 }
 
 /// The deck text appended to the model definition: dummy node, print set, `*NORMAL`,
@@ -201,7 +200,7 @@ fn write_normals(w: &mut String, model: &FeModel, coords: &[[f64; 3]], normals: 
             };
             let g = corner_normal(coords, &e.nodes[..corners], k);
             let sign = if g[0] * n[0] + g[1] * n[1] + g[2] * n[2] < 0.0 { -1.0 } else { 1.0 };
-            let l = sign / (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+            let l = sign / norm(n);
             if !any {
                 let _ = writeln!(w, "*NORMAL");
                 any = true;

@@ -9,12 +9,18 @@ use twinmorph_solver_api::runner::group_alive;
 use twinmorph_solver_api::{Displacements, Prescribed, SolveError};
 
 fn run(deck: &str, dir: &std::path::Path) -> Result<Displacements, SolveError> {
+    run_within(deck, dir, Duration::from_secs(60))
+}
+
+fn run_within(deck: &str, dir: &std::path::Path, timeout: Duration) -> Result<Displacements, SolveError> {
     let ccx = ccx().expect("checked by caller");
     let p = patch(Shape::Cylinder, Kind::S4R, true);
     let load = bump_load(&p, 1.0);
     let solver = solver_in(&ccx, dir, deck);
     let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().unwrap();
-    rt.block_on(solver.run_job(&job("fault", &p, &load)))
+    let mut j = job("fault", &p, &load);
+    j.limits = limits(timeout);
+    rt.block_on(solver.run_job(&j))
 }
 
 fn base() -> String {
@@ -77,12 +83,14 @@ fn element_on_undefined_node_fails() {
         return;
     }
     let d = tempfile::tempdir().unwrap();
-    // ccx 2.20 is not deterministic here: measured 1 SIGSEGV and 5 × "*ERROR in gen3dnor"
-    // (exit 201) in 6 runs of the same deck. Both must end as an error.
+    // ccx 2.20 is not deterministic here (it reads an undefined node): measured a SIGSEGV,
+    // "*ERROR in gen3dnor" (exit 201) in most runs, and once a run that never ended. Each must
+    // end as an error; the hang ends by the time limit.
     let deck = base().replace("*MATERIAL", "*ELEMENT, TYPE=S4R, ELSET=EALL\n9999, 1001, 1002, 77777, 1012\n*MATERIAL");
-    let e = run(&deck, d.path()).unwrap_err();
+    let e = run_within(&deck, d.path(), Duration::from_secs(15)).unwrap_err();
     eprintln!("{e}");
-    assert!(matches!(&e, SolveError::Killed { signal, .. } if signal == "SIGSEGV") || matches!(e, SolveError::Reported { .. }), "{e:?}");
+    let crashed = matches!(&e, SolveError::Killed { signal, .. } if signal == "SIGSEGV");
+    assert!(crashed || matches!(e, SolveError::Reported { .. } | SolveError::TimedOut { .. }), "{e:?}");
 }
 
 #[test]

@@ -148,21 +148,21 @@ pub(crate) fn initial_sigma2(x: &[[f64; 3]], y: &[[f64; 3]]) -> f64 {
     let (mut sx, mut sy) = ([0.0; 3], [0.0; 3]);
     let (mut xx, mut yy) = (0.0, 0.0);
     for p in x {
-        let q = crate::polyline::sub(*p, c);
-        xx += crate::polyline::dot(q, q);
+        let q = twinmorph_geom::vec::sub(*p, c);
+        xx += twinmorph_geom::vec::dot(q, q);
         for k in 0..3 {
             sx[k] += q[k];
         }
     }
     for p in y {
-        let q = crate::polyline::sub(*p, c);
-        yy += crate::polyline::dot(q, q);
+        let q = twinmorph_geom::vec::sub(*p, c);
+        yy += twinmorph_geom::vec::dot(q, q);
         for k in 0..3 {
             sy[k] += q[k];
         }
     }
     let (n, m) = (x.len() as f64, y.len() as f64);
-    (m * xx + n * yy - 2.0 * crate::polyline::dot(sx, sy)) / (3.0 * m * n)
+    (m * xx + n * yy - 2.0 * twinmorph_geom::vec::dot(sx, sy)) / (3.0 * m * n)
 }
 
 #[cfg(test)]

@@ -11,8 +11,9 @@ mod nonrigid;
 mod rigid;
 
 use crate::error::{RegError, Side};
-use crate::polyline::{add, dot, mean, scale, sub, validate_points};
+use crate::polyline::{mean, validate_points};
 use nalgebra::{Matrix3, Vector3};
+use twinmorph_geom::vec::{add, dot, scale, sub};
 
 pub use nonrigid::KernelSolve;
 

@@ -135,9 +135,9 @@ pub(crate) fn run(x: &[[f64; 3]], y: &[[f64; 3]], mut sigma2: f64, p: &CpdParams
         let gw = mstep.apply(&w);
         ty = (0..m).map(|i| std::array::from_fn(|k| y[i][k] + gw[i][k])).collect();
         let prev = sigma2;
-        let xpx: f64 = x.iter().zip(&post.pt1).map(|(xn, wt)| wt * crate::polyline::dot(*xn, *xn)).sum();
-        let ypy: f64 = ty.iter().zip(&post.p1).map(|(t, wt)| wt * crate::polyline::dot(*t, *t)).sum();
-        let trpxy: f64 = ty.iter().zip(&post.px).map(|(t, px)| crate::polyline::dot(*t, *px)).sum();
+        let xpx: f64 = x.iter().zip(&post.pt1).map(|(xn, wt)| wt * twinmorph_geom::vec::dot(*xn, *xn)).sum();
+        let ypy: f64 = ty.iter().zip(&post.p1).map(|(t, wt)| wt * twinmorph_geom::vec::dot(*t, *t)).sum();
+        let trpxy: f64 = ty.iter().zip(&post.px).map(|(t, px)| twinmorph_geom::vec::dot(*t, *px)).sum();
         sigma2 = (xpx - 2.0 * trpxy + ypy) / (post.np * 3.0);
         if sigma2 <= 0.0 {
             sigma2 = p.tolerance / 10.0;
