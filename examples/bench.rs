@@ -20,7 +20,7 @@ fn peak_rss_mb() -> f64 {
         .unwrap_or(f64::NAN)
 }
 
-/// The SOLVERS.md §3 deck: a gently curved (R = 2000 mm) S4R plate of n×n 2 mm elements,
+/// The docs/SOLVERS.md §3 deck: a gently curved (R = 2000 mm) S4R plate of n×n 2 mm elements,
 /// tilted in space; perimeter fully prescribed (a small rigid motion), every 4th interior
 /// node in each direction a normal displacement (a smooth bump).
 fn plate(n: usize) -> (FeModel, String, LoadCase, Vec<[f64; 3]>) {

@@ -326,11 +326,13 @@ pub fn run(args: SolveArgs) -> Result<Outcome, CliError> {
 mod tests {
     use super::*;
 
-    /// The 2-element S4 deck of the CalculiX reference run (reference/calculix/tiny.inp):
-    /// *TRANSFORM, *EQUATION with a dummy node, two steps with OP=MOD.
+    /// The 2-element S4 deck of a real CalculiX 2.20 run recorded by the project (kept in
+    /// solver-adapters/calculix/tests/data/tiny.inp; here without its comment line, RF and *NODE FILE
+    /// requests): *TRANSFORM, *EQUATION with a dummy node, two steps with OP=MOD.
     const TINY: &str = "*NODE, NSET=NALL\n1, 0., 0., 0.\n2, 10., 0., 0.\n3, 20., 0., 1.\n4, 0., 10., 0.\n5, 10., 10., 0.\n6, 20., 10., 1.\n*NODE\n100, 0., 0., 0.\n*ELEMENT, TYPE=S4, ELSET=EALL\n1, 1, 2, 5, 4\n2, 2, 3, 6, 5\n*NSET, NSET=LEFT\n1, 4\n*NSET, NSET=T5\n5\n*TRANSFORM, NSET=T5, TYPE=R\n0., 0., 1., 1., 0., 0.\n*EQUATION\n3\n2, 3, 1., 2, 1, 0.1, 100, 1, -0.25\n*MATERIAL, NAME=STEEL\n*ELASTIC\n210000., 0.3\n*SHELL SECTION, ELSET=EALL, MATERIAL=STEEL\n1.\n*STEP\n*STATIC\n*BOUNDARY\nLEFT, 1, 3, 0.\n3, 1, 3, 0.01\n6, 1, 1, 0.\n6, 2, 2, 0.\n6, 3, 3, -0.02\n5, 1, 1, 0.05\n100, 1, 1, 1.\n*NODE PRINT, NSET=NALL\nU\n*NODE PRINT, NSET=NALL, GLOBAL=YES\nU\n*END STEP\n*STEP\n*STATIC\n*BOUNDARY, OP=MOD\n5, 1, 1, 0.10\n3, 1, 3, 0.02\n*NODE PRINT, NSET=NALL, GLOBAL=YES\nU\n*END STEP\n";
 
-    /// ccx 2.20's global rows for node 2 and 5 in steps 1 and 2 (reference/calculix/tiny.dat).
+    /// ccx 2.20's global rows for node 2 and 5 in steps 1 and 2 of that run
+    /// (solver-adapters/calculix/tests/data/tiny.dat).
     const CCX: [(usize, i64, [f64; 3]); 4] = [
         (1, 2, [-9.138602e-3, -8.293981e-3, 2.509139e-1]),
         (1, 5, [-2.417766e-3, -3.228451e-3, 5.000000e-2]),

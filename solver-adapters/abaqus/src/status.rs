@@ -1,5 +1,5 @@
-//! Abaqus success and failure rules (SOLVERS.md §4): success only from the `.sta`, `.msg` and
-//! `.log` contents (exit codes are a hint); licence trouble (FlexNet, queueing) is its own class.
+//! Abaqus success and failure rules (docs/SOLVERS.md §4.3): success only from the `.sta`, `.msg`
+//! and `.log` contents (exit codes are a hint); licence trouble (FlexNet, queueing) is its own class.
 
 use std::path::PathBuf;
 use std::time::Duration;

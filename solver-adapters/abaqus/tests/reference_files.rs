@@ -88,7 +88,7 @@ fn damaged_fil_files_are_refused() {
 
 #[test]
 fn dat_table_omitted_rows_are_zero_for_known_nodes() {
-    // Layout of SOLVERS.md §2.3 (Abaqus 2021 excerpt); node 5 is fixed and has no row.
+    // Layout of docs/SOLVERS.md §2.3 (Abaqus 2021 excerpt); node 5 is fixed and has no row.
     let text = "\n                                       N O D E   O U T P U T\n\n\
                 \x20  THE FOLLOWING TABLE IS PRINTED FOR NODES BELONGING TO NODE SET TWINMORPH_NODES\n\n\
                 \x20      NODE FOOT-  U1             U2             U3\n            NOTE\n\n\

@@ -1,6 +1,6 @@
 //! Benchmark of the built-in solver on the morph load case: a gently curved S4R panel
 //! (R = 2000 mm, 2 mm elements, placed obliquely in space) with the perimeter fully prescribed
-//! and a sub-grid of interior nodes given normal-only displacements (SOLVERS.md §3 decks).
+//! and a sub-grid of interior nodes given normal-only displacements (the docs/SOLVERS.md §3 decks).
 //! Two iterations per size: the second moves the nodes slightly and changes the prescribed
 //! set, so it reuses the symbolic factorisation. Sizes via args (default 10k 50k 150k).
 

@@ -1,5 +1,5 @@
 //! Agreement with CalculiX 2.20 on morph decks the test writes itself (flat deck, the
-//! *EQUATION + dummy-node idiom of SOLVERS.md §1.4): a cylindrical patch and a bent sheet with
+//! *EQUATION + dummy-node idiom of docs/SOLVERS.md §1.4): a cylindrical patch and a bent sheet with
 //! normal and vector BCs, and two sheets joined by B31 spot welds. ccx expands S4 into C3D8I
 //! and S4R into C3D8R, so agreement is to discretisation level: asserted within 2 % of the
 //! largest displacement for S4 (S4R differences are printed). Skips loudly when `ccx` is

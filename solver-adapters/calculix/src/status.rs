@@ -1,5 +1,5 @@
-//! The ccx success rule of SOLVERS.md §3.1: exit 0 is not enough. Reads what ccx printed
-//! (stdout, stderr, `spooles.out`, `.sta`) and names the lines that explain a failure.
+//! The ccx success rule of docs/SOLVERS.md §3.1: exit 0 is not enough. Reads what ccx
+//! printed (stdout, stderr, `spooles.out`, `.sta`) and names the lines that explain a failure.
 
 use std::path::PathBuf;
 use std::time::Duration;

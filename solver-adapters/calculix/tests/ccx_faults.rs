@@ -68,10 +68,11 @@ fn singular_system_fails() {
         return;
     }
     let d = tempfile::tempdir().unwrap();
-    // A zero first (dependent) coefficient: SPOOLES meets a zero pivot (SOLVERS.md §1.4).
+    // A zero first (dependent) coefficient: SPOOLES meets a zero pivot (docs/SOLVERS.md §1.4).
     // Node 99990 carries no element: its only role is a dependent DOF with coefficient 0.
     let deck = base() + "*NODE\n99990, 0., 0., 0.\n*EQUATION\n2\n99990, 1, 0., 1013, 1, 1.\n";
-    // ccx 2.20 exits 0 here and prints NaN displacements (observed); older notes saw exit 255.
+    // ccx 2.20 exits 0 here and prints NaN displacements (observed); the research run of
+    // docs/SOLVERS.md §1.4 saw exit 255.
     let e = run(&deck, d.path()).unwrap_err();
     eprintln!("{e}");
     assert!(matches!(e, SolveError::Reported { .. } | SolveError::ResultsInvalid { .. } | SolveError::PhysicsCheck(_)), "{e:?}");

@@ -1,5 +1,5 @@
-//! Real ccx on generated S3/S4/S4R patches: the rigid-body test of SOLVERS.md §1.1 and a
-//! bump test. Skipped loudly without ccx unless CI=true.
+//! Real ccx on generated S3/S4/S4R patches: the rigid-body test of docs/SOLVERS.md §1.1 and
+//! a bump test. Skipped loudly without ccx unless CI=true.
 
 mod common;
 use common::*;
@@ -148,7 +148,7 @@ fn equation_count(stdout: &str) -> usize {
     panic!("no equation count in ccx output");
 }
 
-/// SOLVERS.md §1.2: at a bend with 45° between element normals ccx makes knots (extra
+/// docs/SOLVERS.md §1.2: at a bend with 45° between element normals ccx makes knots (extra
 /// rigid-body MPCs, visible as more equations); `*NORMAL` with the averaged normals removes
 /// them. The rigid-body test stays exact either way.
 #[test]

@@ -1,5 +1,5 @@
-//! Without ccx: the `.dat` reader on a real ccx 2.20 output (`tests/data/tiny.*`, from the
-//! shared reference run), the morph step text and the invocation, by snapshot.
+//! Without ccx: the `.dat` reader on a real ccx 2.20 output (`tests/data/tiny.*`, a run the
+//! project recorded; see tests/data/README.md), the morph step text and the invocation, by snapshot.
 
 use std::path::Path;
 use std::time::Duration;

@@ -98,7 +98,7 @@ struct Best {
 
 impl BvhIndex {
     /// Builds with obvhs' `medium_build` preset (≤ 8 triangles per leaf), the best measured
-    /// trade-off in GEOMETRY.md.
+    /// trade-off in docs/GEOMETRY.md §1.3.
     pub fn build(mesh: &TriMesh) -> BvhIndex {
         BvhIndex::build_with_params(mesh, BvhBuildParams::medium_build())
     }

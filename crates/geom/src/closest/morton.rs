@@ -1,5 +1,5 @@
 //! Query order along a 3-D Morton (Z-order) curve: neighbouring queries then walk the same
-//! BVH nodes, which keeps them in cache (3.5–5× faster per GEOMETRY.md). Computed once per FE mesh.
+//! BVH nodes, which keeps them in cache (3.5–5× faster, docs/GEOMETRY.md §1.4). Computed once per FE mesh.
 
 use crate::vec::V3;
 

@@ -181,7 +181,7 @@ pub fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
-/// SOLVERS.md §1.1: perimeter gets the rigid motion, interior only its normal component.
+/// docs/SOLVERS.md §1.1: perimeter gets the rigid motion, interior only its normal component.
 pub fn rigid_load(p: &Patch) -> LoadCase {
     let mut prescribed: Vec<(u32, Prescribed)> =
         p.perimeter.iter().map(|&k| (k, Prescribed::Vector(rigid(p.model.coords[k as usize])))).collect();
