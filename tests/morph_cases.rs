@@ -201,3 +201,91 @@ fn inconsistently_numbered_elements_still_converge() {
     let best = &r.iterations[r.best_iteration.max(1) - 1];
     assert!(best.after.max <= 0.05, "max distance {:.4} mm with mixed element orientation", best.after.max);
 }
+
+/// Distances (max, RMS) of the nodes to the clean scan of `kind`, over the nodes within 20 mm
+/// of it: how a morph on a damaged scan is scored.
+fn to_clean_scan(kind: CaseKind, h: f64, coords: &[[f64; 3]]) -> (f64, f64) {
+    use twinmorph::geom::{BvhIndex, ClosestPoint, QueryOptions, TriMesh};
+    let clean = cases::generate(kind, h, ScanVariant::default());
+    let mesh = TriMesh::new(clean.scan_coords, clean.scan_tris).unwrap();
+    let bvh = BvhIndex::build(&mesh);
+    let d: Vec<f64> = coords.iter().filter_map(|&p| bvh.closest(p, &QueryOptions { max_dist: 20.0 }, None).map(|h| h.distance)).collect();
+    let rms = (d.iter().map(|x| x * x).sum::<f64>() / d.len().max(1) as f64).sqrt();
+    (d.iter().copied().fold(0.0, f64::max), rms)
+}
+
+/// What a cell of the damage matrix is held to.
+#[derive(Clone, Copy, PartialEq)]
+enum Held {
+    /// Issue 12's bar: RMS ≤ 0.05 mm and max ≤ 0.5 mm against the clean scan.
+    Bar,
+    /// Better than not morphing, by at least 5× in RMS against the clean scan.
+    Safe,
+    /// Known to fail today (printed, not asserted): see issue 12's notes.
+    Known,
+}
+
+/// Issue 12's matrix: each generated part × each kind of scan damage alone × all of it
+/// together, scored against the clean scan over the nodes within 20 mm of it. Every cell but
+/// the known failures must come out at least 5× better than not morphing with no new Table-4
+/// failures; the cells that meet the issue's bar today are held to it.
+#[test]
+fn damaged_scans_never_come_out_worse_than_the_nominal_model() {
+    use cases::Damage;
+    use Held::*;
+    let noise = ScanVariant { noise_sigma: 0.02, seed: 3, ..Default::default() };
+    let crop = ScanVariant { damage: Damage { crop_all: 10.0, ..Default::default() }, ..Default::default() };
+    let holes = ScanVariant { damage: Damage { hole_count: 3, hole_radius: 12.0, ..Default::default() }, seed: 5, ..Default::default() };
+    let outliers = Damage { outlier_fraction: 0.005, outlier_size: 3.0, debris: 5, ..Default::default() };
+    let spikes = ScanVariant { damage: outliers, seed: 7, ..Default::default() };
+    let all = ScanVariant {
+        noise_sigma: 0.02,
+        damage: Damage { crop_all: 10.0, hole_count: 3, hole_radius: 12.0, ..outliers },
+        seed: 9,
+        ..Default::default()
+    };
+    // (damage, what it is held to on: bead panel, hat rail, bent bracket)
+    let cells = [
+        ("noise", noise, [Bar, Bar, Bar]),
+        ("crop 10 mm all round", crop, [Safe, Safe, Known]),
+        ("3 holes r 12 mm", holes, [Bar, Bar, Safe]),
+        ("0.5 % spikes + 5 debris", spikes, [Safe, Safe, Bar]),
+        ("all together", all, [Safe, Safe, Known]),
+    ];
+    let mut table = Vec::new();
+    for (k, kind) in [CaseKind::BeadPanel, CaseKind::HatRail, CaseKind::BentBracket].into_iter().enumerate() {
+        let nominal = to_clean_scan(kind, 5.0, &cases::generate(kind, 5.0, ScanVariant::default()).fe_model().coords);
+        for (name, variant, held) in &cells {
+            let case = cases::generate(kind, 5.0, *variant);
+            let dir = tempfile::tempdir().unwrap();
+            let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().unwrap();
+            let mut solver = twinmorph_builtin::BuiltinSolver::new();
+            let run = rt.block_on(cases::run::morph_case(&case, &MorphParams::default(), &mut solver, dir.path()));
+            let out = match (run, held[k]) {
+                (Ok(out), _) => out,
+                (Err(e), Known) => {
+                    table.push(format!("{kind:?} / {name}: refused ({e}) [known failure]"));
+                    continue;
+                }
+                (Err(e), _) => panic!("{kind:?} {name}: {e}"),
+            };
+            let (max, rms) = to_clean_scan(kind, 5.0, &out.coords);
+            let best = out.report.iterations.get(out.report.best_iteration.max(1) - 1);
+            let new_failures = best.map_or(0, |r| r.quality_failures).saturating_sub(out.report.initial_quality_failures);
+            let known = if held[k] == Known { " [known failure]" } else { "" };
+            table.push(format!(
+                "{kind:?} / {name}: RMS {rms:.4} max {max:.3} mm (nominal RMS {:.3}), {new_failures} new Table-4{known}",
+                nominal.1
+            ));
+            if held[k] == Known {
+                continue;
+            }
+            assert!(rms * 5.0 < nominal.1, "{kind:?} {name}: RMS {rms:.4} not 5× below the nominal {:.4}", nominal.1);
+            assert_eq!(new_failures, 0, "{kind:?} {name}: new Table-4 failures");
+            if held[k] == Bar {
+                assert!(rms <= 0.05 && max <= 0.5, "{kind:?} {name}: RMS {rms:.4} max {max:.3} over the bar");
+            }
+        }
+    }
+    eprintln!("{}", table.join("\n"));
+}

@@ -2,11 +2,13 @@
 //! "measured" scans made by a known smooth field, tessellated 2× finer, with noise/hole/crop
 //! variants, and a skin + rail assembly joined by B31 welds. Pure: returns bytes and arrays.
 
+pub mod damage;
 pub mod deck_out;
 pub mod field;
 pub mod run;
 pub mod shapes;
 
+pub use damage::Damage;
 pub use deck_out::{PartSpec, Weld};
 pub use field::KnownField;
 pub use shapes::ShellMesh;
@@ -34,6 +36,8 @@ pub struct ScanVariant {
     /// Press a dent smaller than the element size into the scan (paper Fig. A.18): radius
     /// 0.4 h, depth 0.5 mm, in the panel's flat right-hand part.
     pub dent: bool,
+    /// Cropped borders, unmeasured spots, outliers and debris, each with its size.
+    pub damage: Damage,
     pub seed: u64,
 }
 
@@ -187,6 +191,9 @@ pub fn generate(kind: CaseKind, h: f64, variant: ScanVariant) -> Case {
             let cropped = variant.crop > 0.0 && c[0] > xmax;
             !in_hole && !cropped
         });
+    }
+    if !variant.damage.is_none() {
+        damage::apply(&fine.coords, &mut coords, &mut tris, &variant.damage, variant.seed);
     }
     case.scan_coords = coords;
     case.scan_tris = tris;

@@ -36,8 +36,10 @@ pub async fn morph_case<S: Solver>(
     let model = case.fe_model();
     let mesh = TriMesh::new(case.scan_coords.clone(), case.scan_tris.clone())
         .ok_or(MorphError::Coverage(morph::step::CoverageError::NoCoverage { search: params.initial.search_distance }))?;
+    let (mesh, debris) = morph::setup::cleaned_scan(&mesh);
     let bvh = BvhIndex::build(&mesh);
-    let problem = morph::set_up(&model, &case.measured_elements(), &bvh, &params.perimeters);
+    let mut problem = morph::set_up(&model, &case.measured_elements(), &bvh, &params.perimeters);
+    problem.warnings.extend(debris);
     let mut on_iteration = |_: &morph::IterationView<'_>| Ok(());
     let mut opts = RunOptions {
         out_dir,

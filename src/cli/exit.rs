@@ -10,6 +10,9 @@ pub enum Outcome {
     Ok,
     /// 1: a morph reached its iteration limit without converging (outputs still written).
     NotConverged,
+    /// 7: a morph's result is rejected: no iteration improved on the nominal model over the
+    /// nodes the scan covered at the start (outputs written, the report names the cause).
+    Rejected,
 }
 
 impl From<Outcome> for ExitCode {
@@ -17,6 +20,7 @@ impl From<Outcome> for ExitCode {
         match o {
             Outcome::Ok => ExitCode::SUCCESS,
             Outcome::NotConverged => ExitCode::from(1),
+            Outcome::Rejected => ExitCode::from(7),
         }
     }
 }

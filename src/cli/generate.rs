@@ -51,6 +51,24 @@ pub struct GenerateArgs {
     /// Press a dent smaller than the element size into the scan.
     #[arg(long)]
     pub dent: bool,
+    /// Crop every border of the scan (outline and the part's own holes) by D mm.
+    #[arg(long, value_name = "D", default_value_t = 0.0)]
+    pub crop_all: f64,
+    /// Cut N unmeasured round spots of --hole-radius out of the scan, at random inside the part.
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    pub hole_count: usize,
+    /// Radius of the --hole-count spots, mm.
+    #[arg(long, value_name = "R", default_value_t = 25.0)]
+    pub hole_radius: f64,
+    /// Spike this share of the scan vertices (e.g. 0.005) along the normal.
+    #[arg(long, value_name = "F", default_value_t = 0.0)]
+    pub outliers: f64,
+    /// Largest spike of --outliers, mm (spikes are 1/6 to 1 times it, either way).
+    #[arg(long, value_name = "A", default_value_t = 3.0)]
+    pub outlier_size: f64,
+    /// Add N small debris patches floating 4 to 8 mm off the surface.
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    pub debris: usize,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
 }
@@ -62,10 +80,23 @@ pub fn run(args: GenerateArgs) -> Result<Outcome, CliError> {
     if !(args.element_size > 0.05 && args.element_size < 100.0) {
         return Err(CliError::Usage(anyhow::anyhow!("--element-size must be above 0.05 and below 100 mm, got {}", args.element_size)));
     }
-    for (name, v, max) in [("--noise", args.noise, 100.0), ("--crop", args.crop, 1e4)] {
+    let sizes = [
+        ("--noise", args.noise, 100.0),
+        ("--crop", args.crop, 1e4),
+        ("--crop-all", args.crop_all, 1e4),
+        ("--hole-radius", args.hole_radius, 1e4),
+        ("--outlier-size", args.outlier_size, 1e3),
+    ];
+    for (name, v, max) in sizes {
         if !(0.0..=max).contains(&v) {
             return Err(CliError::Usage(anyhow::anyhow!("{name} must be a number from 0 to {max} mm, got {v}")));
         }
+    }
+    if !(0.0..=1.0).contains(&args.outliers) {
+        return Err(CliError::Usage(anyhow::anyhow!("--outliers must be a share from 0 to 1, got {}", args.outliers)));
+    }
+    if args.hole_count > 1000 || args.debris > 100_000 {
+        return Err(CliError::Usage(anyhow::anyhow!("--hole-count is at most 1000 and --debris at most 100000")));
     }
     if args.shift_x.is_nan() || args.shift_x.abs() > 1e4 {
         return Err(CliError::Usage(anyhow::anyhow!("--shift-x must be a number of at most 10000 mm in size, got {}", args.shift_x)));
@@ -84,11 +115,19 @@ pub fn run(args: GenerateArgs) -> Result<Outcome, CliError> {
         crop: args.crop,
         shift_x: args.shift_x,
         dent: args.dent,
+        damage: crate::cases::Damage {
+            crop_all: args.crop_all,
+            hole_count: args.hole_count,
+            hole_radius: args.hole_radius,
+            outlier_fraction: args.outliers,
+            outlier_size: args.outlier_size,
+            debris: args.debris,
+        },
         seed: args.seed,
     };
     let case = generate(args.case.into(), args.element_size, variant);
     if case.scan_tris.is_empty() {
-        return Err(CliError::Usage(anyhow::anyhow!("--crop {} mm removes the whole scan", args.crop)));
+        return Err(CliError::Usage(anyhow::anyhow!("the crop and holes asked for remove the whole scan")));
     }
     std::fs::create_dir_all(&args.output).with_context(|| format!("cannot create {}", args.output.display())).map_err(CliError::Output)?;
     let write = |name: &str, bytes: &[u8]| {

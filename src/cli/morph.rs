@@ -161,6 +161,10 @@ pub fn run(args: MorphArgs) -> Result<Outcome, CliError> {
     } else {
         super::exit::print_stdout(&summary(&outcome.report, &args.output))?;
     }
+    if let Some(why) = &outcome.report.rejected {
+        eprintln!("result rejected: {why}");
+        return Ok(Outcome::Rejected);
+    }
     Ok(match outcome.report.stop {
         morph::report::StopReason::Converged => Outcome::Ok,
         _ => Outcome::NotConverged,
@@ -354,8 +358,10 @@ struct Job<'a> {
 impl Job<'_> {
     async fn run<S: Solver>(self, mut solver: S) -> Result<morph::MorphOutcome, CliError> {
         solver.probe().map_err(|e| CliError::Usage(anyhow!("{} solver unavailable: {e}", solver.id())))?;
-        let bvh = BvhIndex::build(self.scan);
-        let problem = morph::set_up(self.model, self.measured_elements, &bvh, &self.params.perimeters);
+        let (scan, debris) = morph::setup::cleaned_scan(self.scan);
+        let bvh = BvhIndex::build(&scan);
+        let mut problem = morph::set_up(self.model, self.measured_elements, &bvh, &self.params.perimeters);
+        problem.warnings.extend(debris);
         let mut writer = IterationWriter::new(&self.args.output, problem.faces.clone());
         if self.args.resume {
             writer.adopt_existing(self.params.max_iterations);

@@ -6,7 +6,7 @@ use crate::atomic::write_atomic;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use twinmorph_morph::report::IterationRecord;
-use twinmorph_morph::step::{Best, MorphState};
+use twinmorph_morph::step::{Best, MorphState, Suspects};
 
 #[derive(Debug, thiserror::Error)]
 pub enum CheckpointError {
@@ -40,6 +40,10 @@ struct State {
     best_iteration: usize,
     best_rms: f64,
     records: Vec<IterationRecord>,
+    #[serde(default)]
+    suspect_perimeters: bool,
+    #[serde(default)]
+    suspect_far_normals: bool,
 }
 
 fn to_bytes(c: &[[f64; 3]]) -> Vec<u8> {
@@ -85,6 +89,8 @@ impl Checkpoint {
             best_iteration: state.best.iteration,
             best_rms: state.best.rms,
             records: state.records.clone(),
+            suspect_perimeters: state.suspects.perimeters,
+            suspect_far_normals: state.suspects.far_normals,
         };
         let json = serde_json::to_vec_pretty(&saved)
             .map_err(|e| CheckpointError::Write { path: dir.join("state.json"), source: std::io::Error::other(e) })?;
@@ -132,7 +138,8 @@ impl Checkpoint {
             from_bytes(&b, nodes, &p)
         };
         let best = Best { iteration: state.best_iteration, rms: state.best_rms, coords: coords(&state.best_file)? };
-        let morph = MorphState { coords: coords(&state.coords_file)?, records: state.records, active: state.active, best };
+        let suspects = Suspects { perimeters: state.suspect_perimeters, far_normals: state.suspect_far_normals };
+        let morph = MorphState { coords: coords(&state.coords_file)?, records: state.records, active: state.active, best, suspects };
         Ok(Checkpoint { input_hash: state.input_hash, state: morph })
     }
 }
@@ -145,8 +152,13 @@ mod tests {
     fn round_trip_is_bit_exact_and_refuses_other_inputs() {
         let dir = tempfile::tempdir().unwrap();
         let c = vec![[0.1, -2.0 / 3.0, 1e-300], [f64::MAX, 5.0, -0.0]];
-        let state =
-            MorphState { coords: c.clone(), records: vec![], active: vec![true], best: Best { iteration: 0, rms: 1.5, coords: c.clone() } };
+        let state = MorphState {
+            coords: c.clone(),
+            records: vec![],
+            active: vec![true],
+            best: Best { iteration: 0, rms: 1.5, coords: c.clone() },
+            suspects: Suspects::default(),
+        };
         Checkpoint::save(dir.path(), "abc", &state).unwrap();
         let back = Checkpoint::load(dir.path(), "abc", 2).unwrap().unwrap();
         let bits = |v: &[[f64; 3]]| v.iter().flat_map(|p| p.map(f64::to_bits)).collect::<Vec<_>>();

@@ -99,20 +99,35 @@ pub async fn run<S: Solver>(
             return Err(MorphError::Interrupted { after: state.records.len() });
         }
         let t_iter = Instant::now();
-        let plan = morph.plan(&state, &geometry, &current);
-        if plan.restrained > 0 {
-            tracing::debug!("iteration {iteration}: {} normal BCs made full vectors to hold rigid-body modes", plan.restrained);
-        }
-        let load_case_seconds = t_iter.elapsed().as_secs_f64();
-        let (solved, solver_seconds) = solve_guarded(&morph, &plan, &state.coords, &geometry, solver, opts.limits).await?;
+        let mut rolled_back = Vec::new();
+        let (plan, solved, mut record, timings) = loop {
+            let t_plan = Instant::now();
+            let plan = morph.plan(&state, &geometry, &current);
+            if plan.restrained > 0 {
+                tracing::debug!("iteration {iteration}: {} normal BCs made full vectors to hold rigid-body modes", plan.restrained);
+            }
+            let load_case_seconds = t_plan.elapsed().as_secs_f64();
+            let (solved, solver_seconds) = solve_guarded(&morph, &plan, &state.coords, &geometry, solver, opts.limits).await?;
+            let t_match = Instant::now();
+            let after_geometry = Geometry::of(&solved.attempt.coords, &problem.faces);
+            let after = morph.match_scan(&solved.attempt.coords, &after_geometry);
+            let trial = morph.record(&plan, &solved, &after_geometry, &after);
+            let timings = (load_case_seconds, solver_seconds, t_match.elapsed().as_secs_f64());
+            match morph.suspect(&state, &plan, &trial) {
+                Some((suspects, why)) => {
+                    tracing::warn!("iteration {iteration} rolled back: {why}");
+                    rolled_back.push(why);
+                    state.suspects = suspects;
+                }
+                None => {
+                    (geometry, current) = (after_geometry, after);
+                    break (plan, solved, trial, timings);
+                }
+            }
+        };
         let coords = solved.attempt.coords.clone();
-        geometry = Geometry::of(&coords, &problem.faces);
-        let t_match = Instant::now();
-        current = morph.match_scan(&coords, &geometry);
-        let mut record = morph.record(&plan, &solved, &current);
-        record.load_case_seconds = load_case_seconds;
-        record.solver_seconds = solver_seconds;
-        record.closest_point_seconds = t_match.elapsed().as_secs_f64();
+        record.rolled_back = rolled_back;
+        (record.load_case_seconds, record.solver_seconds, record.closest_point_seconds) = timings;
         log_iteration(&record, &pb);
         let t_out = Instant::now();
         on_iteration(opts, &morph.fields(&plan, &coords, &geometry, &current).view(iteration, &coords, &geometry.normals))?;

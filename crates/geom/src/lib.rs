@@ -55,7 +55,7 @@ pub mod vec;
 pub mod vtu;
 
 pub use closest::{BruteForce, BvhIndex, ClosestPoint, Hit, QueryOptions, QueryOrder, RayHit};
-pub use mesh::TriMesh;
+pub use mesh::{Debris, TriMesh};
 pub use perimeter::{perimeters, Perimeter};
 pub use quality::{check_quality, inverted_elements, QualityLimits, QualityReport};
 pub use rows::{node_rows, nodes_within_rows};

@@ -31,4 +31,139 @@ impl TriMesh {
     pub fn bbox(&self) -> Option<(V3, V3)> {
         crate::vec::bbox(&self.vertices)
     }
+
+    pub fn area(&self, t: usize) -> f64 {
+        let [a, b, c] = self.triangle(t);
+        0.5 * crate::vec::norm(crate::vec::cross(crate::vec::sub(b, a), crate::vec::sub(c, a)))
+    }
+
+    /// The mesh without floating debris: components with less than `max_share` of the total
+    /// area whose vertices lie (median) more than `min_offset` off the rest of the scan along
+    /// its normal. A small piece lying in the surface (an island in a gap) is kept.
+    pub fn without_debris(&self, max_share: f64, min_offset: f64) -> (TriMesh, Vec<Debris>) {
+        let (ids, count) = crate::topo::face_components(&self.faces, self.vertices.len());
+        let mut area = vec![0.0; count];
+        for (t, &c) in ids.iter().enumerate() {
+            area[c as usize] += self.area(t);
+        }
+        let total: f64 = area.iter().sum();
+        let small: Vec<bool> = area.iter().map(|&a| a < max_share * total).collect();
+        let rest: Vec<[u32; 3]> = self.faces.iter().zip(&ids).filter(|(_, &c)| !small[c as usize]).map(|(f, _)| *f).collect();
+        let Some(rest_mesh) = TriMesh::new(self.vertices.clone(), rest).filter(|m| !m.faces.is_empty()) else {
+            return (self.clone(), Vec::new());
+        };
+        let bvh = crate::BvhIndex::build(&rest_mesh);
+        let mut dropped = vec![false; count];
+        let mut debris = Vec::new();
+        for c in (0..count).filter(|&c| small[c]) {
+            let verts: std::collections::BTreeSet<u32> =
+                self.faces.iter().zip(&ids).filter(|(_, &k)| k as usize == c).flat_map(|(f, _)| *f).collect();
+            let mut offsets: Vec<f64> = verts
+                .iter()
+                .filter_map(|&v| {
+                    let p = self.vertices[v as usize];
+                    let h = crate::ClosestPoint::closest(&bvh, p, &crate::QueryOptions::default(), None)?;
+                    Some(crate::vec::dot(crate::vec::sub(p, h.point), h.normal).abs())
+                })
+                .collect();
+            offsets.sort_by(f64::total_cmp);
+            let offset = offsets.get(offsets.len() / 2).copied().unwrap_or(0.0);
+            if offset > min_offset {
+                dropped[c] = true;
+                let triangles = ids.iter().filter(|&&k| k as usize == c).count();
+                debris.push(Debris { triangles, area: area[c], offset });
+            }
+        }
+        let faces: Vec<[u32; 3]> = self.faces.iter().zip(&ids).filter(|(_, &c)| !dropped[c as usize]).map(|(f, _)| *f).collect();
+        if debris.is_empty() {
+            return (self.clone(), debris);
+        }
+        // keep only the vertices the kept faces use, so that nothing of the debris remains
+        let mut new_index = vec![u32::MAX; self.vertices.len()];
+        let mut vertices = Vec::new();
+        let faces = faces
+            .iter()
+            .map(|f| {
+                f.map(|v| {
+                    if new_index[v as usize] == u32::MAX {
+                        new_index[v as usize] = vertices.len() as u32;
+                        vertices.push(self.vertices[v as usize]);
+                    }
+                    new_index[v as usize]
+                })
+            })
+            .collect();
+        (TriMesh { vertices, faces }, debris)
+    }
+}
+
+impl TriMesh {
+    /// The mesh with its spikes pressed back: a vertex whose offset from the centroid of its
+    /// neighbours (along its normal) differs from theirs by more than `min_offset` and by more
+    /// than 6 robust standard deviations of all such differences (the scan's noise), that
+    /// stands alone (no neighbour is offset the same way by half as much) and that is the peak
+    /// of its neighbourhood. Curvature offsets a
+    /// whole region alike and a crease a whole line of vertices; both are kept. Returns the
+    /// mesh and the number of vertices moved.
+    pub fn without_spikes(&self, min_offset: f64) -> (TriMesh, usize) {
+        use crate::vec::{add, dot, scale, sub};
+        let n = self.vertices.len();
+        let mut ring: Vec<Vec<u32>> = vec![Vec::new(); n];
+        for f in &self.faces {
+            for k in 0..3 {
+                let (a, b) = (f[k], f[(k + 1) % 3]);
+                ring[a as usize].push(b);
+                ring[b as usize].push(a);
+            }
+        }
+        for r in &mut ring {
+            r.sort_unstable();
+            r.dedup();
+        }
+        let normals = self.vertex_normals();
+        let offset: Vec<f64> = (0..n)
+            .map(|v| {
+                if ring[v].len() < 3 {
+                    return 0.0;
+                }
+                let c = ring[v].iter().fold([0.0; 3], |a, &j| add(a, self.vertices[j as usize]));
+                dot(sub(self.vertices[v], scale(c, 1.0 / ring[v].len() as f64)), normals[v])
+            })
+            .collect();
+        let median = |mut x: Vec<f64>| -> f64 {
+            if x.is_empty() {
+                return 0.0;
+            }
+            x.sort_by(f64::total_cmp);
+            x[x.len() / 2]
+        };
+        let excess: Vec<f64> = (0..n)
+            .map(|v| if ring[v].len() < 3 { 0.0 } else { offset[v] - median(ring[v].iter().map(|&j| offset[j as usize]).collect()) })
+            .collect();
+        let sigma = 1.4826 * median(excess.iter().map(|e| e.abs()).collect());
+        let limit = min_offset.max(6.0 * sigma);
+        let mut out = self.clone();
+        let mut moved = 0;
+        for v in 0..n {
+            // alone, and the peak of its ring (its neighbours stand off by a part of it)
+            let alone = ring[v].iter().all(|&j| offset[j as usize] * offset[v].signum() < 0.5 * offset[v].abs());
+            let peak = ring[v].iter().all(|&j| excess[j as usize].abs() < excess[v].abs());
+            if excess[v].abs() > limit && alone && peak {
+                // The spike lowers each of its k neighbours' own offsets by 1/k of it.
+                let k = ring[v].len() as f64;
+                out.vertices[v] = sub(self.vertices[v], scale(normals[v], excess[v] * k / (k + 1.0)));
+                moved += 1;
+            }
+        }
+        (out, moved)
+    }
+}
+
+/// A component of a scan taken for debris by [`TriMesh::without_debris`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Debris {
+    pub triangles: usize,
+    pub area: f64,
+    /// Median distance of its vertices off the rest of the scan, along the normal.
+    pub offset: f64,
 }

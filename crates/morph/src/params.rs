@@ -99,7 +99,10 @@ pub struct StageValues {
     /// Element rows next to FE perimeters without normal BCs (§3.3 "remove rows").
     pub remove_rows: usize,
     /// Element rows next to the outline of the scan's coverage without normal BCs (§3.3
-    /// edge cases: incomplete measurements).
+    /// edge cases: incomplete measurements). twinmorph's default is 0: the coverage rule already
+    /// leaves out the nodes beside the outline, and removed rows widen the band that the FE
+    /// solution alone must fill (generated panel cropped by 2 element sizes all round: RMS
+    /// against the clean scan 0.14 mm with 2 rows, 0.041 mm with none).
     pub outline_rows: usize,
     /// Class (a): |b| ≤ upper — "already inside the target range".
     pub class_a: ClassParams,
@@ -257,7 +260,7 @@ pub struct MorphParams {
 
 impl Default for MorphParams {
     /// Table 1 "Part 2" (the paper's standard set) with twinmorph's refinements: class (a)
-    /// not held at zero, a late stage with dense BCs (RMS < 0.1 mm), outline rows.
+    /// not held at zero, a late stage with dense BCs (RMS < 0.1 mm), no removed outline rows.
     fn default() -> Self {
         MorphParams {
             epsilon: 0.002,
@@ -269,7 +272,7 @@ impl Default for MorphParams {
                 search_distance: DEFAULT_SEARCH_DISTANCE,
                 normal_angle: 30.0,
                 remove_rows: 2,
-                outline_rows: 2,
+                outline_rows: 0,
                 class_a: ClassParams { upper: Some(0.05), n: 3 },
                 class_b: ClassParams { upper: Some(1.0), n: 2 },
                 class_c: ClassParams { upper: None, n: 2 },

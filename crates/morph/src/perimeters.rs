@@ -6,7 +6,9 @@ use crate::params::PerimeterParams;
 use crate::report::PerimeterSummary;
 use twinmorph_geom::topo::EdgeTable;
 use twinmorph_geom::{perimeters, Perimeter};
-use twinmorph_registration::{register_part, CpdParams, MatchParams, Pair, PerimeterRegistration, Polyline, RegParams};
+use twinmorph_registration::{
+    edge_agreement, register_part, Agreement, CpdParams, MatchParams, Pair, PerimeterRegistration, Polyline, RegParams,
+};
 
 /// Perimeters shorter than this many median element edges are noise (scan) or too small to
 /// register (FE); they are reported, not matched.
@@ -68,6 +70,8 @@ pub fn register(
     for u in &part.matching.unmatched {
         summary.details.push(format!("unmatched {:?} perimeter {}: {}", u.side, u.index, u.reason));
     }
+    let normals = crate::mesh_info::node_normals(coords, measured_faces);
+    let tol = agreement_tolerance(element_size);
     let mut targets = Vec::new();
     for (pair, reg) in &part.perimeters {
         let r = match reg {
@@ -78,11 +82,13 @@ pub fn register(
             }
         };
         let reach = mp.coverage_dist * part.matching.part_size;
-        let kept = kept_targets(coords, &fe[pair.fe], &scan_pts[pair.scan], &r.targets, reach);
-        let share = kept.len() as f64 / fe[pair.fe].nodes.len().max(1) as f64;
-        let below = share < mp.min_coverage;
-        summary.details.push(pair_detail(pair, (&fe[pair.fe], &scan[pair.scan]), r, (kept.len(), reach), below));
-        if share >= mp.min_coverage {
+        let fe_normals: Vec<[f64; 3]> = fe[pair.fe].nodes.iter().map(|&k| normals[k as usize]).collect();
+        let agreement = edge_agreement(&fe_lines[pair.fe], &fe_normals, &scan_lines[pair.scan], tol);
+        let along = runs_along(&fe[pair.fe], coords, &agreement.fe_offsets, tol, MIN_RUN_EDGES * element_size);
+        let kept = kept_targets(coords, &fe[pair.fe], &scan_pts[pair.scan], &r.targets, reach, &along);
+        summary.details.push(pair_detail(pair, (&fe[pair.fe], &scan[pair.scan]), r, (kept.len(), reach), false));
+        summary.details.push(agreement_detail(pair.fe, &agreement, tol, kept.len(), fe[pair.fe].nodes.len()));
+        if !kept.is_empty() {
             summary.matched += 1;
             targets.extend(kept);
         }
@@ -145,6 +151,7 @@ fn kept_targets(
     curve: &(Vec<[f64; 3]>, bool),
     targets: &[[f64; 3]],
     reach: f64,
+    along: &[bool],
 ) -> Vec<(u32, [f64; 3])> {
     let snapped: Vec<[f64; 3]> = targets.iter().map(|&t| closest_on_polyline(&curve.0, curve.1, t)).collect();
     let moves: Vec<f64> = fe.nodes.iter().zip(&snapped).map(|(&node, &t)| twinmorph_geom::vec::dist(coords[node as usize], t)).collect();
@@ -154,7 +161,74 @@ fn kept_targets(
     // A node that must move much farther than the rest of its perimeter lies where the scan's
     // border is not the part's perimeter (a cropped or unmeasured border): no vector BC there.
     // A whole perimeter shifted laterally keeps all its nodes (they all move alike).
-    fe.nodes.iter().enumerate().filter(|&(k, _)| (moves[k] - typical).abs() <= reach).map(|(k, &node)| (node, snapped[k])).collect()
+    fe.nodes
+        .iter()
+        .enumerate()
+        .filter(|&(k, _)| along[k] && (moves[k] - typical).abs() <= reach)
+        .map(|(k, &node)| (node, snapped[k]))
+        .collect()
+}
+
+/// How far (mm) a stretch of FE perimeter may lie from the scan's outline, within the surface,
+/// and still be taken as the same part edge: half an element. A scan outline farther inside
+/// is a cropped or unmeasured border; closer, its error is below the mesh resolution.
+pub fn agreement_tolerance(element_size: f64) -> f64 {
+    0.5 * element_size
+}
+
+/// Runs of agreeing nodes shorter than this many element sizes are not taken: where a crop
+/// line crosses the part's edge, the two curves meet for a moment without running along.
+const MIN_RUN_EDGES: f64 = 3.0;
+
+/// Which nodes of `fe` lie on a run of at least `min_len` whose offsets are all within `tol`.
+fn runs_along(fe: &Perimeter, coords: &[[f64; 3]], offsets: &[f64], tol: f64, min_len: f64) -> Vec<bool> {
+    let n = fe.nodes.len();
+    let ok: Vec<bool> = offsets.iter().map(|&o| o <= tol).collect();
+    if ok.iter().all(|&b| b) {
+        return ok;
+    }
+    let seg = |k: usize| twinmorph_geom::vec::dist(coords[fe.nodes[k] as usize], coords[fe.nodes[(k + 1) % n] as usize]);
+    let mut keep = vec![false; n];
+    // start just after a failing node, so that a run is never split by the wrap-around
+    let start = if fe.closed { (0..n).find(|&k| !ok[k]).map_or(0, |k| k + 1) } else { 0 };
+    let mut run: Vec<usize> = Vec::new();
+    let mut length = 0.0;
+    for step in 0..=n {
+        let k = (start + step) % n;
+        let ends = step == n || !ok[k];
+        if ends {
+            if length >= min_len {
+                run.iter().for_each(|&j| keep[j] = true);
+            }
+            run.clear();
+            length = 0.0;
+        }
+        if step < n && ok[k] {
+            if let Some(&prev) = run.last() {
+                length += seg(prev);
+            }
+            run.push(k);
+        }
+    }
+    keep
+}
+
+/// The report line of the agreement test of one perimeter.
+fn agreement_detail(fe_index: usize, a: &Agreement, tol: f64, kept: usize, nodes: usize) -> String {
+    let what = if kept == 0 {
+        "refused: the scan outline does not run along it (a cropped or unmeasured border), no vector BCs".to_string()
+    } else if kept < nodes {
+        format!("matched in part: {kept} of {nodes} nodes get vector BCs, the rest stay free")
+    } else {
+        "matched whole".to_string()
+    };
+    format!(
+        "FE perimeter {fe_index}: {:.0} % of its length runs within {tol:.2} mm of the scan outline (in the surface), {:.0} % of the scan outline's along it (pose {:.2} mm, {:.2}°); {what}",
+        100.0 * a.fe_share,
+        100.0 * a.scan_share,
+        a.pose.0,
+        a.pose.1
+    )
 }
 
 /// Closest point to `p` on a polyline (closed: including the closing segment).

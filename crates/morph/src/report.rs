@@ -85,8 +85,18 @@ pub struct IterationRecord {
     pub iteration: usize,
     /// Index of the relaxing stage in force (0 = initial values).
     pub stage: usize,
-    /// Distances after this iteration's solve.
+    /// Distances after this iteration's solve, over the nodes covered now.
     pub after: DistanceStats,
+    /// Distances over the fixed set (the nodes covered at iteration 0), which judges the
+    /// iteration: best iteration, convergence, stagnation and roll-backs.
+    #[serde(default)]
+    pub fixed: DistanceStats,
+    /// Nodes of the fixed set that are not covered after this iteration.
+    #[serde(default)]
+    pub fixed_lost: usize,
+    /// Attempts of this iteration rolled back, and why (the fixed set got worse).
+    #[serde(default)]
+    pub rolled_back: Vec<String>,
     pub roles: RoleCounts,
     pub quality_failures: usize,
     pub inverted: usize,
@@ -147,8 +157,12 @@ pub struct MorphReport {
     /// Plain-language findings (unresolved features …).
     #[serde(default)]
     pub warnings: Vec<String>,
-    /// The iteration whose coordinates were written (the best RMS).
+    /// The iteration whose coordinates were written (the best RMS over the fixed set).
     pub best_iteration: usize,
+    /// Why the result is rejected: no iteration came closer to the scan than the nominal
+    /// model over the fixed set (`morphed.inp` is then the nominal model).
+    #[serde(default)]
+    pub rejected: Option<String>,
     pub stop: StopReason,
     pub total_seconds: f64,
 }

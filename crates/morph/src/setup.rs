@@ -36,6 +36,45 @@ pub fn problem<'a>(model: &'a FeModel, measured_elements: &[bool], scan: &'a Bvh
     }
 }
 
+/// Scan components under this share of the scan's area are debris candidates …
+pub const DEBRIS_MAX_SHARE: f64 = 0.01;
+/// … and debris when they float more than this (mm, median) off the rest of the scan: a
+/// scanned surface's own noise and gaps stay far below it.
+pub const DEBRIS_MIN_OFFSET: f64 = 1.0;
+
+/// A scan vertex standing off its neighbours by more than this (mm, and more than the scan's
+/// noise allows) is a spike.
+pub const SPIKE_MIN_OFFSET: f64 = 0.2;
+
+/// The scan without floating debris and with its spikes pressed back, and report lines.
+pub fn cleaned_scan(scan: &twinmorph_geom::TriMesh) -> (twinmorph_geom::TriMesh, Vec<String>) {
+    let (kept, debris) = scan_without_debris(scan);
+    let (kept, spikes) = kept.without_spikes(SPIKE_MIN_OFFSET);
+    let mut lines: Vec<String> = debris.into_iter().collect();
+    if spikes > 0 {
+        lines.push(format!(
+            "{spikes} scan vertices stood off their neighbours by more than {SPIKE_MIN_OFFSET} mm (spikes): pressed back onto them"
+        ));
+    }
+    (kept, lines)
+}
+
+/// The scan without floating debris, and a report line for what was dropped.
+pub fn scan_without_debris(scan: &twinmorph_geom::TriMesh) -> (twinmorph_geom::TriMesh, Option<String>) {
+    let (kept, debris) = scan.without_debris(DEBRIS_MAX_SHARE, DEBRIS_MIN_OFFSET);
+    if debris.is_empty() {
+        return (kept, None);
+    }
+    let triangles: usize = debris.iter().map(|d| d.triangles).sum();
+    let area: f64 = debris.iter().map(|d| d.area).sum();
+    let (lo, hi) = debris.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), d| (lo.min(d.offset), hi.max(d.offset)));
+    let line = format!(
+        "{} small scan components ({triangles} triangles, {area:.1} mm²) float {lo:.1}–{hi:.1} mm off the rest of the scan: dropped as debris",
+        debris.len()
+    );
+    (kept, Some(line))
+}
+
 /// The surface facts the loop needs, from the model and the scan triangles.
 #[derive(Debug, Clone, Default)]
 pub struct SurfaceSetup {

@@ -4,7 +4,7 @@
 use crate::boundary::{self, Boundary, BoundaryInputs, NodeGeometry, NodeRole, ScanMatch};
 use crate::mesh_info;
 use crate::params::{Condition, MorphParams, StageValues};
-use crate::problem::{signed_distances, Matches, Problem, MIN_COVERED_FRACTION};
+use crate::problem::{covered_sample, signed_distances, Matches, Problem, MIN_COVERED_FRACTION};
 use crate::report::*;
 use std::collections::HashSet;
 use twinmorph_fe::{LoadCase, Prescribed};
@@ -43,6 +43,14 @@ pub struct Best {
     pub coords: Vec<[f64; 3]>,
 }
 
+/// Boundary conditions taken out for the rest of the morph after an iteration with them made
+/// the fixed set worse: first the perimeter vectors, then the class (c) normal BCs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Suspects {
+    pub perimeters: bool,
+    pub far_normals: bool,
+}
+
 /// What changes from iteration to iteration; a checkpoint saves exactly this.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MorphState {
@@ -51,7 +59,13 @@ pub struct MorphState {
     /// Relaxing stages switched on (they stay on).
     pub active: Vec<bool>,
     pub best: Best,
+    pub suspects: Suspects,
 }
+
+/// Share of the fixed set that may lose coverage in one iteration before it is rolled back.
+pub const MAX_LOST_SHARE: f64 = 0.1;
+/// Relative rise of the fixed set's RMS in one iteration that rolls it back.
+pub const MAX_RMS_RISE: f64 = 0.02;
 
 /// One iteration's load case and how it was made.
 #[derive(Debug, Clone)]
@@ -124,6 +138,8 @@ pub struct Morph<'p, 'a> {
     /// the initial stage's search distance. Each stage filters by its own `search_distance`.
     pub coverage_distance: f64,
     nominal_failures: HashSet<u32>,
+    /// The nodes covered at iteration 0: every iteration is judged on them.
+    pub fixed: Vec<bool>,
     pub nominal_geometry: Geometry,
     pub nominal: Matches,
 }
@@ -145,7 +161,15 @@ impl<'p, 'a> Morph<'p, 'a> {
         if (covered as f64) < MIN_COVERED_FRACTION * measured as f64 {
             return Err(CoverageError::LowCoverage { covered, measured, search: coverage_distance });
         }
+        let g = &nominal_geometry;
+        let fixed = (0..coords.len())
+            .map(|i| {
+                let m = nominal.matches[i].as_ref();
+                m.and_then(|m| covered_sample(m, coords[i], g.normals[i], g.mean_edge[i], coverage_distance)).is_some()
+            })
+            .collect();
         Ok(Morph {
+            fixed,
             problem,
             params,
             element_size: mesh_info::median_edge(coords, faces),
@@ -161,7 +185,7 @@ impl<'p, 'a> Morph<'p, 'a> {
     pub fn start(&self) -> MorphState {
         let coords = self.problem.model.coords.clone();
         let best = Best { iteration: 0, rms: self.nominal.stats.rms, coords: coords.clone() };
-        MorphState { coords, records: Vec::new(), active: vec![false; self.params.relax.len()], best }
+        MorphState { coords, records: Vec::new(), active: vec![false; self.params.relax.len()], best, suspects: Suspects::default() }
     }
 
     /// Can `state` (from a checkpoint) continue this morph? Says why not.
@@ -189,7 +213,7 @@ impl<'p, 'a> Morph<'p, 'a> {
     }
 
     fn converged(&self, state: &MorphState) -> bool {
-        state.records.last().is_some_and(|r| r.after.rms < self.params.epsilon)
+        state.records.last().is_some_and(|r| r.fixed.rms < self.params.epsilon)
     }
 
     pub fn stop_reason(&self, state: &MorphState) -> StopReason {
@@ -220,9 +244,12 @@ impl<'p, 'a> Morph<'p, 'a> {
     pub fn plan(&self, state: &MorphState, geometry: &Geometry, current: &Matches) -> IterationPlan {
         let problem = self.problem;
         let coords = &state.coords;
-        let (stage_index, stage) = self.stage(&state.active);
+        let (stage_index, mut stage) = self.stage(&state.active);
+        if state.suspects.far_normals {
+            stage.search_distance = stage.search_distance.min(stage.class_b.upper.unwrap_or(f64::INFINITY));
+        }
         let blocked = self.blocked_rows(coords, geometry, current, &stage);
-        let perimeter = self.perimeter_vectors(coords, &stage);
+        let perimeter = if state.suspects.perimeters { Vec::new() } else { self.perimeter_vectors(coords, &stage) };
         let perimeters_only = self.params.perimeters.perimeters_first
             && perimeters_lag(&perimeter, &current.matches, &problem.fe_perimeter, self.element_size);
         let nobody = vec![false; coords.len()];
@@ -290,11 +317,15 @@ impl<'p, 'a> Morph<'p, 'a> {
     }
 
     /// The record of an iteration (timings zero; the caller measures them).
-    pub fn record(&self, plan: &IterationPlan, solved: &Solved, after: &Matches) -> IterationRecord {
+    pub fn record(&self, plan: &IterationPlan, solved: &Solved, geometry: &Geometry, after: &Matches) -> IterationRecord {
+        let (fixed, fixed_lost) = self.fixed_stats(&solved.attempt.coords, geometry, after);
         IterationRecord {
             iteration: plan.iteration,
             stage: plan.stage_index,
             after: after.stats,
+            fixed,
+            fixed_lost,
+            rolled_back: Vec::new(),
             roles: RoleCounts::of(&plan.boundary.roles),
             quality_failures: solved.attempt.failures,
             inverted: solved.attempt.inverted,
@@ -308,6 +339,56 @@ impl<'p, 'a> Morph<'p, 'a> {
             output_seconds: 0.0,
             total_seconds: 0.0,
         }
+    }
+
+    /// Distances over the fixed set at `coords`, and how many of it lost coverage. A node that
+    /// lost it lies beside the scan's outline: it counts with its offset along its normal from
+    /// the scan (its sideways offset is not an error), or the coverage distance without a match.
+    pub fn fixed_stats(&self, coords: &[[f64; 3]], geometry: &Geometry, matches: &Matches) -> (DistanceStats, usize) {
+        let mut lost = 0;
+        let samples: Vec<(f64, f64)> = (0..coords.len())
+            .filter(|&i| self.fixed[i])
+            .map(|i| {
+                let Some(m) = matches.matches[i].as_ref() else {
+                    lost += 1;
+                    return (self.coverage_distance, 0.0);
+                };
+                let (x, n) = (coords[i], geometry.normals[i]);
+                covered_sample(m, x, n, geometry.mean_edge[i], self.coverage_distance).unwrap_or_else(|| {
+                    lost += 1;
+                    let along = dot(sub(m.point, x), n);
+                    (along.abs(), along)
+                })
+            })
+            .collect();
+        (DistanceStats::from_samples(&samples), lost)
+    }
+
+    /// Is this attempt to be rolled back, and redone without which BCs? `None`: keep it. The
+    /// fixed set's RMS must not rise and no more than [`MAX_LOST_SHARE`] of it lose coverage.
+    pub fn suspect(&self, state: &MorphState, plan: &IterationPlan, record: &IterationRecord) -> Option<(Suspects, String)> {
+        let before = state.records.last().map_or(self.nominal.stats.rms, |r| r.fixed.rms);
+        let fixed = self.fixed.iter().filter(|f| **f).count();
+        let why = if record.fixed.rms > before * (1.0 + MAX_RMS_RISE) {
+            format!("RMS over the fixed set rose from {before:.4} to {:.4} mm", record.fixed.rms)
+        } else if record.fixed_lost as f64 > MAX_LOST_SHARE * fixed as f64 {
+            format!("{} of the {fixed} nodes covered at the start lost coverage", record.fixed_lost)
+        } else {
+            return None;
+        };
+        let mut next = state.suspects;
+        let had_perimeters = plan.boundary.roles.contains(&NodeRole::PerimeterVector);
+        let had_far = plan.boundary.roles.contains(&NodeRole::NormalClassC);
+        let dropped = if had_perimeters && !next.perimeters {
+            next.perimeters = true;
+            "the perimeter vector BCs"
+        } else if had_far && !next.far_normals {
+            next.far_normals = true;
+            "the class (c) normal BCs"
+        } else {
+            return None;
+        };
+        Some((next, format!("{why}: redone without {dropped}")))
     }
 
     /// The per-node fields after an iteration.
@@ -338,8 +419,8 @@ impl<'p, 'a> Morph<'p, 'a> {
     /// relaxing stages that its result switches on (they stay on).
     pub fn advance(&self, state: &mut MorphState, coords: Vec<[f64; 3]>, record: IterationRecord) {
         state.coords = coords;
-        if record.after.rms < state.best.rms {
-            state.best = Best { iteration: record.iteration, rms: record.after.rms, coords: state.coords.clone() };
+        if record.fixed.rms < state.best.rms {
+            state.best = Best { iteration: record.iteration, rms: record.fixed.rms, coords: state.coords.clone() };
         }
         let perimeters_reached = self.problem.perimeter_targets.iter().all(|&(i, t)| {
             let r = sub(t, state.coords[i as usize]);
@@ -384,6 +465,12 @@ impl<'p, 'a> Morph<'p, 'a> {
             scan_to_model,
             warnings,
             best_iteration: state.best.iteration,
+            rejected: (state.best.iteration == 0 && !state.records.is_empty()).then(|| {
+                format!(
+                    "no iteration came closer to the scan than the nominal model over the {} nodes covered at the start (RMS {:.4} mm): morphed.inp is the nominal model",
+                    initial.covered, initial.rms
+                )
+            }),
             stop: self.stop_reason(state),
             total_seconds: 0.0,
         }
@@ -445,12 +532,12 @@ pub fn count_stagnant(records: &[IterationRecord], min_improvement: f64) -> usiz
     let mut best = f64::INFINITY;
     let mut stagnant = 0;
     for r in records {
-        if r.after.rms < best * (1.0 - min_improvement) {
+        if r.fixed.rms < best * (1.0 - min_improvement) {
             stagnant = 0;
         } else {
             stagnant += 1;
         }
-        best = best.min(r.after.rms);
+        best = best.min(r.fixed.rms);
     }
     stagnant
 }
@@ -464,6 +551,9 @@ mod tests {
             iteration: 0,
             stage: 0,
             after: DistanceStats { rms, ..Default::default() },
+            fixed: DistanceStats { rms, ..Default::default() },
+            fixed_lost: 0,
+            rolled_back: Vec::new(),
             roles: RoleCounts::default(),
             quality_failures: 0,
             inverted: 0,

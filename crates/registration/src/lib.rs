@@ -3,7 +3,7 @@
 //!
 //! The crate is pure: perimeters come in as polylines ([`Polyline`]: `&[[f64; 3]]` points in
 //! order plus a `closed` flag: the FE perimeter as its node coordinates, the scan perimeter as its
-//! vertex loop) and results go out as values. It does not depend on the geometry crate.
+//! vertex loop) and results go out as values. Of the geometry crate it uses the vector module only.
 //!
 //! # API used by the morph loop
 //!
@@ -137,6 +137,7 @@
 // `!(x > 0.0)` is deliberate throughout: it also rejects NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod agreement;
 pub mod cpd;
 pub mod error;
 pub mod matching;
@@ -144,6 +145,7 @@ pub mod perimeter;
 pub mod polyline;
 pub mod slip;
 
+pub use agreement::{edge_agreement, Agreement};
 pub use cpd::{cpd, CpdOutput, CpdParams, KernelSolve, Model, Normalisation, Normaliser, Transform};
 pub use error::{RegError, Side};
 pub use matching::{match_perimeters, Candidate, MatchParams, MatchReport, Pair, PerimeterStats, Unmatched};

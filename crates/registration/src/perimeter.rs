@@ -90,6 +90,9 @@ pub struct PerimeterRegistration {
     pub max_element_length_change: f64,
     /// The same for CPD's own node positions (without slip fix), for comparison.
     pub raw_max_element_length_change: f64,
+    /// Every FE perimeter node after the rigid pre-step only (same order; the nodes as given
+    /// when there is none): the curve with its pose taken out but its size and shape kept.
+    pub rigid_aligned: Vec<[f64; 3]>,
     /// Corner anchors used by the slip fix.
     pub anchors: usize,
     pub target_points: usize,
@@ -179,11 +182,15 @@ pub fn register_polylines(fe: Polyline, scan: Polyline, p: &RegParams) -> Result
     let mut stages: Vec<Transform> = Vec::new();
     let mut pre = Vec::new();
     let pre_target = strided(&target, p.pre_max_points.1);
+    let mut rigid_aligned = fe_points.to_vec();
     for &model in models {
         let out = cpd(model, &strided(&cur, p.pre_max_points.0), &pre_target, &p.pre)?;
         pre.push((model, out.iterations));
         cur = out.transform.apply(&cur);
         stages.push(out.transform);
+        if model == Model::Rigid {
+            rigid_aligned.clone_from(&cur);
+        }
     }
     let mut nrp = p.nonrigid;
     if let Some(sig) = p.local_sigma {
@@ -216,6 +223,7 @@ pub fn register_polylines(fe: Polyline, scan: Polyline, p: &RegParams) -> Result
         sigma2: nr.sigma2_data,
         rms_to_scan: rms,
         max_to_scan: d.iter().copied().fold(0.0, f64::max),
+        rigid_aligned,
         anchors: slip.anchors,
         target_points: n_target,
         scan_distance: d,

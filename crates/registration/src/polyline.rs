@@ -154,6 +154,22 @@ impl<'a> Polyline<'a> {
             })
             .fold(f64::INFINITY, f64::min)
     }
+    /// The nearest point of the curve to `p`.
+    pub fn closest_point(&self, p: [f64; 3]) -> [f64; 3] {
+        let mut best = (f64::INFINITY, self.points.first().copied().unwrap_or(p));
+        for e in 0..self.n_segments() {
+            let (a, b) = self.segment(e);
+            let ab = sub(b, a);
+            let l2 = dot(ab, ab);
+            let t = if l2 > 0.0 { (dot(sub(p, a), ab) / l2).clamp(0.0, 1.0) } else { 0.0 };
+            let q = lerp(a, b, t);
+            let d = dist(p, q);
+            if d < best.0 {
+                best = (d, q);
+            }
+        }
+        best.1
+    }
     /// Distances from many points to the curve (parallel brute force; perimeters are small).
     pub fn distances_to(&self, pts: &[[f64; 3]]) -> Vec<f64> {
         pts.par_iter().map(|&p| self.distance_to(p)).collect()
