@@ -273,9 +273,10 @@ fn damaged_scans_never_come_out_worse_than_the_nominal_model() {
             let best = out.report.iterations.get(out.report.best_iteration.max(1) - 1);
             let new_failures = best.map_or(0, |r| r.quality_failures).saturating_sub(out.report.initial_quality_failures);
             let known = if held[k] == Known { " [known failure]" } else { "" };
+            let mv = out.report.moves;
             table.push(format!(
-                "{kind:?} / {name}: RMS {rms:.4} max {max:.3} mm (nominal RMS {:.3}), {new_failures} new Table-4{known}",
-                nominal.1
+                "{kind:?} / {name}: RMS {rms:.4} max {max:.3} mm (nominal RMS {:.3}), {new_failures} new Table-4; moved: covered ≤ {:.2}, {} uncovered ≤ {:.2} mm{known}",
+                nominal.1, mv.covered_max, mv.uncovered_nodes, mv.uncovered_max
             ));
             if held[k] == Known {
                 continue;

@@ -11,7 +11,7 @@ use twinmorph_geom::{BvhIndex, ClosestPoint, Hit, QueryOptions, QueryOrder};
 
 /// Below this fraction of covered measured nodes a morph is refused as an input problem: the
 /// scan is of something else, or in another frame or unit, or of a small part of the model.
-pub const MIN_COVERED_FRACTION: f64 = 0.2;
+pub const MIN_COVERED_FRACTION: f64 = 0.1;
 
 /// Everything fixed for the whole morph.
 pub struct Problem<'a> {

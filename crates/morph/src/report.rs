@@ -118,6 +118,18 @@ pub struct IterationRecord {
     pub total_seconds: f64,
 }
 
+/// Node moves of the written result against the nominal model (mm).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Moves {
+    pub covered_nodes: usize,
+    pub covered_max: f64,
+    pub covered_rms: f64,
+    /// Measured nodes the scan did not cover at the start.
+    pub uncovered_nodes: usize,
+    pub uncovered_max: f64,
+    pub uncovered_rms: f64,
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum StopReason {
@@ -149,6 +161,10 @@ pub struct MorphReport {
     pub initial_quality_failures: usize,
     pub perimeters: PerimeterSummary,
     pub iterations: Vec<IterationRecord>,
+    /// How far the best iteration moved the measured nodes, apart for those the scan covered at
+    /// the start (the fixed set) and those it did not (filled by the FE solution alone).
+    #[serde(default)]
+    pub moves: Moves,
     /// The other way round, after the best iteration: distance of each scan vertex (within
     /// the search distance) to the morphed FE surface. Features of the scan smaller than the
     /// mesh resolution (a dent between nodes) show here and not in the node distances.

@@ -445,7 +445,14 @@ impl<'p, 'a> Morph<'p, 'a> {
         let initial = self.nominal.stats;
         let scan_to_model = scan_to_model(problem.scan.mesh(), &state.best.coords, faces, self.coverage_distance);
         let node_max = state.records.get(state.best.iteration.max(1) - 1).map(|r| r.after.max).unwrap_or(initial.max);
+        let moves = self.moves(&state.best.coords);
         let mut warnings = problem.warnings.clone();
+        if moves.uncovered_nodes > 0 {
+            warnings.push(format!(
+                "{} measured nodes were not covered by the scan at the start and were filled by the FE solution alone: moved up to {:.3} mm (RMS {:.3}), the covered ones up to {:.3} mm",
+                moves.uncovered_nodes, moves.uncovered_max, moves.uncovered_rms, moves.covered_max
+            ));
+        }
         if scan_to_model.max > 0.05 && scan_to_model.max > 5.0 * node_max {
             warnings.push(format!(
                 "the scan deviates from the morphed surface by up to {:.3} mm between nodes (node distances are at most {:.4} mm): features smaller than the mesh resolution ({:.2} mm) are not represented",
@@ -461,6 +468,7 @@ impl<'p, 'a> Morph<'p, 'a> {
             initial,
             initial_quality_failures: self.nominal_failures.len(),
             perimeters: problem.perimeter_summary.clone(),
+            moves,
             iterations: state.records.clone(),
             scan_to_model,
             warnings,
@@ -473,6 +481,32 @@ impl<'p, 'a> Morph<'p, 'a> {
             }),
             stop: self.stop_reason(state),
             total_seconds: 0.0,
+        }
+    }
+}
+
+impl Morph<'_, '_> {
+    /// How far `coords` moved the measured nodes from the nominal model, covered and not.
+    pub fn moves(&self, coords: &[[f64; 3]]) -> Moves {
+        let nominal = &self.problem.model.coords;
+        let (mut c, mut u) = (Vec::new(), Vec::new());
+        for i in (0..coords.len()).filter(|&i| self.problem.measured[i]) {
+            let d = twinmorph_geom::vec::dist(coords[i], nominal[i]);
+            if self.fixed[i] {
+                c.push(d);
+            } else {
+                u.push(d);
+            }
+        }
+        let rms = |v: &[f64]| if v.is_empty() { 0.0 } else { (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt() };
+        let max = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
+        Moves {
+            covered_nodes: c.len(),
+            covered_max: max(&c),
+            covered_rms: rms(&c),
+            uncovered_nodes: u.len(),
+            uncovered_max: max(&u),
+            uncovered_rms: rms(&u),
         }
     }
 }
