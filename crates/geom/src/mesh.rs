@@ -101,11 +101,24 @@ impl TriMesh {
     /// The mesh with its spikes pressed back: a vertex whose offset from the centroid of its
     /// neighbours (along its normal) differs from theirs by more than `min_offset` and by more
     /// than 6 robust standard deviations of all such differences (the scan's noise), that
-    /// stands alone (no neighbour is offset the same way by half as much) and that is the peak
-    /// of its neighbourhood. Curvature offsets a
+    /// stands alone (at most one neighbour is offset the same way by half as much: a spike, or
+    /// one of a pair) and that is the peak of its neighbourhood. Curvature offsets a
     /// whole region alike and a crease a whole line of vertices; both are kept. Returns the
     /// mesh and the number of vertices moved.
     pub fn without_spikes(&self, min_offset: f64) -> (TriMesh, usize) {
+        // a pair of spikes side by side: the higher one goes first, its partner in the next pass
+        let (mut mesh, mut moved) = self.spike_pass(min_offset);
+        for _ in 0..2 {
+            let (next, more) = mesh.spike_pass(min_offset);
+            if more == 0 {
+                break;
+            }
+            (mesh, moved) = (next, moved + more);
+        }
+        (mesh, moved)
+    }
+
+    fn spike_pass(&self, min_offset: f64) -> (TriMesh, usize) {
         use crate::vec::{add, dot, scale, sub};
         let n = self.vertices.len();
         let mut ring: Vec<Vec<u32>> = vec![Vec::new(); n];
@@ -121,9 +134,15 @@ impl TriMesh {
             r.dedup();
         }
         let normals = self.vertex_normals();
+        // an outline vertex has half a ring: its offset measures the border, not a spike
+        let mut on_outline = vec![false; n];
+        for [a, b] in crate::topo::EdgeTable::new(&self.faces).boundary_edges() {
+            on_outline[a as usize] = true;
+            on_outline[b as usize] = true;
+        }
         let offset: Vec<f64> = (0..n)
             .map(|v| {
-                if ring[v].len() < 3 {
+                if ring[v].len() < 3 || on_outline[v] {
                     return 0.0;
                 }
                 let c = ring[v].iter().fold([0.0; 3], |a, &j| add(a, self.vertices[j as usize]));
@@ -138,15 +157,22 @@ impl TriMesh {
             x[x.len() / 2]
         };
         let excess: Vec<f64> = (0..n)
-            .map(|v| if ring[v].len() < 3 { 0.0 } else { offset[v] - median(ring[v].iter().map(|&j| offset[j as usize]).collect()) })
+            .map(|v| {
+                if ring[v].len() < 3 || on_outline[v] {
+                    0.0
+                } else {
+                    offset[v] - median(ring[v].iter().map(|&j| offset[j as usize]).collect())
+                }
+            })
             .collect();
         let sigma = 1.4826 * median(excess.iter().map(|e| e.abs()).collect());
         let limit = min_offset.max(6.0 * sigma);
         let mut out = self.clone();
         let mut moved = 0;
         for v in 0..n {
-            // alone, and the peak of its ring (its neighbours stand off by a part of it)
-            let alone = ring[v].iter().all(|&j| offset[j as usize] * offset[v].signum() < 0.5 * offset[v].abs());
+            // alone (at most one partner: a crease has a line of them), and the peak of its ring
+            let partners = ring[v].iter().filter(|&&j| offset[j as usize] * offset[v].signum() >= 0.5 * offset[v].abs()).count();
+            let alone = partners <= 1;
             let peak = ring[v].iter().all(|&j| excess[j as usize].abs() < excess[v].abs());
             if excess[v].abs() > limit && alone && peak {
                 // The spike lowers each of its k neighbours' own offsets by 1/k of it.
