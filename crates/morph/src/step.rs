@@ -213,7 +213,10 @@ impl<'p, 'a> Morph<'p, 'a> {
     }
 
     fn converged(&self, state: &MorphState) -> bool {
-        state.records.last().is_some_and(|r| r.fixed.rms < self.params.epsilon)
+        match state.records.last() {
+            Some(r) => r.fixed.rms < self.params.epsilon,
+            None => self.nominal.stats.rms < self.params.epsilon,
+        }
     }
 
     pub fn stop_reason(&self, state: &MorphState) -> StopReason {
