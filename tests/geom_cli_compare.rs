@@ -124,3 +124,34 @@ fn bad_arguments_and_inputs_have_exit_codes() {
     let (code, _, err) = run(&[d.path().join("missing.inp").to_str().unwrap(), scan.to_str().unwrap()]);
     assert_eq!(code, 3, "{err}");
 }
+
+/// Scan-to-model: its figures in the report, and the scan's VTU carrying the per-vertex field,
+/// whose largest finite value is the reported max.
+#[test]
+fn scan_to_model_figures_and_scan_vtu_agree() {
+    let d = tempfile::tempdir().unwrap();
+    let vtu = d.path().join("scan.vtu");
+    let model = deck_dir().join("model.inp");
+    let scan = deck_dir().join("scan.stl");
+    let (code, out, err) = run(&[model.to_str().unwrap(), scan.to_str().unwrap(), "--json", "--scan-vtu", vtu.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    let t = &json(&out)["scan_to_model"];
+    let max = t["over_model"]["max"].as_f64().unwrap();
+    assert!(max > 0.5, "the nominal panel is millimetres off its scan: {max}");
+    let peak_region = t["peak"].as_str().unwrap();
+    assert!(["interior", "outline", "corner"].contains(&peak_region), "{peak_region}");
+    let by_region = ["interior_max", "outline_max", "corner_max"].map(|k| t[k].as_f64().unwrap());
+    assert_eq!(by_region.iter().copied().fold(0.0, f64::max), max);
+    let bytes = std::fs::read(&vtu).unwrap();
+    let start = bytes.windows(2).position(|w| w == b"\n_").unwrap() + 2;
+    let head = std::str::from_utf8(&bytes[..start]).unwrap();
+    assert!(head.contains("Name=\"scan_to_model\"") && head.contains("Name=\"region\""), "{head}");
+    let s = read_scan(&scan).unwrap();
+    let offsets: Vec<usize> = head.split("offset=\"").skip(1).map(|s| s.split('"').next().unwrap().parse().unwrap()).collect();
+    let n = s.mesh.vertices.len();
+    let field = &bytes[start + offsets[0] + 8..start + offsets[0] + 8 + 8 * n];
+    let values: Vec<f64> = field.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().unwrap())).collect();
+    let file_max = values.iter().copied().filter(|v| v.is_finite()).fold(0.0, f64::max);
+    assert_eq!(file_max, max);
+    assert_eq!(values.iter().filter(|v| v.is_nan()).count() as u64, t["beyond_outline"].as_u64().unwrap());
+}

@@ -23,6 +23,11 @@ pub struct CompareArgs {
     /// element the failed Table-4 criteria (bit flags).
     #[arg(long, value_name = "OUT.vtu")]
     pub vtu: Option<PathBuf>,
+    /// Write the scan as a ParaView file with its scan-to-model distance per vertex (NaN beside
+    /// the model's outline) and where its closest point lies (0 interior, 1 near the outline,
+    /// 2 near an outline corner, 3 beside the outline).
+    #[arg(long, value_name = "OUT.vtu")]
+    pub scan_vtu: Option<PathBuf>,
     /// Coverage distance (mm): nodes whose closest scan point is farther, or that lie off to
     /// the side of the scan's outline, are "not covered" and left out of the statistics. The
     /// default is the morph's (its initial search distance), so both count the same nodes.
@@ -77,6 +82,15 @@ pub fn run(args: CompareArgs) -> Result<Outcome, CliError> {
         write_vtu_file(out, &fields.coords, &fields.cells, &pd, &cd)
             .map_err(|e| CliError::Output(anyhow!("cannot write {}: {e}", out.display())))?;
     }
+    if let Some(out) = &args.scan_vtu {
+        let cells: Vec<Vec<u32>> = scan.mesh.faces.iter().map(|t| t.to_vec()).collect();
+        let pd = [
+            DataArray { name: "scan_to_model", components: 1, values: Values::F64(&fields.scan_to_model) },
+            DataArray { name: "region", components: 1, values: Values::U8(&fields.scan_region) },
+        ];
+        write_vtu_file(out, &scan.mesh.vertices, &cells, &pd, &[])
+            .map_err(|e| CliError::Output(anyhow!("cannot write {}: {e}", out.display())))?;
+    }
     let out = if args.json { serde_json::to_string_pretty(&report).map_err(|e| CliError::Output(e.into()))? + "\n" } else { text(&report) };
     super::exit::print_stdout(&out)?;
     Ok(Outcome::Ok)
@@ -97,6 +111,11 @@ pub fn text(r: &CompareReport) -> String {
     s += &format!(
         "distance (covered nodes, within {} mm, not beside the scan outline): {} of {}\n  max {:.4} mm  RMS {:.4} mm  p99 {:.4} mm  signed mean {:+.4} mm  over 0.05 mm: {}\n",
         d.coverage_distance, d.stats.covered, d.nodes, d.stats.max, d.stats.rms, d.stats.p99, d.stats.signed_mean, d.stats.over_0_05
+    );
+    let t = &r.scan_to_model;
+    s += &format!(
+        "scan-to-model (every scan vertex over the model): max {:.4} mm  RMS {:.4} mm  p99 {:.4} mm; peak {:?} (interior {:.4}, outline {:.4}, corners {:.4}); {} scan vertices beside the model's outline\n",
+        t.over_model.max, t.over_model.rms, t.over_model.p99, t.peak, t.interior_max, t.outline_max, t.corner_max, t.beyond_outline
     );
     let q = &r.quality;
     s += &format!("element quality (Table 4): {} of {} fail", q.failing, q.checked);

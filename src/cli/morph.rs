@@ -408,18 +408,20 @@ fn summary(r: &morph::MorphReport, out: &Path) -> String {
         "perimeters: {} FE, {} scan, {} matched, {} nodes with vector BCs",
         r.perimeters.fe_perimeters, r.perimeters.scan_perimeters, r.perimeters.matched, r.perimeters.nodes_with_vectors
     );
-    let _ = writeln!(s, "  it  stage      RMS mm      max mm      p99 mm  covered  normal BCs  vector BCs  Table-4  solver s");
+    let _ =
+        writeln!(s, "  it  stage      RMS mm      max mm      p99 mm  covered  scan→model max  normal BCs  vector BCs  Table-4  solver s");
     let _ = writeln!(s, "   0      -  {:10.5}  {:10.5}  {:10.5}  {:7}", r.initial.rms, r.initial.max, r.initial.p99, r.initial.covered);
     for it in &r.iterations {
         let _ = writeln!(
             s,
-            "  {:2}  {:5}  {:10.5}  {:10.5}  {:10.5}  {:7}  {:10}  {:10}  {:7}  {:8.2}{}",
+            "  {:2}  {:5}  {:10.5}  {:10.5}  {:10.5}  {:7}  {:14.4}  {:10}  {:10}  {:7}  {:8.2}{}",
             it.iteration,
             it.stage,
             it.after.rms,
             it.after.max,
             it.after.p99,
             it.after.covered,
+            it.scan_to_model.max,
             it.roles.normal_bcs(),
             it.roles.perimeter_vector,
             it.quality_failures,
@@ -427,6 +429,12 @@ fn summary(r: &morph::MorphReport, out: &Path) -> String {
             if it.damped_retries > 0 { format!("  (damped ×{:.3})", it.damping_factor) } else { String::new() }
         );
     }
+    let t = &r.scan_to_model_regions;
+    let _ = writeln!(
+        s,
+        "scan-to-model (every scan vertex over the model): max {:.4} mm, p99 {:.4}, RMS {:.4}; peak {:?} (interior {:.4}, outline {:.4}, corners {:.4}); {} scan vertices beside the model's outline",
+        t.over_model.max, t.over_model.p99, t.over_model.rms, t.peak, t.interior_max, t.outline_max, t.corner_max, t.beyond_outline
+    );
     let _ = writeln!(
         s,
         "stop: {:?} after {} iterations; best iteration {} written to {}/morphed.inp ({:.2} s in all)",

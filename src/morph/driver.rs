@@ -195,10 +195,11 @@ async fn solve_guarded<S: Solver>(
 
 fn log_iteration(record: &IterationRecord, pb: &indicatif::ProgressBar) {
     tracing::info!(
-        "iteration {}: rms {:.5} max {:.5} mm, {} normal + {} vector BCs, solver {:.2}s",
+        "iteration {}: rms {:.5} max {:.5} mm, scan-to-model max {:.4} mm, {} normal + {} vector BCs, solver {:.2}s",
         record.iteration,
         record.after.rms,
         record.after.max,
+        record.scan_to_model.max,
         record.roles.normal_bcs(),
         record.roles.perimeter_vector,
         record.solver_seconds

@@ -3,6 +3,7 @@
 
 use crate::problem::{covered_sample, ScanOutline};
 use crate::report::DistanceStats;
+use crate::scan_to_model::PointToModel;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use twinmorph_fe::FeModel;
@@ -75,6 +76,8 @@ pub struct CompareReport {
     pub shell_elements: usize,
     pub scan_info: ScanInfo,
     pub distance: CoveredDistances,
+    /// The other way round: every scan vertex over the model to the shell surface, by region.
+    pub scan_to_model: crate::scan_to_model::ScanToModel,
     pub quality: QualityInfo,
     /// Orientation: components of the shell surface that cannot be oriented consistently.
     pub inconsistent_orientation_components: usize,
@@ -83,7 +86,7 @@ pub struct CompareReport {
     pub scan_perimeters: Vec<PerimeterInfo>,
 }
 
-/// Per-node and per-element fields for the VTU.
+/// Per-node and per-element fields for the VTU, and per scan vertex for the scan's VTU.
 pub struct Fields {
     pub coords: Vec<V3>,
     pub cells: Vec<Vec<u32>>,
@@ -92,6 +95,10 @@ pub struct Fields {
     pub normals: Vec<V3>,
     pub covered: Vec<u8>,
     pub quality: Vec<u8>,
+    /// Distance of each scan vertex to the model (NaN beside its outline or on no triangle).
+    pub scan_to_model: Vec<f64>,
+    /// 0 interior, 1 near the outline, 2 near an outline corner, 3 beside the outline.
+    pub scan_region: Vec<u8>,
 }
 
 /// Compare the shell surface of `model` with `scan`; `coverage_distance` as in the morph loop.
@@ -121,8 +128,32 @@ pub fn compare(model: &FeModel, scan: &Scan, coverage_distance: f64) -> Result<(
         normals: surface.vertex_normals(),
         covered: Vec::new(),
         quality: vec![0; surface.faces.len()],
+        scan_to_model: Vec::new(),
+        scan_region: Vec::new(),
     };
     let distance = node_distances(&mut f, scan, coverage_distance);
+    let regions = crate::scan_to_model::node_regions(&f.coords, &f.cells);
+    let h = crate::mesh_info::median_edge(&f.coords, &f.cells);
+    let mut used = vec![false; scan.mesh.vertices.len()];
+    scan.mesh.faces.iter().flatten().for_each(|&v| used[v as usize] = true);
+    let per_vertex = crate::scan_to_model::per_point(&scan.mesh.vertices, &f.coords, &f.cells, &regions, h);
+    let on_faces: Vec<PointToModel> = per_vertex.iter().zip(&used).filter(|(_, &u)| u).map(|(r, _)| *r).collect();
+    let scan_to_model = crate::scan_to_model::summary(&on_faces);
+    f.scan_to_model = per_vertex
+        .iter()
+        .zip(&used)
+        .map(|(r, &u)| match r {
+            PointToModel::Over { distance, .. } if u => *distance,
+            _ => f64::NAN,
+        })
+        .collect();
+    f.scan_region = per_vertex
+        .iter()
+        .map(|r| match r {
+            PointToModel::Over { region, .. } => *region as u8,
+            PointToModel::Beside => 3,
+        })
+        .collect();
     let q = check_quality(&surface.coords, &surface.faces, &QualityLimits::default());
     for &(e, flags) in &q.failing {
         f.quality[e as usize] = flags;
@@ -155,6 +186,7 @@ pub fn compare(model: &FeModel, scan: &Scan, coverage_distance: f64) -> Result<(
             scale: 1.0,
         },
         distance,
+        scan_to_model,
         quality,
         inconsistent_orientation_components: orientation.inconsistent.len(),
         model_perimeters: surface.perimeters().iter().map(info).collect(),

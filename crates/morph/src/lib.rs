@@ -11,6 +11,7 @@ pub mod problem;
 pub mod quality;
 pub mod report;
 pub mod restraint;
+pub mod scan_to_model;
 pub mod setup;
 pub mod step;
 

@@ -97,6 +97,9 @@ pub struct IterationRecord {
     /// Attempts of this iteration rolled back, and why (the fixed set got worse).
     #[serde(default)]
     pub rolled_back: Vec<String>,
+    /// Scan-to-model after this iteration, on a fixed subsample of the scan vertices.
+    #[serde(default)]
+    pub scan_to_model: DistanceStats,
     pub roles: RoleCounts,
     pub quality_failures: usize,
     pub inverted: usize,
@@ -165,11 +168,14 @@ pub struct MorphReport {
     /// the start (the fixed set) and those it did not (filled by the FE solution alone).
     #[serde(default)]
     pub moves: Moves,
-    /// The other way round, after the best iteration: distance of each scan vertex (within
-    /// the search distance) to the morphed FE surface. Features of the scan smaller than the
-    /// mesh resolution (a dent between nodes) show here and not in the node distances.
+    /// The other way round, after the best iteration: distance of every scan vertex that lies
+    /// over the model to the morphed FE surface. Features of the scan smaller than the mesh
+    /// resolution (a dent between nodes) show here and not in the node distances.
     #[serde(default)]
     pub scan_to_model: DistanceStats,
+    /// Where scan-to-model peaks, and the scan vertices beside the model's outline.
+    #[serde(default)]
+    pub scan_to_model_regions: crate::scan_to_model::ScanToModel,
     /// Plain-language findings (unresolved features …).
     #[serde(default)]
     pub warnings: Vec<String>,

@@ -6,10 +6,11 @@ use crate::mesh_info;
 use crate::params::{Condition, MorphParams, StageValues};
 use crate::problem::{covered_sample, signed_distances, Matches, Problem, MIN_COVERED_FRACTION};
 use crate::report::*;
+use crate::scan_to_model::{node_regions, scan_to_model, stride_for, Region, ScanToModel};
 use std::collections::HashSet;
 use twinmorph_fe::{LoadCase, Prescribed};
 use twinmorph_geom::vec::{dot, sub};
-use twinmorph_geom::{BvhIndex, ClosestPoint, QueryOptions, QueryOrder, TriMesh};
+use twinmorph_geom::QueryOrder;
 
 /// Why a morph cannot start: the scan does not cover the model.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -140,6 +141,9 @@ pub struct Morph<'p, 'a> {
     nominal_failures: HashSet<u32>,
     /// The nodes covered at iteration 0: every iteration is judged on them.
     pub fixed: Vec<bool>,
+    regions: Vec<Region>,
+    /// The scan vertices that triangles use (scan-to-model is measured on them).
+    scan_points: Vec<[f64; 3]>,
     pub nominal_geometry: Geometry,
     pub nominal: Matches,
 }
@@ -168,8 +172,14 @@ impl<'p, 'a> Morph<'p, 'a> {
                 m.and_then(|m| covered_sample(m, coords[i], g.normals[i], g.mean_edge[i], coverage_distance)).is_some()
             })
             .collect();
+        let mesh = problem.scan.mesh();
+        let mut used = vec![false; mesh.vertices.len()];
+        mesh.faces.iter().flatten().for_each(|&v| used[v as usize] = true);
+        let scan_points = mesh.vertices.iter().zip(&used).filter(|(_, &u)| u).map(|(p, _)| *p).collect();
         Ok(Morph {
             fixed,
+            regions: node_regions(coords, faces),
+            scan_points,
             problem,
             params,
             element_size: mesh_info::median_edge(coords, faces),
@@ -322,6 +332,8 @@ impl<'p, 'a> Morph<'p, 'a> {
     /// The record of an iteration (timings zero; the caller measures them).
     pub fn record(&self, plan: &IterationPlan, solved: &Solved, geometry: &Geometry, after: &Matches) -> IterationRecord {
         let (fixed, fixed_lost) = self.fixed_stats(&solved.attempt.coords, geometry, after);
+        let stride = stride_for(self.scan_points.len(), ITERATION_SCAN_SAMPLE);
+        let scan_to_model = self.scan_to_model(&solved.attempt.coords, stride).over_model;
         IterationRecord {
             iteration: plan.iteration,
             stage: plan.stage_index,
@@ -329,6 +341,7 @@ impl<'p, 'a> Morph<'p, 'a> {
             fixed,
             fixed_lost,
             rolled_back: Vec::new(),
+            scan_to_model,
             roles: RoleCounts::of(&plan.boundary.roles),
             quality_failures: solved.attempt.failures,
             inverted: solved.attempt.inverted,
@@ -446,7 +459,8 @@ impl<'p, 'a> Morph<'p, 'a> {
         let problem = self.problem;
         let faces = &problem.faces;
         let initial = self.nominal.stats;
-        let scan_to_model = scan_to_model(problem.scan.mesh(), &state.best.coords, faces, self.coverage_distance);
+        let regions = self.scan_to_model(&state.best.coords, 1);
+        let scan_to_model = regions.over_model;
         let node_max = state.records.get(state.best.iteration.max(1) - 1).map(|r| r.after.max).unwrap_or(initial.max);
         let moves = self.moves(&state.best.coords);
         let mut warnings = problem.warnings.clone();
@@ -474,6 +488,7 @@ impl<'p, 'a> Morph<'p, 'a> {
             moves,
             iterations: state.records.clone(),
             scan_to_model,
+            scan_to_model_regions: regions,
             warnings,
             best_iteration: state.best.iteration,
             rejected: (state.best.iteration == 0 && !state.records.is_empty()).then(|| {
@@ -488,7 +503,15 @@ impl<'p, 'a> Morph<'p, 'a> {
     }
 }
 
+/// Scan vertices a per-iteration scan-to-model is measured on (a fixed subsample).
+pub const ITERATION_SCAN_SAMPLE: usize = 20_000;
+
 impl Morph<'_, '_> {
+    /// Scan-to-model of every `stride`-th used scan vertex against the model at `coords`.
+    pub fn scan_to_model(&self, coords: &[[f64; 3]], stride: usize) -> ScanToModel {
+        scan_to_model(&self.scan_points, stride, coords, &self.problem.faces, &self.regions, self.element_size)
+    }
+
     /// How far `coords` moved the measured nodes from the nominal model, covered and not.
     pub fn moves(&self, coords: &[[f64; 3]]) -> Moves {
         let nominal = &self.problem.model.coords;
@@ -529,25 +552,6 @@ pub fn damped(load: &LoadCase, f: f64) -> LoadCase {
             })
             .collect(),
     }
-}
-
-/// Distances of the scan vertices within `cover` to the FE surface (quads split in two).
-fn scan_to_model(scan: &TriMesh, coords: &[[f64; 3]], faces: &[Vec<u32>], cover: f64) -> DistanceStats {
-    let mut tris = Vec::with_capacity(faces.len() * 2);
-    for f in faces {
-        tris.push([f[0], f[1], f[2]]);
-        if f.len() == 4 {
-            tris.push([f[0], f[2], f[3]]);
-        }
-    }
-    let Some(fe) = TriMesh::new(coords.to_vec(), tris) else {
-        return DistanceStats::default();
-    };
-    let bvh = BvhIndex::build(&fe);
-    let order = QueryOrder::morton(&scan.vertices);
-    let hits = bvh.closest_batch(&scan.vertices, &order, &QueryOptions { max_dist: cover }, None, true);
-    let samples: Vec<(f64, f64)> = hits.iter().flatten().map(|h| (h.distance, 0.0)).collect();
-    DistanceStats::from_samples(&samples)
 }
 
 /// Do the perimeters still have to move much farther than the interior (a large lateral
@@ -591,6 +595,7 @@ mod tests {
             fixed: DistanceStats { rms, ..Default::default() },
             fixed_lost: 0,
             rolled_back: Vec::new(),
+            scan_to_model: DistanceStats::default(),
             roles: RoleCounts::default(),
             quality_failures: 0,
             inverted: 0,
