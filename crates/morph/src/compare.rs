@@ -132,28 +132,7 @@ pub fn compare(model: &FeModel, scan: &Scan, coverage_distance: f64) -> Result<(
         scan_region: Vec::new(),
     };
     let distance = node_distances(&mut f, scan, coverage_distance);
-    let regions = crate::scan_to_model::node_regions(&f.coords, &f.cells);
-    let h = crate::mesh_info::median_edge(&f.coords, &f.cells);
-    let mut used = vec![false; scan.mesh.vertices.len()];
-    scan.mesh.faces.iter().flatten().for_each(|&v| used[v as usize] = true);
-    let per_vertex = crate::scan_to_model::per_point(&scan.mesh.vertices, &f.coords, &f.cells, &regions, h);
-    let on_faces: Vec<PointToModel> = per_vertex.iter().zip(&used).filter(|(_, &u)| u).map(|(r, _)| *r).collect();
-    let scan_to_model = crate::scan_to_model::summary(&on_faces);
-    f.scan_to_model = per_vertex
-        .iter()
-        .zip(&used)
-        .map(|(r, &u)| match r {
-            PointToModel::Over { distance, .. } if u => *distance,
-            _ => f64::NAN,
-        })
-        .collect();
-    f.scan_region = per_vertex
-        .iter()
-        .map(|r| match r {
-            PointToModel::Over { region, .. } => *region as u8,
-            PointToModel::Beside => 3,
-        })
-        .collect();
+    let scan_to_model = scan_to_model_fields(&mut f, scan);
     let q = check_quality(&surface.coords, &surface.faces, &QualityLimits::default());
     for &(e, flags) in &q.failing {
         f.quality[e as usize] = flags;
@@ -193,6 +172,32 @@ pub fn compare(model: &FeModel, scan: &Scan, coverage_distance: f64) -> Result<(
         scan_perimeters: r.boundaries.iter().map(info).collect(),
     };
     Ok((report, f))
+}
+
+/// Scan-to-model of every scan vertex that triangles use, and its per-vertex fields in `f`.
+fn scan_to_model_fields(f: &mut Fields, scan: &Scan) -> crate::scan_to_model::ScanToModel {
+    let regions = crate::scan_to_model::node_regions(&f.coords, &f.cells);
+    let h = crate::mesh_info::median_edge(&f.coords, &f.cells);
+    let mut used = vec![false; scan.mesh.vertices.len()];
+    scan.mesh.faces.iter().flatten().for_each(|&v| used[v as usize] = true);
+    let per_vertex = crate::scan_to_model::per_point(&scan.mesh.vertices, &f.coords, &f.cells, &regions, h);
+    let on_faces: Vec<PointToModel> = per_vertex.iter().zip(&used).filter(|(_, &u)| u).map(|(r, _)| *r).collect();
+    f.scan_to_model = per_vertex
+        .iter()
+        .zip(&used)
+        .map(|(r, &u)| match r {
+            PointToModel::Over { distance, .. } if u => *distance,
+            _ => f64::NAN,
+        })
+        .collect();
+    f.scan_region = per_vertex
+        .iter()
+        .map(|r| match r {
+            PointToModel::Over { region, .. } => *region as u8,
+            PointToModel::Beside => 3,
+        })
+        .collect();
+    crate::scan_to_model::summary(&on_faces)
 }
 
 /// Distances of the shell nodes in `f` to the scan, into `f`'s per-node fields; statistics over
