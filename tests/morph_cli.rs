@@ -303,3 +303,36 @@ fn second_order_shells_are_named_as_such() {
     assert_eq!(code, Some(3), "{err}");
     assert!(err.contains("second-order (S8R, element 1)"), "{err}");
 }
+
+/// `--scan-vtu`: the scan with its scan-to-model field against the written model, whose
+/// largest finite value is the report's scan-to-model max.
+#[test]
+fn scan_vtu_carries_the_reported_scan_to_model() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("out");
+    let o = bin()
+        .arg("morph")
+        .arg(sample("model.inp"))
+        .arg(sample("scan.stl"))
+        .arg("-o")
+        .arg(&out)
+        .args(["--scan-vtu", "--json"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let report: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let max = report["scan_to_model"]["max"].as_f64().unwrap();
+    assert!(max > 0.0 && report["scan_to_model_regions"]["over_model"]["max"].as_f64() == Some(max));
+    for it in report["iterations"].as_array().unwrap() {
+        assert!(it["scan_to_model"]["covered"].as_u64().unwrap() > 0, "every iteration measures scan-to-model");
+    }
+    let bytes = std::fs::read(out.join("scan_to_model.vtu")).unwrap();
+    let start = bytes.windows(2).position(|w| w == b"\n_").unwrap() + 2;
+    let head = std::str::from_utf8(&bytes[..start]).unwrap();
+    let points: usize = head.split("NumberOfPoints=\"").nth(1).unwrap().split('"').next().unwrap().parse().unwrap();
+    let offset: usize = head.split("offset=\"").nth(1).unwrap().split('"').next().unwrap().parse().unwrap();
+    assert!(head.contains("Name=\"scan_to_model\""), "{head}");
+    let field = &bytes[start + offset + 8..start + offset + 8 + 8 * points];
+    let file_max = field.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().unwrap())).filter(|v| v.is_finite()).fold(0.0, f64::max);
+    assert_eq!(file_max, max);
+}

@@ -73,6 +73,23 @@ pub struct GenerateArgs {
     pub seed: u64,
 }
 
+/// The scan-to-model of the truth: the model's nodes at their known deformed positions against
+/// the scan. No morph of this mesh can do better between its nodes (issue 13's floor).
+fn scan_to_model_floor(case: &crate::cases::Case) -> serde_json::Value {
+    use crate::morph::scan_to_model::{node_regions, scan_to_model};
+    let model = case.fe_model();
+    let truth: Vec<[f64; 3]> = (0..case.parts.len()).flat_map(|p| case.target_coords(p)).collect();
+    let faces: Vec<Vec<u32>> = model.elements.iter().filter(|e| e.family.is_shell()).map(|e| e.nodes.clone()).collect();
+    let h = crate::morph::mesh_info::median_edge(&truth, &faces);
+    let used: std::collections::BTreeSet<u32> = case.scan_tris.iter().flatten().copied().collect();
+    let points: Vec<[f64; 3]> = used.iter().map(|&v| case.scan_coords[v as usize]).collect();
+    let floor = scan_to_model(&points, 1, &truth, &faces, &node_regions(&truth, &faces), h);
+    serde_json::json!({
+        "what": "scan-to-model of the model at its known deformed positions (the truth mesh): the floor a morph can reach",
+        "scan_to_model": floor,
+    })
+}
+
 /// Largest generated case (elements + scan triangles): a few GB of memory.
 const MAX_CELLS: f64 = 3e7;
 
@@ -136,6 +153,8 @@ pub fn run(args: GenerateArgs) -> Result<Outcome, CliError> {
     };
     write("model.inp", case.deck.as_bytes())?;
     write("scan.stl", &case.scan_stl())?;
+    let floor = serde_json::to_vec_pretty(&scan_to_model_floor(&case)).unwrap_or_default();
+    write("floor.json", &floor)?;
     let nodes: usize = case.parts.iter().map(|p| p.mesh.coords.len()).sum();
     let elems: usize = case.parts.iter().map(|p| p.mesh.faces.len()).sum();
     super::exit::print_stdout(&format!(

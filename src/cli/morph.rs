@@ -65,6 +65,11 @@ pub struct MorphArgs {
     /// process may use; at most 4× them).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Also write OUT/scan_to_model.vtu: the scan (after debris and spike removal) with each
+    /// vertex's distance to the morphed model and where its closest point lies (0 interior,
+    /// 1 near the outline, 2 near an outline corner, 3 beside the outline).
+    #[arg(long)]
+    pub scan_vtu: bool,
     /// Input dialect (default: the solver's; for the built-in solver detected from the deck).
     #[arg(long, value_enum, default_value = "auto")]
     pub dialect: super::dialect::DialectArg,
@@ -294,7 +299,7 @@ fn claim_output(args: &MorphArgs, deck: &twinmorph_deck::LoadedDeck) -> Result<O
     } else {
         deck.files_for_output(&root_out).0.into_iter().map(|(p, _)| p).collect()
     };
-    outputs.extend(["report.json", "morph.pvd", LOCK_FILE].map(|f| out.join(f)));
+    outputs.extend(["report.json", "morph.pvd", LOCK_FILE, SCAN_VTU].map(|f| out.join(f)));
     outputs.extend((0..=args.max_iterations.unwrap_or(1000).min(1000)).map(|i| out.join(format!("iterations/{i:02}.vtu"))));
     let inputs = input_files(args, deck);
     refuse_replacing_inputs(&outputs, &inputs).map_err(|e| CliError::Usage(anyhow!("{e}")))?;
@@ -375,8 +380,31 @@ impl Job<'_> {
             limits: self.limits,
             progress: !self.args.json,
         };
-        morph::run(&problem, self.params, &mut solver, &mut opts).await.map_err(morph_error)
+        let outcome = morph::run(&problem, self.params, &mut solver, &mut opts).await.map_err(morph_error)?;
+        if self.args.scan_vtu {
+            write_scan_vtu(&self.args.output.join(SCAN_VTU), &scan, &outcome, &problem.faces)?;
+        }
+        Ok(outcome)
     }
+}
+
+const SCAN_VTU: &str = "scan_to_model.vtu";
+
+/// The scan with its scan-to-model field against the written (best) coordinates.
+fn write_scan_vtu(path: &Path, scan: &twinmorph_geom::TriMesh, outcome: &morph::MorphOutcome, faces: &[Vec<u32>]) -> Result<(), CliError> {
+    use morph::scan_to_model::{node_regions, per_point, PointToModel};
+    use twinmorph_geom::vtu::{write_vtu_file, DataArray, Values};
+    let regions = node_regions(&outcome.coords, faces);
+    let results = per_point(&scan.vertices, &outcome.coords, faces, &regions, outcome.report.element_size);
+    let distance: Vec<f64> =
+        results.iter().map(|r| if let PointToModel::Over { distance, .. } = r { *distance } else { f64::NAN }).collect();
+    let region: Vec<u8> = results.iter().map(|r| if let PointToModel::Over { region, .. } = r { *region as u8 } else { 3 }).collect();
+    let cells: Vec<Vec<u32>> = scan.faces.iter().map(|t| t.to_vec()).collect();
+    let pd = [
+        DataArray { name: "scan_to_model", components: 1, values: Values::F64(&distance) },
+        DataArray { name: "region", components: 1, values: Values::U8(&region) },
+    ];
+    write_vtu_file(path, &scan.vertices, &cells, &pd, &[]).map_err(|e| CliError::Output(anyhow!("cannot write {}: {e}", path.display())))
 }
 
 fn morph_error(e: MorphError) -> CliError {
