@@ -336,3 +336,38 @@ fn scan_vtu_carries_the_reported_scan_to_model() {
     let file_max = field.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().unwrap())).filter(|v| v.is_finite()).fold(0.0, f64::max);
     assert_eq!(file_max, max);
 }
+
+/// Issue 12's bad input: a scan of under 10 % of the part, and a scan of debris alone over a
+/// corner, end as input errors (exit 3) that say what is wrong, and write nothing; a scan
+/// cropped all round is no bad input.
+#[test]
+fn a_scan_of_a_corner_or_of_debris_alone_is_bad_input() {
+    use twinmorph::cases::{deck_out::stl_binary, generate, CaseKind, Damage, ScanVariant};
+    let dir = tempfile::tempdir().unwrap();
+    let case = generate(CaseKind::BeadPanel, 5.0, Default::default());
+    // the triangles within 25 mm of one corner: a few per cent of the panel
+    let lo = case.scan_coords.iter().fold([f64::INFINITY; 2], |m, p| [m[0].min(p[0]), m[1].min(p[1])]);
+    let near =
+        |t: &[u32; 3]| t.iter().all(|&v| (case.scan_coords[v as usize][0] - lo[0]).hypot(case.scan_coords[v as usize][1] - lo[1]) < 25.0);
+    let corner: Vec<[u32; 3]> = case.scan_tris.iter().copied().filter(near).collect();
+    let corner_scan = dir.path().join("corner.stl");
+    std::fs::write(&corner_scan, stl_binary(&case.scan_coords, &corner)).unwrap();
+    let (code, err) = morph_exit(&[], &sample("model.inp"), &corner_scan, &dir.path().join("out1"));
+    assert_eq!(code, Some(3), "{err}");
+    assert!(err.contains("covers only"), "{err}");
+    // small floating pieces 6 mm over that corner: debris alone
+    let pieces: Vec<[u32; 3]> = corner.iter().copied().step_by(7).collect();
+    let lifted: Vec<[f64; 3]> = case.scan_coords.iter().map(|p| [p[0], p[1], p[2] + 6.0]).collect();
+    let debris_scan = dir.path().join("debris.stl");
+    std::fs::write(&debris_scan, stl_binary(&lifted, &pieces)).unwrap();
+    let (code, err) = morph_exit(&[], &sample("model.inp"), &debris_scan, &dir.path().join("out2"));
+    assert_eq!(code, Some(3), "{err}");
+    assert!(!dir.path().join("out1").exists() && !dir.path().join("out2").exists(), "bad input writes nothing");
+    // every border cropped by 2 element sizes: a matrix cell, not bad input
+    let cropped =
+        generate(CaseKind::BeadPanel, 5.0, ScanVariant { damage: Damage { crop_all: 10.0, ..Default::default() }, ..Default::default() });
+    let cropped_scan = dir.path().join("cropped.stl");
+    std::fs::write(&cropped_scan, cropped.scan_stl()).unwrap();
+    let (code, err) = morph_exit(&[], &sample("model.inp"), &cropped_scan, &dir.path().join("out3"));
+    assert!(code == Some(0) || code == Some(1), "{code:?} {err}");
+}
