@@ -3,7 +3,7 @@
 
 use super::deck_out::Rng;
 use twinmorph_geom::topo::EdgeTable;
-use twinmorph_geom::vec::{add, cross, dist, dot, norm, scale, sub};
+use twinmorph_geom::vec::{add, cross, dist, norm, scale, sub};
 
 /// How a scan is damaged; the default is no damage.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -69,10 +69,7 @@ fn outline_segments(nominal: &[[f64; 3]], tris: &[[u32; 3]]) -> Vec<([f64; 3], [
 }
 
 fn segment_distance(p: [f64; 3], a: [f64; 3], b: [f64; 3]) -> f64 {
-    let ab = sub(b, a);
-    let l2 = dot(ab, ab);
-    let t = if l2 > 0.0 { (dot(sub(p, a), ab) / l2).clamp(0.0, 1.0) } else { 0.0 };
-    dist(p, add(a, scale(ab, t)))
+    dist(p, twinmorph_geom::closest::tri::closest_on_segment(p, a, b).0)
 }
 
 /// Centres of the unmeasured spots: random nominal vertices at least a radius plus 2 mm from

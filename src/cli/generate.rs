@@ -81,8 +81,8 @@ fn scan_to_model_floor(case: &crate::cases::Case) -> serde_json::Value {
     let truth: Vec<[f64; 3]> = (0..case.parts.len()).flat_map(|p| case.target_coords(p)).collect();
     let faces: Vec<Vec<u32>> = model.elements.iter().filter(|e| e.family.is_shell()).map(|e| e.nodes.clone()).collect();
     let h = crate::morph::mesh_info::median_edge(&truth, &faces);
-    let used: std::collections::BTreeSet<u32> = case.scan_tris.iter().flatten().copied().collect();
-    let points: Vec<[f64; 3]> = used.iter().map(|&v| case.scan_coords[v as usize]).collect();
+    let scan = twinmorph_geom::TriMesh { vertices: case.scan_coords.clone(), faces: case.scan_tris.clone() };
+    let points: Vec<[f64; 3]> = scan.vertices.iter().zip(scan.used_vertices()).filter(|(_, u)| *u).map(|(p, _)| *p).collect();
     let floor = scan_to_model(&points, 1, &truth, &faces, &node_regions(&truth, &faces), h);
     serde_json::json!({
         "what": "scan-to-model of the model at its known deformed positions (the truth mesh): the floor a morph can reach",

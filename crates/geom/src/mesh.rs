@@ -32,6 +32,13 @@ impl TriMesh {
         crate::vec::bbox(&self.vertices)
     }
 
+    /// Which vertices some triangle uses.
+    pub fn used_vertices(&self) -> Vec<bool> {
+        let mut used = vec![false; self.vertices.len()];
+        self.faces.iter().flatten().for_each(|&v| used[v as usize] = true);
+        used
+    }
+
     pub fn area(&self, t: usize) -> f64 {
         let [a, b, c] = self.triangle(t);
         0.5 * crate::vec::norm(crate::vec::cross(crate::vec::sub(b, a), crate::vec::sub(c, a)))

@@ -178,8 +178,7 @@ pub fn compare(model: &FeModel, scan: &Scan, coverage_distance: f64) -> Result<(
 fn scan_to_model_fields(f: &mut Fields, scan: &Scan) -> crate::scan_to_model::ScanToModel {
     let regions = crate::scan_to_model::node_regions(&f.coords, &f.cells);
     let h = crate::mesh_info::median_edge(&f.coords, &f.cells);
-    let mut used = vec![false; scan.mesh.vertices.len()];
-    scan.mesh.faces.iter().flatten().for_each(|&v| used[v as usize] = true);
+    let used = scan.mesh.used_vertices();
     let per_vertex = crate::scan_to_model::per_point(&scan.mesh.vertices, &f.coords, &f.cells, &regions, h);
     let on_faces: Vec<PointToModel> = per_vertex.iter().zip(&used).filter(|(_, &u)| u).map(|(r, _)| *r).collect();
     f.scan_to_model = per_vertex

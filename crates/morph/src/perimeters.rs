@@ -153,7 +153,7 @@ fn kept_targets(
     reach: f64,
     along: &[bool],
 ) -> Vec<(u32, [f64; 3])> {
-    let snapped: Vec<[f64; 3]> = targets.iter().map(|&t| closest_on_polyline(&curve.0, curve.1, t)).collect();
+    let snapped: Vec<[f64; 3]> = targets.iter().map(|&t| Polyline::new(&curve.0, curve.1).closest_point(t)).collect();
     let moves: Vec<f64> = fe.nodes.iter().zip(&snapped).map(|(&node, &t)| twinmorph_geom::vec::dist(coords[node as usize], t)).collect();
     let mut sorted = moves.clone();
     sorted.sort_by(f64::total_cmp);
@@ -229,19 +229,4 @@ fn agreement_detail(fe_index: usize, a: &Agreement, tol: f64, kept: usize, nodes
         a.pose.0,
         a.pose.1
     )
-}
-
-/// Closest point to `p` on a polyline (closed: including the closing segment).
-fn closest_on_polyline(pts: &[[f64; 3]], closed: bool, p: [f64; 3]) -> [f64; 3] {
-    let n = pts.len();
-    let segs = if closed { n } else { n.saturating_sub(1) };
-    let mut best = (f64::INFINITY, p);
-    for k in 0..segs {
-        let (q, _) = twinmorph_geom::closest::tri::closest_on_segment(p, pts[k], pts[(k + 1) % n]);
-        let d = twinmorph_geom::vec::dist(p, q);
-        if d < best.0 {
-            best = (d, q);
-        }
-    }
-    best.1
 }

@@ -173,8 +173,7 @@ impl<'p, 'a> Morph<'p, 'a> {
             })
             .collect();
         let mesh = problem.scan.mesh();
-        let mut used = vec![false; mesh.vertices.len()];
-        mesh.faces.iter().flatten().for_each(|&v| used[v as usize] = true);
+        let used = mesh.used_vertices();
         let scan_points = mesh.vertices.iter().zip(&used).filter(|(_, &u)| u).map(|(p, _)| *p).collect();
         Ok(Morph {
             fixed,

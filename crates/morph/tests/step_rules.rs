@@ -6,6 +6,7 @@ use twinmorph_geom::{BvhIndex, TriMesh};
 use twinmorph_morph::params::{MorphParams, PerimeterParams};
 use twinmorph_morph::report::DistanceStats;
 use twinmorph_morph::step::{Attempt, Morph, Solved};
+use twinmorph_morph::Problem;
 
 /// A 10 × 10 S4 plate of 5 mm elements at z = 0.
 fn plate() -> FeModel {
@@ -50,67 +51,56 @@ fn scan(dz: f64) -> TriMesh {
     TriMesh::new(vertices, faces).unwrap()
 }
 
-fn params() -> MorphParams {
-    MorphParams { perimeters: PerimeterParams { enabled: false, ..Default::default() }, ..MorphParams::default() }
+/// Run `f` on the morph of the plate onto a scan `dz` above it, without perimeter matching.
+fn with_morph(dz: f64, f: impl FnOnce(&Problem<'_>, &Morph<'_, '_>)) {
+    let model = plate();
+    let mesh = scan(dz);
+    let bvh = BvhIndex::build(&mesh);
+    let perimeters = PerimeterParams { enabled: false, ..Default::default() };
+    let problem = twinmorph_morph::setup::problem(&model, &vec![true; model.elements.len()], &bvh, &perimeters);
+    let params = MorphParams { perimeters, ..MorphParams::default() };
+    f(&problem, &Morph::new(&problem, &params).unwrap());
 }
 
 #[test]
 fn the_fixed_set_judges_and_a_worse_iteration_is_suspected_then_rejected() {
-    let model = plate();
-    let mesh = scan(2.0);
-    let bvh = BvhIndex::build(&mesh);
-    let problem = twinmorph_morph::setup::problem(
-        &model,
-        &vec![true; model.elements.len()],
-        &bvh,
-        &PerimeterParams { enabled: false, ..Default::default() },
-    );
-    let p = params();
-    let morph = Morph::new(&problem, &p).unwrap();
-    assert_eq!(morph.fixed.iter().filter(|f| **f).count(), morph.nominal.stats.covered);
-    let mut state = morph.start();
-    assert_eq!(morph.next_iteration(&state), Some(1));
-    let geometry = twinmorph_morph::step::Geometry::of(&state.coords, &problem.faces);
-    let plan = morph.plan(&state, &geometry, &morph.nominal);
-    assert!(plan.boundary.roles.contains(&twinmorph_morph::boundary::NodeRole::NormalClassC), "2 mm off: class (c) BCs");
+    with_morph(2.0, |problem, morph| {
+        assert_eq!(morph.fixed.iter().filter(|f| **f).count(), morph.nominal.stats.covered);
+        let mut state = morph.start();
+        assert_eq!(morph.next_iteration(&state), Some(1));
+        let geometry = twinmorph_morph::step::Geometry::of(&state.coords, &problem.faces);
+        let plan = morph.plan(&state, &geometry, &morph.nominal);
+        assert!(plan.boundary.roles.contains(&twinmorph_morph::boundary::NodeRole::NormalClassC), "2 mm off: class (c) BCs");
 
-    // A solve that pushes the plate away from the scan: 4 mm off instead of 2.
-    let away: Vec<[f64; 3]> = state.coords.iter().map(|_| [0.0, 0.0, -2.0]).collect();
-    let attempt: Attempt = morph.attempt(&state.coords, &away);
-    let solved = Solved { attempt, retries: 0, damping: 1.0 };
-    let g = twinmorph_morph::step::Geometry::of(&solved.attempt.coords, &problem.faces);
-    let after = morph.match_scan(&solved.attempt.coords, &g);
-    let record = morph.record(&plan, &solved, &g, &after);
-    assert!((record.fixed.rms - 4.0).abs() < 1e-9, "{:?}", record.fixed);
-    let (suspects, why) = morph.suspect(&state, &plan, &record).expect("a worse fixed set is suspected");
-    assert!(suspects.far_normals && !suspects.perimeters, "no perimeter vectors here: the class (c) BCs go");
-    assert!(why.contains("rose from 2.0000 to 4.0000"), "{why}");
-    state.suspects = suspects;
-    assert!(morph.suspect(&state, &plan, &record).is_none(), "nothing left to suspect");
+        // A solve that pushes the plate away from the scan: 4 mm off instead of 2.
+        let away: Vec<[f64; 3]> = state.coords.iter().map(|_| [0.0, 0.0, -2.0]).collect();
+        let attempt: Attempt = morph.attempt(&state.coords, &away);
+        let solved = Solved { attempt, retries: 0, damping: 1.0 };
+        let g = twinmorph_morph::step::Geometry::of(&solved.attempt.coords, &problem.faces);
+        let after = morph.match_scan(&solved.attempt.coords, &g);
+        let record = morph.record(&plan, &solved, &g, &after);
+        assert!((record.fixed.rms - 4.0).abs() < 1e-9, "{:?}", record.fixed);
+        let (suspects, why) = morph.suspect(&state, &plan, &record).expect("a worse fixed set is suspected");
+        assert!(suspects.far_normals && !suspects.perimeters, "no perimeter vectors here: the class (c) BCs go");
+        assert!(why.contains("rose from 2.0000 to 4.0000"), "{why}");
+        state.suspects = suspects;
+        assert!(morph.suspect(&state, &plan, &record).is_none(), "nothing left to suspect");
 
-    morph.advance(&mut state, solved.attempt.coords.clone(), record);
-    let report = morph.report(&state, "test");
-    assert_eq!(report.best_iteration, 0);
-    assert!(report.rejected.as_deref().is_some_and(|r| r.contains("no iteration came closer")), "{:?}", report.rejected);
+        morph.advance(&mut state, solved.attempt.coords.clone(), record);
+        let report = morph.report(&state, "test");
+        assert_eq!(report.best_iteration, 0);
+        assert!(report.rejected.as_deref().is_some_and(|r| r.contains("no iteration came closer")), "{:?}", report.rejected);
+    });
 }
 
 #[test]
 fn a_nominal_model_on_the_scan_is_converged_not_rejected() {
-    let model = plate();
-    let mesh = scan(0.0);
-    let bvh = BvhIndex::build(&mesh);
-    let problem = twinmorph_morph::setup::problem(
-        &model,
-        &vec![true; model.elements.len()],
-        &bvh,
-        &PerimeterParams { enabled: false, ..Default::default() },
-    );
-    let p = params();
-    let morph = Morph::new(&problem, &p).unwrap();
-    let state = morph.start();
-    assert_eq!(morph.nominal.stats, DistanceStats { covered: 121, ..Default::default() });
-    assert_eq!(morph.next_iteration(&state), None);
-    let report = morph.report(&state, "test");
-    assert_eq!(report.stop, twinmorph_morph::report::StopReason::Converged);
-    assert!(report.rejected.is_none());
+    with_morph(0.0, |_, morph| {
+        let state = morph.start();
+        assert_eq!(morph.nominal.stats, DistanceStats { covered: 121, ..Default::default() });
+        assert_eq!(morph.next_iteration(&state), None);
+        let report = morph.report(&state, "test");
+        assert_eq!(report.stop, twinmorph_morph::report::StopReason::Converged);
+        assert!(report.rejected.is_none());
+    });
 }

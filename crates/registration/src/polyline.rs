@@ -159,10 +159,7 @@ impl<'a> Polyline<'a> {
         let mut best = (f64::INFINITY, self.points.first().copied().unwrap_or(p));
         for e in 0..self.n_segments() {
             let (a, b) = self.segment(e);
-            let ab = sub(b, a);
-            let l2 = dot(ab, ab);
-            let t = if l2 > 0.0 { (dot(sub(p, a), ab) / l2).clamp(0.0, 1.0) } else { 0.0 };
-            let q = lerp(a, b, t);
+            let (q, _) = twinmorph_geom::closest::tri::closest_on_segment(p, a, b);
             let d = dist(p, q);
             if d < best.0 {
                 best = (d, q);
