@@ -2,7 +2,7 @@
 //! rigid pose, then the in-surface offset of every point of each curve to the other, both ways.
 
 use crate::polyline::Polyline;
-use nalgebra::{Matrix3, Vector3};
+use crate::rigid::{kabsch, RigidMotion};
 use twinmorph_geom::vec::{dist, dot, scale, sub};
 
 /// The two curves compared after the pose that lets the most FE curve length agree.
@@ -19,27 +19,6 @@ pub struct Agreement {
     pub pose: (f64, f64),
 }
 
-/// A rigid motion x ↦ R·x + t.
-#[derive(Debug, Clone, Copy)]
-struct Pose {
-    r: Matrix3<f64>,
-    t: Vector3<f64>,
-}
-
-impl Pose {
-    fn identity() -> Pose {
-        Pose { r: Matrix3::identity(), t: Vector3::zeros() }
-    }
-    fn apply(&self, p: [f64; 3]) -> [f64; 3] {
-        let q = self.r * Vector3::new(p[0], p[1], p[2]) + self.t;
-        [q[0], q[1], q[2]]
-    }
-    fn rotate(&self, n: [f64; 3]) -> [f64; 3] {
-        let q = self.r * Vector3::new(n[0], n[1], n[2]);
-        [q[0], q[1], q[2]]
-    }
-}
-
 /// A pose found by plain ICP (the curves moved as a whole) is taken only when the FE curve then
 /// agrees along at least this share of its length: an outline cropped all round can be brought
 /// to agree along two sides by a diagonal shift, a shifted complete outline agrees everywhere.
@@ -51,8 +30,8 @@ const SHIFTED_POSE_SHARE: f64 = 0.9;
 /// everywhere to be taken. Offsets are measured within the surface, so a bent or sprung edge
 /// (moved along the normal) still agrees.
 pub fn edge_agreement(fe: &Polyline, normals: &[[f64; 3]], scan: &Polyline, tol: f64) -> Agreement {
-    let trimmed = icp(fe, normals, scan, tol, Pose::identity(), true);
-    let shifted = icp(fe, normals, scan, tol, icp(fe, normals, scan, tol, Pose::identity(), false), true);
+    let trimmed = icp(fe, normals, scan, tol, RigidMotion::IDENTITY, true);
+    let shifted = icp(fe, normals, scan, tol, icp(fe, normals, scan, tol, RigidMotion::IDENTITY, false), true);
     let a = measure(fe, normals, scan, tol, &trimmed);
     let b = measure(fe, normals, scan, tol, &shifted);
     if b.fe_share >= SHIFTED_POSE_SHARE && b.fe_share > a.fe_share + 1e-9 {
@@ -70,7 +49,7 @@ fn offset(curve: &Polyline, p: [f64; 3], n: [f64; 3]) -> ([f64; 3], f64) {
     (q, dot(tangential, tangential).sqrt())
 }
 
-fn icp(fe: &Polyline, normals: &[[f64; 3]], scan: &Polyline, tol: f64, start: Pose, trim: bool) -> Pose {
+fn icp(fe: &Polyline, normals: &[[f64; 3]], scan: &Polyline, tol: f64, start: RigidMotion, trim: bool) -> RigidMotion {
     let mut pose = start;
     for _ in 0..30 {
         let pairs: Vec<([f64; 3], [f64; 3], f64)> = fe
@@ -86,7 +65,7 @@ fn icp(fe: &Polyline, normals: &[[f64; 3]], scan: &Polyline, tol: f64, start: Po
         let limit = if trim { tol } else { f64::INFINITY };
         let chosen: Vec<([f64; 3], [f64; 3])> = pairs.iter().filter(|p| p.2 <= limit).map(|p| (p.0, p.1)).collect();
         let Some(next) = kabsch(&chosen) else { break };
-        let moved = (next.t - pose.t).norm() + (next.r - pose.r).norm() * fe.characteristic_length().max(1.0);
+        let moved = (next.t() - pose.t()).norm() + (next.r() - pose.r()).norm() * fe.characteristic_length().max(1.0);
         pose = next;
         if moved < 1e-6 * tol {
             break;
@@ -95,27 +74,7 @@ fn icp(fe: &Polyline, normals: &[[f64; 3]], scan: &Polyline, tol: f64, start: Po
     pose
 }
 
-/// The rigid motion that best maps the first points of the pairs onto the second (Kabsch).
-fn kabsch(pairs: &[([f64; 3], [f64; 3])]) -> Option<Pose> {
-    if pairs.len() < 3 {
-        return None;
-    }
-    let v = |p: [f64; 3]| Vector3::new(p[0], p[1], p[2]);
-    let n = pairs.len() as f64;
-    let cx = pairs.iter().fold(Vector3::zeros(), |a, p| a + v(p.0)) / n;
-    let cy = pairs.iter().fold(Vector3::zeros(), |a, p| a + v(p.1)) / n;
-    let h = pairs.iter().fold(Matrix3::zeros(), |a, p| a + (v(p.0) - cx) * (v(p.1) - cy).transpose());
-    let svd = h.svd(true, true);
-    let (u, vt) = (svd.u?, svd.v_t?);
-    let mut d = Matrix3::identity();
-    if (vt.transpose() * u.transpose()).determinant() < 0.0 {
-        d[(2, 2)] = -1.0;
-    }
-    let r = vt.transpose() * d * u.transpose();
-    Some(Pose { r, t: cy - r * cx })
-}
-
-fn measure(fe: &Polyline, normals: &[[f64; 3]], scan: &Polyline, tol: f64, pose: &Pose) -> Agreement {
+fn measure(fe: &Polyline, normals: &[[f64; 3]], scan: &Polyline, tol: f64, pose: &RigidMotion) -> Agreement {
     let posed: Vec<[f64; 3]> = fe.points.iter().map(|&x| pose.apply(x)).collect();
     let posed_normals: Vec<[f64; 3]> = normals.iter().map(|&n| pose.rotate(n)).collect();
     let fe_offsets: Vec<f64> = posed.iter().zip(&posed_normals).map(|(&p, &n)| offset(scan, p, n).1).collect();
@@ -130,8 +89,7 @@ fn measure(fe: &Polyline, normals: &[[f64; 3]], scan: &Polyline, tol: f64, pose:
         })
         .collect();
     let scan_share = length_share(scan.points, scan.closed, &scan_offsets, tol);
-    let angle = ((pose.r.trace() - 1.0) / 2.0).clamp(-1.0, 1.0).acos().to_degrees();
-    Agreement { fe_offsets, fe_share, scan_share, pose: (pose.t.norm(), angle) }
+    Agreement { fe_offsets, fe_share, scan_share, pose: (pose.translation_length(), pose.angle_degrees()) }
 }
 
 fn nearest(points: &[[f64; 3]], p: [f64; 3]) -> usize {

@@ -138,14 +138,18 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod agreement;
+pub mod bestfit;
 pub mod cpd;
 pub mod error;
 pub mod matching;
 pub mod perimeter;
 pub mod polyline;
+pub mod rigid;
+pub mod rps;
 pub mod slip;
 
 pub use agreement::{edge_agreement, Agreement};
+pub use bestfit::{best_fit, BestFit, BestFitError, BestFitParams, FitCandidate};
 pub use cpd::{cpd, CpdOutput, CpdParams, KernelSolve, Model, Normalisation, Normaliser, Transform};
 pub use error::{RegError, Side};
 pub use matching::{match_perimeters, Candidate, MatchParams, MatchReport, Pair, PerimeterStats, Unmatched};
@@ -153,4 +157,5 @@ pub use perimeter::{
     register_part, register_perimeter, register_polylines, PartRegistration, PerimeterRegistration, PreAlign, RegParams, StageIterations,
 };
 pub use polyline::Polyline;
+pub use rigid::{kabsch, MatrixError, RigidMotion};
 pub use slip::{max_element_length_change, SlipParams};
