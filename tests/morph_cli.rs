@@ -371,3 +371,267 @@ fn a_scan_of_a_corner_or_of_debris_alone_is_bad_input() {
     let (code, err) = morph_exit(&[], &sample("model.inp"), &cropped_scan, &dir.path().join("out3"));
     assert!(code == Some(0) || code == Some(1), "{code:?} {err}");
 }
+
+/// A generated part with its nominal deck, and its scan put into a frame of its own by the
+/// rotation vector `turn` (degrees) and the move `shift` (mm); also the scan as generated.
+fn part_in_own_frame(dir: &Path, kind: &str, damage: &[&str], turn: [f64; 3], shift: [f64; 3]) -> (PathBuf, PathBuf, PathBuf, PathBuf) {
+    let (home, moved) = (dir.join(format!("{kind}-home")), dir.join(format!("{kind}-moved")));
+    let frame = format!("{},{},{},{},{},{}", turn[0], turn[1], turn[2], shift[0], shift[1], shift[2]);
+    for (out, extra) in [(&home, vec![]), (&moved, vec!["--scan-frame".to_string(), frame])] {
+        let o = bin().args(["generate", kind, "-o"]).arg(out).args(damage).args(&extra).output().unwrap();
+        assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    (home.join("model.inp"), home.join("scan.stl"), moved.join("scan.stl"), moved.join("scan_frame.json"))
+}
+
+fn json_file(p: &Path) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))).unwrap()
+}
+
+fn matrix(v: &serde_json::Value) -> [[f64; 4]; 4] {
+    serde_json::from_value(v.clone()).unwrap()
+}
+
+fn mul(a: &[[f64; 4]; 4], b: &[[f64; 4]; 4]) -> [[f64; 4]; 4] {
+    let mut c = [[0.0; 4]; 4];
+    for i in 0..4 {
+        for j in 0..4 {
+            c[i][j] = (0..4).map(|k| a[i][k] * b[k][j]).sum();
+        }
+    }
+    c
+}
+
+/// Angle (degrees) and translation (mm) between two rigid motions.
+fn motion_gap(a: &[[f64; 4]; 4], b: &[[f64; 4]; 4]) -> (f64, f64) {
+    let trace: f64 = (0..3).map(|i| (0..3).map(|k| a[i][k] * b[i][k]).sum::<f64>()).sum();
+    let angle = ((trace - 1.0) / 2.0).clamp(-1.0, 1.0).acos().to_degrees();
+    let dt = (0..3).map(|i| (a[i][3] - b[i][3]).powi(2)).sum::<f64>().sqrt();
+    (angle, dt)
+}
+
+/// (iterations, node-to-scan max of the best iteration) of a report.
+fn morph_figures(report: &serde_json::Value) -> (usize, f64) {
+    let its = report["iterations"].as_array().unwrap();
+    let best = report["best_iteration"].as_u64().unwrap() as usize;
+    (its.len(), its[best.max(1) - 1]["after"]["max"].as_f64().unwrap())
+}
+
+#[test]
+fn align_bestfit_morphs_a_scan_in_its_own_frame_as_well_as_one_in_the_model_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    // part, damage, rotation vector (degrees), move (mm)
+    type FrameCase<'a> = (&'a str, &'a [&'a str], [f64; 3], [f64; 3]);
+    let cases: [FrameCase; 7] = [
+        ("bead-panel", &[], [30.0, -25.0, 20.0], [250.0, -120.0, 90.0]),
+        ("assembly", &[], [-15.0, 5.0, 40.0], [-60.0, 300.0, 20.0]),
+        ("bent-bracket", &[], [-20.0, 10.0, -38.0], [120.0, 280.0, -60.0]),
+        ("hat-rail", &[], [0.0, 45.0, 0.0], [-300.0, 50.0, 10.0]),
+        ("bead-panel", &["--crop-all", "10", "--outliers", "0.005", "--seed", "3"], [-10.0, 40.0, 5.0], [0.0, 0.0, 300.0]),
+        ("bent-bracket", &["--debris", "5", "--noise", "0.02", "--seed", "2"], [0.0, 0.0, 44.0], [-200.0, -200.0, 0.0]),
+        ("hat-rail", &["--hole-count", "3", "--seed", "4"], [25.0, 25.0, 25.0], [10.0, 290.0, -30.0]),
+    ];
+    for (k, (kind, damage, turn, shift)) in cases.iter().enumerate() {
+        let case_dir = dir.path().join(k.to_string());
+        std::fs::create_dir_all(&case_dir).unwrap();
+        let (model, home_scan, moved_scan, frame) = part_in_own_frame(&case_dir, kind, damage, *turn, *shift);
+        let (home_out, moved_out) = (case_dir.join("home-out"), case_dir.join("moved-out"));
+        let morph_args: &[&str] = if *kind == "assembly" { &["--align", "bestfit", "--measured", "SKIN"] } else { &["--align", "bestfit"] };
+        let (code, err) = morph_exit(morph_args, &model, &home_scan, &home_out);
+        assert!(matches!(code, Some(0 | 1)), "{kind} {damage:?} at home: {err}");
+        let (code, err) = morph_exit(morph_args, &model, &moved_scan, &moved_out);
+        assert!(matches!(code, Some(0 | 1)), "{kind} {damage:?} moved: {err}");
+        let (home, moved) = (json_file(&home_out.join("report.json")), json_file(&moved_out.join("report.json")));
+        let ((home_its, home_max), (its, max)) = (morph_figures(&home), morph_figures(&moved));
+        eprintln!("{kind} {damage:?}: at home {home_its} iterations, max {home_max:.5}; moved and aligned {its}, max {max:.5}");
+        assert!(its.abs_diff(home_its) <= 1, "{kind} {damage:?}: {its} iterations against {home_its}");
+        assert!(max <= 0.01_f64.max(home_max + 0.005), "{kind} {damage:?}: node-to-scan max {max} against {home_max}");
+        // the fit is the same whatever frame the scan comes in: fit(moved) ∘ motion = fit(at home)
+        let fitted_home = case_dir.join("home-aligned.stl");
+        let measured: &[&str] = if *kind == "assembly" { &["--measured", "SKIN"] } else { &[] };
+        let o = bin().arg("align").arg(&model).arg(&home_scan).arg("-o").arg(&fitted_home).arg("--json").args(measured).output().unwrap();
+        assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+        assert!(fitted_home.exists());
+        let at_home: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let motion = matrix(&json_file(&frame)["model_to_scan"]);
+        let alignment = &moved["alignment"];
+        let (angle, offset) = motion_gap(&mul(&matrix(&alignment["matrix"]), &motion), &matrix(&at_home["matrix"]));
+        if alignment["ambiguous"] == true {
+            // the hat rail maps onto itself turned by 180°: named, never silently guessed
+            let text = moved["warnings"].to_string();
+            assert!(text.contains("ambiguous") && text.contains("runner-up"), "{text}");
+            let start = case_dir.join("start.json");
+            std::fs::write(
+                &start,
+                serde_json::json!({ "matrix": mul(&matrix(&at_home["matrix"]), &matrix(&json_file(&frame)["matrix"])) }).to_string(),
+            )
+            .unwrap();
+            let settled = case_dir.join("settled");
+            let o = bin()
+                .arg("morph")
+                .arg(&model)
+                .arg(&moved_scan)
+                .arg("-o")
+                .arg(&settled)
+                .args(morph_args)
+                .arg("--align-start")
+                .arg(&start)
+                .output()
+                .unwrap();
+            assert!(matches!(o.status.code(), Some(0 | 1)), "{}", String::from_utf8_lossy(&o.stderr));
+            let settled = json_file(&settled.join("report.json"));
+            assert_eq!(settled["alignment"]["start"], "given");
+            let (angle, offset) = motion_gap(&mul(&matrix(&settled["alignment"]["matrix"]), &motion), &matrix(&at_home["matrix"]));
+            assert!(angle < 0.5 && offset < 1.0, "{kind}: settled fit off by {angle:.3}° / {offset:.3} mm");
+            let (settled_its, settled_max) = morph_figures(&settled);
+            eprintln!("  ambiguous; settled by --align-start: {settled_its} iterations, max {settled_max:.5}, fit off by {angle:.3}° / {offset:.3} mm");
+            // a damaged scan's morph moves with small changes of its start (issue 12's seed
+            // sensitivity), so the settled morph is held to twice the morph at home
+            assert!(settled_max <= 0.01_f64.max(2.0 * home_max), "{kind} {damage:?}: settled max {settled_max}");
+        } else {
+            assert!(angle < 0.5 && offset < 1.0, "{kind} {damage:?}: fit off by {angle:.3}° / {offset:.3} mm");
+        }
+    }
+}
+
+/// Node coordinates of a deck's `*NODE` blocks by id.
+fn deck_nodes(path: &Path) -> std::collections::HashMap<i64, [f64; 3]> {
+    let mut nodes = std::collections::HashMap::new();
+    let mut in_nodes = false;
+    for line in std::fs::read_to_string(path).unwrap().lines() {
+        if line.starts_with('*') {
+            let k = line.to_ascii_uppercase();
+            in_nodes =
+                k.starts_with("*NODE") && !k.starts_with("*NODE PRINT") && !k.starts_with("*NODE FILE") && !k.starts_with("*NODE OUTPUT");
+            continue;
+        }
+        let f: Vec<&str> = line.split(',').map(str::trim).collect();
+        if in_nodes && f.len() >= 4 {
+            if let (Ok(id), Ok(x), Ok(y), Ok(z)) = (f[0].parse(), f[1].parse(), f[2].parse(), f[3].parse()) {
+                nodes.insert(id, [x, y, z]);
+            }
+        }
+    }
+    nodes
+}
+
+/// The bundled panel's corner nodes: (−x, −y), (+x, −y), (−x, +y), and a node midway along −y.
+fn panel_corners(nodes: &std::collections::HashMap<i64, [f64; 3]>) -> [i64; 4] {
+    let near = |x: f64, y: f64| {
+        *nodes.iter().min_by(|a, b| ((a.1[0] - x).hypot(a.1[1] - y)).total_cmp(&(b.1[0] - x).hypot(b.1[1] - y))).unwrap().0
+    };
+    let (lo, hi) = nodes
+        .values()
+        .fold(([f64::MAX; 2], [f64::MIN; 2]), |(lo, hi), p| ([lo[0].min(p[0]), lo[1].min(p[1])], [hi[0].max(p[0]), hi[1].max(p[1])]));
+    [near(lo[0], lo[1]), near(hi[0], lo[1]), near(lo[0], hi[1]), near(0.5 * (lo[0] + hi[0]), lo[1])]
+}
+
+fn rps_file(dir: &Path, name: &str, points: &[(i64, &str)]) -> PathBuf {
+    let p = dir.join(name);
+    let points: Vec<serde_json::Value> = points.iter().map(|(n, f)| serde_json::json!({ "node": n, "fix": f })).collect();
+    std::fs::write(&p, serde_json::json!({ "points": points }).to_string()).unwrap();
+    p
+}
+
+#[test]
+fn rps_moves_the_result_into_the_reference_frame_and_keeps_its_shape() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = sample("model.inp");
+    let nominal = deck_nodes(&model);
+    let [a, b, c, _] = panel_corners(&nominal);
+    let rps = rps_file(dir.path(), "rps.json", &[(a, "z"), (b, "z"), (c, "z"), (a, "xy"), (b, "y")]);
+    // a scan off the nominal frame by a small rigid move, so the morph leaves it
+    let case = twinmorph::cases::generate(twinmorph::cases::CaseKind::BeadPanel, 5.0, Default::default());
+    let tilt = twinmorph_registration::RigidMotion::from_rotation_vector([0.004, -0.006, 0.002], [0.8, -0.5, 1.5]);
+    let coords: Vec<[f64; 3]> = case.scan_coords.iter().map(|&p| tilt.apply(p)).collect();
+    let scan = dir.path().join("scan.stl");
+    std::fs::write(&scan, twinmorph::cases::deck_out::stl_binary(&coords, &case.scan_tris)).unwrap();
+    let out = dir.path().join("out");
+    let o = bin().arg("morph").arg(&model).arg(&scan).arg("-o").arg(&out).arg("--rps").arg(&rps).output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let (reference, model_frame) = (deck_nodes(&out.join("morphed.inp")), deck_nodes(&out.join("morphed-model-frame.inp")));
+    for (id, axes) in [(a, "z"), (b, "z"), (c, "z"), (a, "xy"), (b, "y")] {
+        for k in axes.chars().map(|ch| (ch as u8 - b'x') as usize) {
+            let d = (reference[&id][k] - nominal[&id][k]).abs();
+            assert!(d <= 1e-9, "node {id} component {k}: {d:e} mm off nominal");
+        }
+    }
+    let moved_off = reference.iter().map(|(id, p)| twinmorph::geom::vec::dist(*p, model_frame[id])).fold(0.0, f64::max);
+    assert!(moved_off > 0.5, "the RPS move is only {moved_off} mm");
+    let pairs: Vec<([f64; 3], [f64; 3])> = model_frame.iter().map(|(id, p)| (*p, reference[id])).collect();
+    let rigid = twinmorph_registration::kabsch(&pairs).unwrap();
+    let residual = pairs.iter().map(|(p, q)| twinmorph::geom::vec::dist(rigid.apply(*p), *q)).fold(0.0, f64::max);
+    assert!(residual <= 1e-9, "the shape changed by {residual:e} mm");
+    let report = json_file(&out.join("report.json"));
+    assert!(report["rps"]["max_residual"].as_f64().unwrap() <= 1e-9);
+    assert_eq!(report["rps"]["points"].as_array().unwrap().len(), 5);
+}
+
+#[test]
+fn bad_alignment_input_is_named_and_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = sample("model.inp");
+    let [a, b, c, mid] = panel_corners(&deck_nodes(&model));
+    let far = dir.path().join("far.json");
+    std::fs::write(&far, "[[1,0,0,100000],[0,1,0,0],[0,0,1,0],[0,0,0,1]]").unwrap();
+    let mirror = dir.path().join("mirror.json");
+    std::fs::write(&mirror, "[[-1,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,1]]").unwrap();
+    let rps = |name: &str, points: &[(i64, &str)]| rps_file(dir.path(), name, points).to_string_lossy().into_owned();
+    let cases: Vec<(Vec<String>, i32, Vec<String>)> = vec![
+        (
+            vec!["--rps".into(), rps("missing.json", &[(a, "z"), (b, "z"), (c, "z"), (99_999_999, "xy"), (b, "y")])],
+            3,
+            vec!["missing.json".into(), "point 4".into(), "node 99999999 is not in the model".into()],
+        ),
+        (
+            vec!["--rps".into(), rps("five.json", &[(a, "z"), (b, "z"), (c, "z"), (a, "xy")])],
+            3,
+            vec!["five.json".into(), "fix 5 components".into()],
+        ),
+        (
+            vec!["--rps".into(), rps("collinear.json", &[(a, "z"), (b, "z"), (mid, "z"), (a, "xy"), (b, "y")])],
+            3,
+            vec!["collinear.json".into(), "rotation about the axis".into(), format!("z at nodes {a}, {b}, {mid}")],
+        ),
+        (
+            vec!["--rps".into(), rps("x-twice.json", &[(a, "z"), (b, "z"), (c, "z"), (a, "x"), (b, "x"), (c, "x")])],
+            3,
+            vec!["x-twice.json".into(), "translation along (0.000, 1.000, 0.000)".into(), "y nowhere".into()],
+        ),
+        (
+            vec!["--rps".into(), rps("letters.json", &[(a, "zq")])],
+            3,
+            vec!["letters.json".into(), "point 1".into(), "only x, y and z".into()],
+        ),
+        (
+            vec!["--align".into(), "bestfit".into(), "--align-start".into(), far.to_string_lossy().into_owned()],
+            3,
+            vec!["best fit".into(), "no inliers".into(), "scan.stl".into()],
+        ),
+        (
+            vec!["--align".into(), "bestfit".into(), "--align-start".into(), mirror.to_string_lossy().into_owned()],
+            3,
+            vec!["mirror.json".into(), "not a rotation".into()],
+        ),
+        (vec!["--align-start".into(), far.to_string_lossy().into_owned()], 2, vec!["need --align bestfit".into()]),
+    ];
+    // a scan in its own frame without --align: refused, and the way out is named
+    let case = twinmorph::cases::generate(twinmorph::cases::CaseKind::BeadPanel, 5.0, Default::default());
+    let turned = twinmorph_registration::RigidMotion::from_rotation_vector([0.0, 0.0, 0.5], [200.0, 0.0, 0.0]);
+    let coords: Vec<[f64; 3]> = case.scan_coords.iter().map(|&p| turned.apply(p)).collect();
+    let own_frame = dir.path().join("own-frame.stl");
+    std::fs::write(&own_frame, twinmorph::cases::deck_out::stl_binary(&coords, &case.scan_tris)).unwrap();
+    let (got, err) = morph_exit(&[], &model, &own_frame, &dir.path().join("own"));
+    assert_eq!(got, Some(3), "{err}");
+    assert!(err.contains("try --align bestfit") && !dir.path().join("own").exists(), "{err}");
+    for (k, (args, code, needles)) in cases.iter().enumerate() {
+        let out = dir.path().join(format!("out{k}"));
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let (got, err) = morph_exit(&args, &model, &sample("scan.stl"), &out);
+        assert_eq!(got, Some(*code), "{args:?}: {err}");
+        for n in needles {
+            assert!(err.contains(n.as_str()), "{args:?}: {n:?} not in {err}");
+        }
+        assert!(!out.exists(), "{args:?} wrote {}", out.display());
+    }
+}

@@ -71,6 +71,21 @@ pub struct GenerateArgs {
     pub debris: usize,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Put the scan in a frame of its own: turn it by the rotation vector (axis × angle, in
+    /// degrees) about the origin, then move it (mm). Writes scan_frame.json with the 4×4.
+    #[arg(long, value_name = "RX,RY,RZ,TX,TY,TZ", value_delimiter = ',', allow_hyphen_values = true)]
+    pub scan_frame: Vec<f64>,
+}
+
+/// The motion of `--scan-frame` (model frame → scan frame).
+fn scan_frame(values: &[f64]) -> Result<Option<twinmorph_registration::RigidMotion>, CliError> {
+    match values {
+        [] => Ok(None),
+        [rx, ry, rz, tx, ty, tz] if values.iter().all(|v| v.is_finite()) => Ok(Some(
+            twinmorph_registration::RigidMotion::from_rotation_vector([rx.to_radians(), ry.to_radians(), rz.to_radians()], [*tx, *ty, *tz]),
+        )),
+        _ => Err(CliError::Usage(anyhow::anyhow!("--scan-frame takes six finite numbers RX,RY,RZ,TX,TY,TZ"))),
+    }
 }
 
 /// The scan-to-model of the truth: the model's nodes at their known deformed positions against
@@ -142,7 +157,8 @@ pub fn run(args: GenerateArgs) -> Result<Outcome, CliError> {
         },
         seed: args.seed,
     };
-    let case = generate(args.case.into(), args.element_size, variant);
+    let frame = scan_frame(&args.scan_frame)?;
+    let mut case = generate(args.case.into(), args.element_size, variant);
     if case.scan_tris.is_empty() {
         return Err(CliError::Usage(anyhow::anyhow!("the crop and holes asked for remove the whole scan")));
     }
@@ -152,9 +168,14 @@ pub fn run(args: GenerateArgs) -> Result<Outcome, CliError> {
         crate::atomic::write_atomic(&p, bytes).with_context(|| format!("cannot write {}", p.display())).map_err(CliError::Output)
     };
     write("model.inp", case.deck.as_bytes())?;
-    write("scan.stl", &case.scan_stl())?;
     let floor = serde_json::to_vec_pretty(&scan_to_model_floor(&case)).unwrap_or_default();
     write("floor.json", &floor)?;
+    if let Some(m) = frame {
+        case.scan_coords.iter_mut().for_each(|p| *p = m.apply(*p));
+        let json = serde_json::json!({ "model_to_scan": m.matrix(), "matrix": m.inverse().matrix() });
+        write("scan_frame.json", &serde_json::to_vec_pretty(&json).unwrap_or_default())?;
+    }
+    write("scan.stl", &case.scan_stl())?;
     let nodes: usize = case.parts.iter().map(|p| p.mesh.coords.len()).sum();
     let elems: usize = case.parts.iter().map(|p| p.mesh.faces.len()).sum();
     super::exit::print_stdout(&format!(

@@ -31,8 +31,11 @@ pub enum Command {
     Solve(solve::SolveArgs),
     /// Morph the model onto the scan (Algorithm 1); writes OUT/morphed.inp, report.json, VTUs.
     Morph(morph::MorphArgs),
+    /// Move a scan into the model's frame by a robust rigid best fit; writes the moved scan.
+    Align(align::AlignArgs),
 }
 
+pub mod align;
 pub mod check;
 pub mod compare;
 pub mod generate;
@@ -53,5 +56,6 @@ pub fn run(cli: Cli) -> Result<Outcome, CliError> {
         Command::Compare(args) => compare::run(args),
         Command::Solve(args) => solve::run(args),
         Command::Morph(args) => morph::run(args),
+        Command::Align(args) => align::run(args),
     }
 }

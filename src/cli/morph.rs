@@ -1,6 +1,7 @@
 //! `twinmorph morph`: load the deck and the scan, register the perimeters, run the loop with
 //! the chosen solver, write `morphed.inp`, `report.json`, the VTU series and a summary.
 
+use super::align::{fit_settings, read_rps, AlignChoice, FitOptions};
 use super::{CliError, Outcome};
 use crate::fe_model::load_deck_and_model;
 use crate::morph::{self, MorphError, MorphParams, RunOptions};
@@ -11,6 +12,7 @@ use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
 use twinmorph_deck::Dialect;
 use twinmorph_geom::{BvhIndex, ReadOptions};
+use twinmorph_morph::alignment::{align_scan, misalignment_hint, AlignmentReport};
 use twinmorph_solver_api::{ExternalJobs, Limits, Solver};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -73,6 +75,17 @@ pub struct MorphArgs {
     /// Input dialect (default: the solver's; for the built-in solver detected from the deck).
     #[arg(long, value_enum, default_value = "auto")]
     pub dialect: super::dialect::DialectArg,
+    /// Move the scan into the model's frame before the morph (the deck stays in its frame).
+    #[arg(long, value_enum, default_value = "none")]
+    pub align: AlignChoice,
+    #[command(flatten)]
+    pub fit: FitOptions,
+    /// 3-2-1 (RPS) points, JSON `{"points": [{"node": 1234, "fix": "z"}, …]}`: after the morph
+    /// the result is moved rigidly so that these components take their nominal values;
+    /// morphed.inp is then in that reference frame and morphed-model-frame.inp holds the result
+    /// before the move.
+    #[arg(long)]
+    pub rps: Option<PathBuf>,
 }
 
 fn usage(e: impl std::fmt::Display) -> CliError {
@@ -109,7 +122,8 @@ fn load_params(args: &MorphArgs) -> Result<MorphParams, CliError> {
 
 /// Fingerprint of the inputs by content: include paths relative to the root deck's
 /// directory, so that the same files named another way (absolute, `./`) resume.
-fn input_hash(deck_files: &[(PathBuf, Vec<u8>)], scan: &Path, params: &MorphParams, solver: SolverChoice) -> Result<String, CliError> {
+fn input_hash(args: &MorphArgs, deck_files: &[(PathBuf, Vec<u8>)], params: &MorphParams) -> Result<String, CliError> {
+    let (scan, solver) = (&args.scan, args.solver);
     let mut h = Sha256::new();
     let root_dir = deck_files.first().and_then(|(p, _)| std::fs::canonicalize(p).ok()?.parent().map(Path::to_path_buf));
     for (k, (path, bytes)) in deck_files.iter().enumerate() {
@@ -127,6 +141,12 @@ fn input_hash(deck_files: &[(PathBuf, Vec<u8>)], scan: &Path, params: &MorphPara
     let limitless = MorphParams { max_iterations: 0, ..params.clone() };
     h.update(serde_json::to_vec(&limitless).unwrap_or_default());
     h.update(format!("{solver:?}").as_bytes());
+    if args.align != AlignChoice::None {
+        h.update(format!("{:?} {:?}", args.align, args.fit.align_tolerance).as_bytes());
+    }
+    for file in args.fit.align_start.iter().chain(&args.rps) {
+        h.update(std::fs::read(file).with_context(|| format!("cannot read {}", file.display())).map_err(CliError::Input)?);
+    }
     Ok(h.finalize().iter().map(|b| format!("{b:02x}")).collect())
 }
 
@@ -134,9 +154,12 @@ pub fn run(args: MorphArgs) -> Result<Outcome, CliError> {
     let params = load_params(&args)?;
     let threads = super::limits::thread_count(args.threads)?;
     let (mut deck, model) = load_model(&args)?;
-    let measured_elements = measured_elements(&args, &deck, &model, &params)?;
-    let scan = load_scan(&args, &model)?;
-    let hash = input_hash(&deck.write_files(), &args.scan, &params, args.solver)?;
+    let measured_elements = measured_mask(&args.model, &deck, &model, &params.measured_sets)?;
+    let scan = read_scan(&args.scan, args.scan_scale, &model)?;
+    let align = alignment_settings(&args, &params)?;
+    let rps = args.rps.as_deref().map(|p| read_rps(p, &model)).transpose()?;
+    let hash = input_hash(&args, &deck.write_files(), &params)?;
+    let prepared = prepare_scan(&args, &model, &measured_elements, &scan.mesh, align)?;
     let limits = Limits { timeout: super::limits::solve_timeout(args.timeout, model.coords.len())?, threads, ..Limits::default() };
     let _lock = claim_output(&args, &deck)?;
     let rt = tokio::runtime::Builder::new_multi_thread()
@@ -146,8 +169,7 @@ pub fn run(args: MorphArgs) -> Result<Outcome, CliError> {
         .map_err(|e| CliError::Output(anyhow!("cannot start the runtime: {e}")))?;
     let outcome = rt.block_on(async {
         let _ = twinmorph_solver_api::runner::forward_termination_signals();
-        let job =
-            Job { args: &args, params: &params, model: &model, measured_elements: &measured_elements, scan: &scan.mesh, hash, limits };
+        let job = Job { args: &args, params: &params, model: &model, measured_elements: &measured_elements, scan: &prepared, hash, limits };
         match args.solver {
             SolverChoice::Builtin => job.run(twinmorph_builtin::BuiltinSolver::new()).await,
             SolverChoice::Calculix => {
@@ -156,7 +178,26 @@ pub fn run(args: MorphArgs) -> Result<Outcome, CliError> {
             SolverChoice::Abaqus => job.run(twinmorph_abaqus::AbaqusSolver::new().with_jobs(external_jobs(&args, &deck, &model))).await,
         }
     })?;
-    write_morphed_deck(&args, &mut deck, &model, &outcome.coords)?;
+    let mut outcome = outcome;
+    if args.align == AlignChoice::None {
+        let r = &outcome.report;
+        if let Some(hint) = misalignment_hint(r.initial.covered, r.measured_nodes, r.perimeters.matched, r.perimeters.fe_perimeters) {
+            eprintln!("note: {hint}");
+            outcome.report.warnings.push(hint);
+        }
+    }
+    let coords = match &rps {
+        Some(points) => {
+            let (moved, report) = twinmorph_morph::alignment::rps_move(points, &model.coords, &outcome.coords)
+                .map_err(|e| CliError::Input(anyhow!("{}: {e}", args.rps.as_deref().unwrap_or(Path::new("")).display())))?;
+            let frame = model_frame_deck(&args.output, &deck);
+            write_morphed_deck(&args, &mut deck, &model, &outcome.coords, &frame)?;
+            outcome.report.rps = Some(report);
+            moved
+        }
+        None => outcome.coords.clone(),
+    };
+    write_morphed_deck(&args, &mut deck, &model, &coords, &args.output.join("morphed.inp"))?;
     let report = serde_json::to_vec_pretty(&outcome.report).unwrap_or_default();
     crate::atomic::write_atomic(&args.output.join("report.json"), &report)
         .with_context(|| format!("cannot write {}", args.output.join("report.json").display()))
@@ -213,24 +254,24 @@ fn load_model(args: &MorphArgs) -> Result<(twinmorph_deck::LoadedDeck, twinmorph
 }
 
 /// The element mask of the measured sets (all elements when none are named).
-fn measured_elements(
-    args: &MorphArgs,
+pub(super) fn measured_mask(
+    model_path: &Path,
     deck: &twinmorph_deck::LoadedDeck,
     model: &twinmorph_solver_api::FeModel,
-    params: &MorphParams,
+    names: &[String],
 ) -> Result<Vec<bool>, CliError> {
-    let mut measured_elements = vec![params.measured_sets.is_empty(); model.elements.len()];
-    if params.measured_sets.is_empty() {
+    let mut measured_elements = vec![names.is_empty(); model.elements.len()];
+    if names.is_empty() {
         return Ok(measured_elements);
     }
     let index: std::collections::HashMap<i64, usize> = model.elements.iter().enumerate().map(|(i, e)| (e.id, i)).collect();
-    for name in &params.measured_sets {
+    for name in names {
         let found = deck.flat.elsets.iter().find(|(k, _)| k.eq_ignore_ascii_case(name));
         let Some((_, ids)) = found else {
             let known: Vec<&str> = deck.flat.elsets.keys().map(String::as_str).collect();
             return Err(CliError::Input(anyhow!(
                 "{}: measured set {name} does not exist (element sets: {})",
-                args.model.display(),
+                model_path.display(),
                 known.join(", ")
             )));
         };
@@ -243,13 +284,37 @@ fn measured_elements(
     Ok(measured_elements)
 }
 
+/// `--align` with its tolerance (default: the search distance) and start.
+fn alignment_settings(
+    args: &MorphArgs,
+    params: &MorphParams,
+) -> Result<Option<(f64, Option<twinmorph_registration::RigidMotion>)>, CliError> {
+    if args.align == AlignChoice::None {
+        if args.fit.align_start.is_some() || args.fit.align_tolerance.is_some() {
+            return Err(usage("--align-start and --align-tolerance need --align bestfit"));
+        }
+        return Ok(None);
+    }
+    fit_settings(&args.fit, params.initial.search_distance).map(Some)
+}
+
+/// Where the result before the RPS move goes: beside morphed.inp, or for a deck of several
+/// files into `model-frame/` (its includes would otherwise share names with morphed.inp's).
+fn model_frame_deck(out: &Path, deck: &twinmorph_deck::LoadedDeck) -> PathBuf {
+    if deck.write_files().len() > 1 {
+        out.join("model-frame").join("morphed.inp")
+    } else {
+        out.join("morphed-model-frame.inp")
+    }
+}
+
 /// The scan, scaled as asked; without a scale, refused when its size says other units.
-fn load_scan(args: &MorphArgs, model: &twinmorph_solver_api::FeModel) -> Result<twinmorph_geom::Scan, CliError> {
-    let scan = twinmorph_geom::read_scan_with(&args.scan, &ReadOptions { scale: args.scan_scale.unwrap_or(1.0), ..ReadOptions::default() })
+pub(super) fn read_scan(path: &Path, scale: Option<f64>, model: &twinmorph_solver_api::FeModel) -> Result<twinmorph_geom::Scan, CliError> {
+    let scan = twinmorph_geom::read_scan_with(path, &ReadOptions { scale: scale.unwrap_or(1.0), ..ReadOptions::default() })
         .map_err(|e| CliError::Input(anyhow!("{e}")))?;
-    if args.scan_scale.is_none() {
+    if scale.is_none() {
         if let (Some(mb), Some(sb)) = (twinmorph_geom::vec::bbox(&model.coords), scan.mesh.bbox()) {
-            twinmorph_geom::check_units(mb, sb).map_err(|e| CliError::Input(anyhow!("{}: {e}", args.scan.display())))?;
+            twinmorph_geom::check_units(mb, sb).map_err(|e| CliError::Input(anyhow!("{}: {e}", path.display())))?;
         }
     }
     Ok(scan)
@@ -261,15 +326,15 @@ fn write_morphed_deck(
     deck: &mut twinmorph_deck::LoadedDeck,
     model: &twinmorph_solver_api::FeModel,
     coords: &[[f64; 3]],
+    root_out: &Path,
 ) -> Result<(), CliError> {
-    let root_out = args.output.join("morphed.inp");
     let files = if deck.has_parts() && args.flatten {
         deck.set_flat_coordinates(&node_coords(model, coords)).map_err(|e| CliError::Input(anyhow!("{e}")))?;
-        vec![(root_out.clone(), deck.flattened_deck().0.into_bytes())]
+        vec![(root_out.to_path_buf(), deck.flattened_deck().0.into_bytes())]
     } else {
         deck.set_dense_coordinates_rounded(coords, DECK_DIGITS)
             .map_err(|e| CliError::Input(anyhow!("{e} (use --flatten to write the deck flattened)")))?;
-        let (placed, skipped) = deck.files_for_output(&root_out);
+        let (placed, skipped) = deck.files_for_output(root_out);
         for s in skipped {
             tracing::warn!(
                 "include {} lies outside the model directory and was not written; its nodes are unchanged in the output",
@@ -299,6 +364,10 @@ fn claim_output(args: &MorphArgs, deck: &twinmorph_deck::LoadedDeck) -> Result<O
     } else {
         deck.files_for_output(&root_out).0.into_iter().map(|(p, _)| p).collect()
     };
+    if args.rps.is_some() {
+        let frame = model_frame_deck(out, deck);
+        outputs.extend(deck.files_for_output(&frame).0.into_iter().map(|(p, _)| p));
+    }
     outputs.extend(["report.json", "morph.pvd", LOCK_FILE, SCAN_VTU].map(|f| out.join(f)));
     outputs.extend((0..=args.max_iterations.unwrap_or(1000).min(1000)).map(|i| out.join(format!("iterations/{i:02}.vtu"))));
     let inputs = input_files(args, deck);
@@ -355,7 +424,7 @@ struct Job<'a> {
     params: &'a MorphParams,
     model: &'a twinmorph_solver_api::FeModel,
     measured_elements: &'a [bool],
-    scan: &'a twinmorph_geom::TriMesh,
+    scan: &'a PreparedScan,
     hash: String,
     limits: Limits,
 }
@@ -363,10 +432,10 @@ struct Job<'a> {
 impl Job<'_> {
     async fn run<S: Solver>(self, mut solver: S) -> Result<morph::MorphOutcome, CliError> {
         solver.probe().map_err(|e| CliError::Usage(anyhow!("{} solver unavailable: {e}", solver.id())))?;
-        let (scan, debris) = morph::setup::cleaned_scan(self.scan);
-        let bvh = BvhIndex::build(&scan);
+        let scan = &self.scan.mesh;
+        let bvh = BvhIndex::build(scan);
         let mut problem = morph::set_up(self.model, self.measured_elements, &bvh, &self.params.perimeters);
-        problem.warnings.extend(debris);
+        problem.warnings.extend(self.scan.warnings.iter().cloned());
         let mut writer = IterationWriter::new(&self.args.output, problem.faces.clone());
         if self.args.resume {
             writer.adopt_existing(self.params.max_iterations);
@@ -380,12 +449,41 @@ impl Job<'_> {
             limits: self.limits,
             progress: !self.args.json,
         };
-        let outcome = morph::run(&problem, self.params, &mut solver, &mut opts).await.map_err(morph_error)?;
+        let mut outcome =
+            morph::run(&problem, self.params, &mut solver, &mut opts).await.map_err(|e| morph_error(e, self.scan.alignment.is_some()))?;
+        outcome.report.alignment = self.scan.alignment.clone();
         if self.args.scan_vtu {
-            write_scan_vtu(&self.args.output.join(SCAN_VTU), &scan, &outcome, &problem.faces)?;
+            write_scan_vtu(&self.args.output.join(SCAN_VTU), scan, &outcome, &problem.faces)?;
         }
         Ok(outcome)
     }
+}
+
+/// The scan the loop morphs onto: cleaned of debris and spikes, and moved into the model's
+/// frame by its best fit under `--align bestfit`.
+struct PreparedScan {
+    mesh: twinmorph_geom::TriMesh,
+    warnings: Vec<String>,
+    alignment: Option<AlignmentReport>,
+}
+
+/// Before anything is written: a best fit without inliers is bad input.
+fn prepare_scan(
+    args: &MorphArgs,
+    model: &twinmorph_solver_api::FeModel,
+    measured_elements: &[bool],
+    scan: &twinmorph_geom::TriMesh,
+    align: Option<(f64, Option<twinmorph_registration::RigidMotion>)>,
+) -> Result<PreparedScan, CliError> {
+    let (mesh, mut warnings) = morph::setup::cleaned_scan(scan);
+    let Some((tolerance, start)) = align else { return Ok(PreparedScan { mesh, warnings, alignment: None }) };
+    let (moved, report, warning) = align_scan(model, measured_elements, &mesh, tolerance, start)
+        .map_err(|e| CliError::Input(anyhow!("{}: best fit: {e}", args.scan.display())))?;
+    if let Some(w) = warning {
+        eprintln!("warning: {w}");
+        warnings.push(w);
+    }
+    Ok(PreparedScan { mesh: moved, warnings, alignment: Some(report) })
 }
 
 const SCAN_VTU: &str = "scan_to_model.vtu";
@@ -407,7 +505,7 @@ fn write_scan_vtu(path: &Path, scan: &twinmorph_geom::TriMesh, outcome: &morph::
     write_vtu_file(path, &scan.vertices, &cells, &pd, &[]).map_err(|e| CliError::Output(anyhow!("cannot write {}: {e}", path.display())))
 }
 
-fn morph_error(e: MorphError) -> CliError {
+fn morph_error(e: MorphError, aligned: bool) -> CliError {
     if e.is_interrupted() {
         return CliError::Interrupted(e.to_string());
     }
@@ -415,6 +513,7 @@ fn morph_error(e: MorphError) -> CliError {
         return CliError::Timeout(anyhow!("{e}"));
     }
     match e {
+        MorphError::Coverage(_) if !aligned => CliError::Input(anyhow!("{e}; if the scan is in its own frame, try --align bestfit")),
         MorphError::Coverage(_) => CliError::Input(anyhow!("{e}")),
         MorphError::Checkpoint(morph::checkpoint::CheckpointError::Corrupt { .. }) => CliError::Input(anyhow!("{e}")),
         MorphError::Solver { .. } => CliError::Solver(anyhow!("{e}")),
@@ -457,12 +556,27 @@ fn summary(r: &morph::MorphReport, out: &Path) -> String {
             if it.damped_retries > 0 { format!("  (damped ×{:.3})", it.damping_factor) } else { String::new() }
         );
     }
+    if let Some(a) = &r.alignment {
+        let _ = writeln!(s, "{}", super::align::summary_line(a));
+    }
     let t = &r.scan_to_model_regions;
     let _ = writeln!(
         s,
         "scan-to-model (every scan vertex over the model): max {:.4} mm, p99 {:.4}, RMS {:.4}; peak {:?} (interior {:.4}, outline {:.4}, corners {:.4}); {} scan vertices beside the model's outline",
         t.over_model.max, t.over_model.p99, t.over_model.rms, t.peak, t.interior_max, t.outline_max, t.corner_max, t.beyond_outline
     );
+    if let Some(p) = &r.rps {
+        let _ = writeln!(
+            s,
+            "3-2-1: moved into the reference frame ({}); largest residual {:.2e} mm over {} points; the model-frame result is beside it",
+            twinmorph_morph::alignment::describe(
+                &twinmorph_registration::RigidMotion::from_matrix(&p.model_to_reference)
+                    .unwrap_or(twinmorph_registration::RigidMotion::IDENTITY)
+            ),
+            p.max_residual,
+            p.points.len()
+        );
+    }
     let _ = writeln!(
         s,
         "stop: {:?} after {} iterations; best iteration {} written to {}/morphed.inp ({:.2} s in all)",

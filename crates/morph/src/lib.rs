@@ -1,6 +1,7 @@
 //! The morph loop's pure core (Algorithm 1 of the paper): parameters, the problem and its setup,
 //! the per-iteration step, the reports. Slices in, values out: no files, processes or clocks.
 
+pub mod alignment;
 pub mod boundary;
 pub mod compare;
 pub mod mesh_info;

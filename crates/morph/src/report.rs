@@ -187,4 +187,10 @@ pub struct MorphReport {
     pub rejected: Option<String>,
     pub stop: StopReason,
     pub total_seconds: f64,
+    /// The scan's best fit into the model's frame (`--align bestfit`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub alignment: Option<crate::alignment::AlignmentReport>,
+    /// The 3-2-1 move of the result into the reference frame (`--rps`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rps: Option<crate::alignment::RpsReport>,
 }

@@ -74,7 +74,7 @@ pub fn node_regions(coords: &[[f64; 3]], faces: &[Vec<u32>]) -> Vec<Region> {
 }
 
 /// The shell faces as triangles (quads split along their first diagonal).
-fn triangles(faces: &[Vec<u32>]) -> Vec<[u32; 3]> {
+pub(crate) fn triangles(faces: &[Vec<u32>]) -> Vec<[u32; 3]> {
     let mut tris = Vec::with_capacity(faces.len() * 2);
     for f in faces {
         tris.push([f[0], f[1], f[2]]);

@@ -498,6 +498,8 @@ impl<'p, 'a> Morph<'p, 'a> {
             }),
             stop: self.stop_reason(state),
             total_seconds: 0.0,
+            alignment: None,
+            rps: None,
         }
     }
 }
