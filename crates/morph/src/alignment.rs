@@ -89,7 +89,7 @@ pub fn align_scan(
     let warning = fit.ambiguous.then(|| {
         let (a, b) = (&fit.candidates[0], &fit.candidates[1]);
         format!(
-            "the best fit is ambiguous (the part may be symmetric): the best pose ({}) and the runner-up ({}) score {:.4} and {:.4}; the best is used. Settle it with --align-start FILE (a 4×4; report.json's alignment.candidates hold both)",
+            "the best fit is ambiguous (the part may be symmetric, or the scan too partial to fix its place): the best pose ({}) and the runner-up ({}) score {:.4} and {:.4}; the best is used. Settle it with --align-start FILE (a 4×4; report.json's alignment.candidates hold both)",
             describe(&a.motion), describe(&b.motion), a.score, b.score
         )
     });

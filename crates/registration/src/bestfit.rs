@@ -24,7 +24,7 @@ pub struct BestFitParams {
 
 impl Default for BestFitParams {
     fn default() -> Self {
-        BestFitParams { tolerance: 10.0, sample: 20_000, coarse_sample: 800, max_iterations: 60, ambiguity: 0.9, min_inlier_share: 0.1 }
+        BestFitParams { tolerance: 10.0, sample: 20_000, coarse_sample: 800, max_iterations: 120, ambiguity: 0.9, min_inlier_share: 0.1 }
     }
 }
 
@@ -81,6 +81,7 @@ pub fn best_fit(model: &BvhIndex, scan: &BvhIndex, start: Option<RigidMotion>, p
     }
     let fine = Samples::new(m_mesh, s_mesh, p.sample);
     let coarse = Samples::new(m_mesh, s_mesh, p.coarse_sample);
+    let rough = Samples::new(m_mesh, s_mesh, (p.coarse_sample / 3).max(3));
     let starts = match start {
         Some(s) => vec![s],
         None => starts(m_mesh, s_mesh),
@@ -88,19 +89,15 @@ pub fn best_fit(model: &BvhIndex, scan: &BvhIndex, start: Option<RigidMotion>, p
     let fit = Fit { model, scan, p, radius: fine.radius, centre: fine.centre };
     // a start the user gives is refined locally: points past 3 tolerances never steer it
     let open = if start.is_some() { 3.0 * p.tolerance } else { f64::INFINITY };
-    let mut tried: Vec<FitCandidate> = starts.iter().map(|&s| fit.refine(&coarse, s, open, p.max_iterations / 2)).collect();
-    tried.sort_by(|a, b| b.score.total_cmp(&a.score));
-    let mut refined: Vec<FitCandidate> =
-        fit.distinct(tried).into_iter().take(4).map(|c| fit.refine(&fine, c.motion, open, p.max_iterations)).collect();
-    refined.sort_by(|a, b| b.score.total_cmp(&a.score));
-    let mut candidates = fit.distinct(refined);
-    // a tie (a symmetric part) goes to the pose nearest the scan as given
-    if candidates.len() > 1
-        && candidates[1].score >= (1.0 - TIE) * candidates[0].score
-        && candidates[1].motion.angle_degrees() < candidates[0].motion.angle_degrees()
-    {
-        candidates.swap(0, 1);
+    // every start roughly, the best few on more points, the best of those on all of them
+    let mut candidates: Vec<FitCandidate> = starts.iter().map(|&s| fit.refine(&rough, s, open, p.max_iterations / 4)).collect();
+    for (samples, keep, iterations) in [(&coarse, 8, p.max_iterations / 2), (&fine, 4, p.max_iterations)] {
+        candidates.sort_by(|a, b| b.score.total_cmp(&a.score));
+        candidates = fit.distinct(candidates).into_iter().take(keep).map(|c| fit.refine(samples, c.motion, open, iterations)).collect();
     }
+    candidates.sort_by(|a, b| b.score.total_cmp(&a.score));
+    let mut candidates = fit.distinct(candidates);
+    settle_tie(&fit, &mut candidates);
     let best = candidates[0].clone();
     if best.inlier_share < p.min_inlier_share {
         return Err(BestFitError::NoInliers { tolerance: p.tolerance, best_share: best.inlier_share, need: p.min_inlier_share });
@@ -109,6 +106,55 @@ pub fn best_fit(model: &BvhIndex, scan: &BvhIndex, start: Option<RigidMotion>, p
     let rms_before = fit.rms(&fine, &RigidMotion::IDENTITY);
     let rms_after = fit.rms(&fine, &best.motion);
     Ok(BestFit { best, candidates, rms_before, rms_after, ambiguous })
+}
+
+/// A tie (a symmetric part, a partial scan free to slide) goes to the pose where most of the
+/// model's outline meets the scan's (a real edge of the scan on the part's edge), and then to
+/// the pose nearest the scan as given.
+fn settle_tie(fit: &Fit<'_>, candidates: &mut Vec<FitCandidate>) {
+    let top = candidates[0].score;
+    let tied = candidates.iter().take_while(|c| c.score >= (1.0 - TIE) * top).count();
+    if tied < 2 {
+        return;
+    }
+    let (model_outline, scan_outline) = (outline(fit.model.mesh()), outline(fit.scan.mesh()));
+    let scale = SCORE_SCALE * fit.p.tolerance;
+    let shares: Vec<f64> = candidates[..tied].iter().map(|c| outline_share(&model_outline, &scan_outline, &c.motion, scale)).collect();
+    let best_share = shares.iter().copied().fold(0.0, f64::max);
+    let moved = |c: &FitCandidate| c.motion.distance_over(&RigidMotion::IDENTITY, fit.centre, fit.radius);
+    let k = (0..tied)
+        .filter(|&k| shares[k] >= best_share - 0.02)
+        .min_by(|&a, &b| moved(&candidates[a]).total_cmp(&moved(&candidates[b])))
+        .unwrap_or(0);
+    let chosen = candidates.remove(k);
+    candidates.insert(0, chosen);
+}
+
+/// A mesh's boundary edges as segments.
+fn outline(mesh: &TriMesh) -> Vec<(V3, V3)> {
+    let edges = twinmorph_geom::topo::EdgeTable::new(&mesh.faces).boundary_edges();
+    edges.iter().map(|e| (mesh.vertices[e[0] as usize], mesh.vertices[e[1] as usize])).collect()
+}
+
+/// Share of the model's outline length within `scale` of the scan's outline (scan → model by
+/// `motion`).
+fn outline_share(model: &[(V3, V3)], scan: &[(V3, V3)], motion: &RigidMotion, scale: f64) -> f64 {
+    use twinmorph_geom::closest::tri::closest_on_segment;
+    let moved: Vec<(V3, V3)> = scan.iter().map(|&(a, b)| (motion.apply(a), motion.apply(b))).collect();
+    let (mut near, mut all) = (0.0, 0.0);
+    for &(a, b) in model {
+        let mid = twinmorph_geom::vec::lerp(a, b, 0.5);
+        let length = dist(a, b);
+        all += length;
+        if moved.iter().any(|&(p, q)| dist(mid, closest_on_segment(mid, p, q).0) <= scale) {
+            near += length;
+        }
+    }
+    if all > 0.0 {
+        near / all
+    } else {
+        0.0
+    }
 }
 
 /// Even stride samples of the used scan vertices and of the model vertices.
@@ -159,7 +205,7 @@ const TIE: f64 = 1e-3;
 
 /// Weight of the point-to-point term beside point-to-plane: it holds the motions along flat
 /// surfaces that point-to-plane alone leaves free, and is small enough not to slow it.
-const POINT_WEIGHT: f64 = 0.05;
+const POINT_WEIGHT: f64 = 1e-3;
 
 impl Fit<'_> {
     /// Trimmed point-to-plane ICP from `start`: the tolerance starts open and shrinks to
@@ -284,29 +330,49 @@ fn principal_frame(mesh: &TriMesh) -> (Vector3<f64>, Matrix3<f64>) {
     (centroid, orthonormalised(&e))
 }
 
-/// The scan as given, and the 24 motions that map the scan's principal frame onto the
-/// model's with any order and sign of the axes (a partial scan may swap axes of similar moment).
+/// The scan as given, and the motions that map the scan's principal frame onto the model's
+/// with any order and sign of the axes (a partial scan may swap axes of similar moment), each
+/// placing the scan's centroid on the model's or, along the two main axes, an end of its
+/// extent on the model's (a scan that misses one end of the part).
 fn starts(model: &TriMesh, scan: &TriMesh) -> Vec<RigidMotion> {
     let (cm, em) = principal_frame(model);
     let (cs, es) = principal_frame(scan);
+    let extent = |points: &mut dyn Iterator<Item = Vector3<f64>>| {
+        points.fold(([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]), |(lo, hi), p| {
+            let q = em.transpose() * p;
+            ([0, 1, 2].map(|k| lo[k].min(q[k])), [0, 1, 2].map(|k| hi[k].max(q[k])))
+        })
+    };
+    let used = |m: &TriMesh| m.vertices.iter().zip(m.used_vertices()).filter(|(_, u)| *u).map(|(p, _)| v(*p)).collect::<Vec<_>>();
+    let (model_points, scan_points) = (used(model), used(scan));
+    let (model_lo, model_hi) = extent(&mut model_points.iter().copied());
     let mut out = vec![RigidMotion::IDENTITY];
-    for perm in [[0, 1, 2], [1, 2, 0], [2, 0, 1], [1, 0, 2], [0, 2, 1], [2, 1, 0]] {
-        for signs in [
-            [1.0, 1.0, 1.0],
-            [1.0, -1.0, -1.0],
-            [-1.0, 1.0, -1.0],
-            [-1.0, -1.0, 1.0],
-            [-1.0, -1.0, -1.0],
-            [-1.0, 1.0, 1.0],
-            [1.0, -1.0, 1.0],
-            [1.0, 1.0, -1.0],
-        ] {
-            let p = Matrix3::from_fn(|i, j| if perm[i] == j { signs[i] } else { 0.0 });
-            if p.determinant() < 0.0 {
-                continue;
+    for r in axis_maps(&em, &es) {
+        let t0 = cm - r * cs;
+        let (lo, hi) = extent(&mut scan_points.iter().map(|&p| r * p + t0));
+        let shifts = |k: usize| [0.0, model_lo[k] - lo[k], model_hi[k] - hi[k]];
+        for a in shifts(0) {
+            for b in shifts(1) {
+                let t = t0 + em.column(0) * a + em.column(1) * b;
+                out.push(RigidMotion::from_parts(&r, &t));
             }
-            let r = em * p * es.transpose();
-            out.push(RigidMotion::from_parts(&r, &(cm - r * cs)));
+        }
+    }
+    out
+}
+
+/// The 24 rotations that map the scan's principal axes onto the model's.
+fn axis_maps(em: &Matrix3<f64>, es: &Matrix3<f64>) -> Vec<Matrix3<f64>> {
+    let mut out = Vec::with_capacity(24);
+    for perm in [[0, 1, 2], [1, 2, 0], [2, 0, 1], [1, 0, 2], [0, 2, 1], [2, 1, 0]] {
+        for signs in [[1.0, 1.0], [1.0, -1.0], [-1.0, 1.0], [-1.0, -1.0]] {
+            let mut p = Matrix3::from_fn(|i, j| if perm[i] == j && i < 2 { signs[i] } else { 0.0 });
+            // the third axis' sign makes the map proper
+            p[(2, perm[2])] = 1.0;
+            if p.determinant() < 0.0 {
+                p[(2, perm[2])] = -1.0;
+            }
+            out.push(em * p * es.transpose());
         }
     }
     out

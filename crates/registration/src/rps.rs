@@ -161,6 +161,12 @@ mod tests {
         for r in fit.residuals.iter().flatten().flatten() {
             assert!(r.abs() < 1e-9, "{fit:?}");
         }
+        // the move is rigid: the shape before and after is the same up to a rigid motion
+        let after: Vec<V3> = morphed.iter().map(|&p| fit.motion.apply(p)).collect();
+        let pairs: Vec<(V3, V3)> = morphed.iter().copied().zip(after.iter().copied()).collect();
+        let rigid = crate::rigid::kabsch(&pairs).unwrap();
+        let residual = pairs.iter().map(|(p, q)| twinmorph_geom::vec::dist(rigid.apply(*p), *q)).fold(0.0, f64::max);
+        assert!(residual <= 1e-9, "{residual:e}");
     }
 
     #[test]
