@@ -1,5 +1,6 @@
 //! Perimeter matching and coherent point drift registration for twinmorph: Algorithm 1 lines
-//! 10–12 and §3.3 "Matching perimeters and point set registration" of the paper.
+//! 10–12 and §3.3 "Matching perimeters and point set registration" of the paper; and the rigid
+//! alignments of §4.3: the scan's best fit ([`best_fit`]) and 3-2-1 ([`rps::rps_fit`]).
 //!
 //! The crate is pure: perimeters come in as polylines ([`Polyline`]: `&[[f64; 3]]` points in
 //! order plus a `closed` flag: the FE perimeter as its node coordinates, the scan perimeter as its
@@ -16,6 +17,8 @@
 //! PerimeterRegistration::weighted(&self, weight: impl Fn(f64) -> f64) -> Vec<[f64;3]>   // d·f(|d|), Alg. 1 l. 12
 //! PerimeterRegistration::weighted_by(&self, weights: &[f64]) -> Result<Vec<[f64;3]>, RegError>
 //! cpd(Model::{Rigid, Affine, NonRigid}, source: &[[f64;3]], target: &[[f64;3]], &CpdParams) -> Result<CpdOutput, RegError>
+//! best_fit(model: &BvhIndex, scan: &BvhIndex, start: Option<RigidMotion>, &BestFitParams) -> Result<BestFit, BestFitError>
+//! rps::rps_fit(points: &[RpsPoint], nominal: &[[f64;3]], morphed: &[[f64;3]]) -> Result<RpsFit, RpsError>
 //! ```
 //!
 //! A [`PerimeterRegistration`] holds, per FE perimeter node in the given order, the target
