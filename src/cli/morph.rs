@@ -167,7 +167,7 @@ pub fn run(args: MorphArgs) -> Result<Outcome, CliError> {
         .enable_all()
         .build()
         .map_err(|e| CliError::Output(anyhow!("cannot start the runtime: {e}")))?;
-    let outcome = rt.block_on(async {
+    let mut outcome = rt.block_on(async {
         let _ = twinmorph_solver_api::runner::forward_termination_signals();
         let job = Job { args: &args, params: &params, model: &model, measured_elements: &measured_elements, scan: &prepared, hash, limits };
         match args.solver {
@@ -178,7 +178,6 @@ pub fn run(args: MorphArgs) -> Result<Outcome, CliError> {
             SolverChoice::Abaqus => job.run(twinmorph_abaqus::AbaqusSolver::new().with_jobs(external_jobs(&args, &deck, &model))).await,
         }
     })?;
-    let mut outcome = outcome;
     if args.align == AlignChoice::None {
         let r = &outcome.report;
         if let Some(hint) = misalignment_hint(r.initial.covered, r.measured_nodes, r.perimeters.matched, r.perimeters.fe_perimeters) {
@@ -186,18 +185,7 @@ pub fn run(args: MorphArgs) -> Result<Outcome, CliError> {
             outcome.report.warnings.push(hint);
         }
     }
-    let coords = match &rps {
-        Some(points) => {
-            let (moved, report) = twinmorph_morph::alignment::rps_move(points, &model.coords, &outcome.coords)
-                .map_err(|e| CliError::Input(anyhow!("{}: {e}", args.rps.as_deref().unwrap_or(Path::new("")).display())))?;
-            let frame = model_frame_deck(&args.output, &deck);
-            write_morphed_deck(&args, &mut deck, &model, &outcome.coords, &frame)?;
-            outcome.report.rps = Some(report);
-            moved
-        }
-        None => outcome.coords.clone(),
-    };
-    write_morphed_deck(&args, &mut deck, &model, &coords, &args.output.join("morphed.inp"))?;
+    write_decks(&args, &mut deck, &model, &mut outcome, rps.as_deref())?;
     let report = serde_json::to_vec_pretty(&outcome.report).unwrap_or_default();
     crate::atomic::write_atomic(&args.output.join("report.json"), &report)
         .with_context(|| format!("cannot write {}", args.output.join("report.json").display()))
@@ -318,6 +306,25 @@ pub(super) fn read_scan(path: &Path, scale: Option<f64>, model: &twinmorph_solve
         }
     }
     Ok(scan)
+}
+
+/// `morphed.inp`; under `--rps` moved into the reference frame, with the result before the move
+/// beside it and the move in the report.
+fn write_decks(
+    args: &MorphArgs,
+    deck: &mut twinmorph_deck::LoadedDeck,
+    model: &twinmorph_solver_api::FeModel,
+    outcome: &mut morph::MorphOutcome,
+    rps: Option<&[twinmorph_registration::rps::RpsPoint]>,
+) -> Result<(), CliError> {
+    let root_out = args.output.join("morphed.inp");
+    let Some(points) = rps else { return write_morphed_deck(args, deck, model, &outcome.coords, &root_out) };
+    let (moved, report) = twinmorph_morph::alignment::rps_move(points, &model.coords, &outcome.coords)
+        .map_err(|e| CliError::Input(anyhow!("{}: {e}", args.rps.as_deref().unwrap_or(Path::new("")).display())))?;
+    let frame = model_frame_deck(&args.output, deck);
+    write_morphed_deck(args, deck, model, &outcome.coords, &frame)?;
+    outcome.report.rps = Some(report);
+    write_morphed_deck(args, deck, model, &moved, &root_out)
 }
 
 /// The morphed deck: the input with only node coordinates changed (flattened on request).
