@@ -635,3 +635,24 @@ fn bad_alignment_input_is_named_and_writes_nothing() {
         assert!(!out.exists(), "{args:?} wrote {}", out.display());
     }
 }
+
+#[test]
+fn an_aligned_morph_resumes_to_the_same_result_and_refuses_changed_alignment() {
+    let dir = tempfile::tempdir().unwrap();
+    let case = twinmorph::cases::generate(twinmorph::cases::CaseKind::BeadPanel, 5.0, Default::default());
+    let turned = twinmorph_registration::RigidMotion::from_rotation_vector([0.3, -0.2, 0.4], [-120.0, 80.0, 40.0]);
+    let coords: Vec<[f64; 3]> = case.scan_coords.iter().map(|&p| turned.apply(p)).collect();
+    let scan = dir.path().join("scan.stl");
+    std::fs::write(&scan, twinmorph::cases::deck_out::stl_binary(&coords, &case.scan_tris)).unwrap();
+    let model = sample("model.inp");
+    let (whole, parts) = (dir.path().join("whole"), dir.path().join("parts"));
+    let aligned = ["--align", "bestfit", "--threads", "1"];
+    assert_eq!(morph_exit(&aligned, &model, &scan, &whole).0, Some(0));
+    assert_eq!(morph_exit(&[&aligned[..], &["--max-iterations", "1"]].concat(), &model, &scan, &parts).0, Some(1));
+    let (code, err) = morph_exit(&[&aligned[..], &["--resume"]].concat(), &model, &scan, &parts);
+    assert_eq!(code, Some(0), "{err}");
+    assert_eq!(std::fs::read(whole.join("morphed.inp")).unwrap(), std::fs::read(parts.join("morphed.inp")).unwrap());
+    let (code, err) = morph_exit(&[&aligned[..], &["--resume", "--align-tolerance", "5"]].concat(), &model, &scan, &parts);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("inputs changed"), "{err}");
+}
