@@ -5,6 +5,7 @@ mod common;
 
 use common::{bin, ccx_available, sample};
 use std::path::{Path, PathBuf};
+use twinmorph_registration::RigidMotion;
 
 /// Every line that differs is a node line of the same node with only coordinates changed.
 fn assert_only_coordinates_changed(nominal: &str, morphed: &str) -> usize {
@@ -388,26 +389,14 @@ fn json_file(p: &Path) -> serde_json::Value {
     serde_json::from_slice(&std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))).unwrap()
 }
 
-fn matrix(v: &serde_json::Value) -> [[f64; 4]; 4] {
-    serde_json::from_value(v.clone()).unwrap()
-}
-
-fn mul(a: &[[f64; 4]; 4], b: &[[f64; 4]; 4]) -> [[f64; 4]; 4] {
-    let mut c = [[0.0; 4]; 4];
-    for i in 0..4 {
-        for j in 0..4 {
-            c[i][j] = (0..4).map(|k| a[i][k] * b[k][j]).sum();
-        }
-    }
-    c
+fn motion(v: &serde_json::Value) -> RigidMotion {
+    RigidMotion::from_matrix(&serde_json::from_value(v.clone()).unwrap()).unwrap()
 }
 
 /// Angle (degrees) and translation (mm) between two rigid motions.
-fn motion_gap(a: &[[f64; 4]; 4], b: &[[f64; 4]; 4]) -> (f64, f64) {
-    let trace: f64 = (0..3).map(|i| (0..3).map(|k| a[i][k] * b[i][k]).sum::<f64>()).sum();
-    let angle = ((trace - 1.0) / 2.0).clamp(-1.0, 1.0).acos().to_degrees();
-    let dt = (0..3).map(|i| (a[i][3] - b[i][3]).powi(2)).sum::<f64>().sqrt();
-    (angle, dt)
+fn motion_gap(a: &RigidMotion, b: &RigidMotion) -> (f64, f64) {
+    let t = (0..3).map(|k| (a.translation[k] - b.translation[k]).powi(2)).sum::<f64>().sqrt();
+    (b.inverse().after(a).angle_degrees(), t)
 }
 
 /// (iterations, node-to-scan max of the best iteration) of a report.
@@ -453,19 +442,16 @@ fn align_bestfit_morphs_a_scan_in_its_own_frame_as_well_as_one_in_the_model_fram
         assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
         assert!(fitted_home.exists());
         let at_home: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-        let motion = matrix(&json_file(&frame)["model_to_scan"]);
+        let frame_motion = motion(&json_file(&frame)["model_to_scan"]);
         let alignment = &moved["alignment"];
-        let (angle, offset) = motion_gap(&mul(&matrix(&alignment["matrix"]), &motion), &matrix(&at_home["matrix"]));
+        let home_fit = motion(&at_home["matrix"]);
+        let (angle, offset) = motion_gap(&motion(&alignment["matrix"]).after(&frame_motion), &home_fit);
         if alignment["ambiguous"] == true {
             // the hat rail maps onto itself turned by 180°: named, never silently guessed
             let text = moved["warnings"].to_string();
             assert!(text.contains("ambiguous") && text.contains("runner-up"), "{text}");
             let start = case_dir.join("start.json");
-            std::fs::write(
-                &start,
-                serde_json::json!({ "matrix": mul(&matrix(&at_home["matrix"]), &matrix(&json_file(&frame)["matrix"])) }).to_string(),
-            )
-            .unwrap();
+            std::fs::write(&start, serde_json::json!({ "matrix": home_fit.after(&frame_motion.inverse()).matrix() }).to_string()).unwrap();
             let settled = case_dir.join("settled");
             let o = bin()
                 .arg("morph")
@@ -481,7 +467,7 @@ fn align_bestfit_morphs_a_scan_in_its_own_frame_as_well_as_one_in_the_model_fram
             assert!(matches!(o.status.code(), Some(0 | 1)), "{}", String::from_utf8_lossy(&o.stderr));
             let settled = json_file(&settled.join("report.json"));
             assert_eq!(settled["alignment"]["start"], "given");
-            let (angle, offset) = motion_gap(&mul(&matrix(&settled["alignment"]["matrix"]), &motion), &matrix(&at_home["matrix"]));
+            let (angle, offset) = motion_gap(&motion(&settled["alignment"]["matrix"]).after(&frame_motion), &home_fit);
             assert!(angle < 0.5 && offset < 1.0, "{kind}: settled fit off by {angle:.3}° / {offset:.3} mm");
             let (settled_its, settled_max) = morph_figures(&settled);
             eprintln!("  ambiguous; settled by --align-start: {settled_its} iterations, max {settled_max:.5}, fit off by {angle:.3}° / {offset:.3} mm");
@@ -542,7 +528,7 @@ fn rps_moves_the_result_into_the_reference_frame_and_keeps_its_shape() {
     let rps = rps_file(dir.path(), "rps.json", &[(a, "z"), (b, "z"), (c, "z"), (a, "xy"), (b, "y")]);
     // a scan off the nominal frame by a small rigid move, so the morph leaves it
     let case = twinmorph::cases::generate(twinmorph::cases::CaseKind::BeadPanel, 5.0, Default::default());
-    let tilt = twinmorph_registration::RigidMotion::from_rotation_vector([0.004, -0.006, 0.002], [0.8, -0.5, 1.5]);
+    let tilt = RigidMotion::from_rotation_vector([0.004, -0.006, 0.002], [0.8, -0.5, 1.5]);
     let coords: Vec<[f64; 3]> = case.scan_coords.iter().map(|&p| tilt.apply(p)).collect();
     let scan = dir.path().join("scan.stl");
     std::fs::write(&scan, twinmorph::cases::deck_out::stl_binary(&coords, &case.scan_tris)).unwrap();
@@ -617,7 +603,7 @@ fn bad_alignment_input_is_named_and_writes_nothing() {
     ];
     // a scan in its own frame without --align: refused, and the way out is named
     let case = twinmorph::cases::generate(twinmorph::cases::CaseKind::BeadPanel, 5.0, Default::default());
-    let turned = twinmorph_registration::RigidMotion::from_rotation_vector([0.0, 0.0, 0.5], [200.0, 0.0, 0.0]);
+    let turned = RigidMotion::from_rotation_vector([0.0, 0.0, 0.5], [200.0, 0.0, 0.0]);
     let coords: Vec<[f64; 3]> = case.scan_coords.iter().map(|&p| turned.apply(p)).collect();
     let own_frame = dir.path().join("own-frame.stl");
     std::fs::write(&own_frame, twinmorph::cases::deck_out::stl_binary(&coords, &case.scan_tris)).unwrap();
@@ -640,7 +626,7 @@ fn bad_alignment_input_is_named_and_writes_nothing() {
 fn an_aligned_morph_resumes_to_the_same_result_and_refuses_changed_alignment() {
     let dir = tempfile::tempdir().unwrap();
     let case = twinmorph::cases::generate(twinmorph::cases::CaseKind::BeadPanel, 5.0, Default::default());
-    let turned = twinmorph_registration::RigidMotion::from_rotation_vector([0.3, -0.2, 0.4], [-120.0, 80.0, 40.0]);
+    let turned = RigidMotion::from_rotation_vector([0.3, -0.2, 0.4], [-120.0, 80.0, 40.0]);
     let coords: Vec<[f64; 3]> = case.scan_coords.iter().map(|&p| turned.apply(p)).collect();
     let scan = dir.path().join("scan.stl");
     std::fs::write(&scan, twinmorph::cases::deck_out::stl_binary(&coords, &case.scan_tris)).unwrap();
