@@ -45,14 +45,7 @@ pub struct AlignmentReport {
 
 /// The measured shell surface of `model` as triangles over all its nodes.
 pub fn measured_surface(model: &FeModel, measured_elements: &[bool]) -> TriMesh {
-    let s = setup::surface(model, measured_elements, 0, &[]);
-    let faces: Vec<Vec<u32>> = s
-        .faces
-        .iter()
-        .zip(&s.face_elements)
-        .filter(|(_, &e)| measured_elements.get(e as usize).copied().unwrap_or(false))
-        .map(|(f, _)| f.clone())
-        .collect();
+    let faces = setup::surface(model, measured_elements, 0, &[]).measured_faces(measured_elements);
     TriMesh { vertices: model.coords.clone(), faces: crate::scan_to_model::triangles(&faces) }
 }
 

@@ -13,13 +13,7 @@ use twinmorph_geom::{BvhIndex, Face, FeSurface};
 pub fn problem<'a>(model: &'a FeModel, measured_elements: &[bool], scan: &'a BvhIndex, perimeters: &PerimeterParams) -> Problem<'a> {
     let mesh = scan.mesh();
     let s = surface(model, measured_elements, mesh.vertices.len(), &mesh.faces);
-    let measured_faces: Vec<Vec<u32>> = s
-        .faces
-        .iter()
-        .zip(&s.face_elements)
-        .filter(|(_, &e)| measured_elements.get(e as usize).copied().unwrap_or(false))
-        .map(|(f, _)| f.clone())
-        .collect();
+    let measured_faces = s.measured_faces(measured_elements);
     let element_size = mesh_info::median_edge(&model.coords, &s.faces);
     let reg = crate::perimeters::register(&model.coords, &measured_faces, &mesh.vertices, &mesh.faces, element_size, perimeters);
     Problem {
@@ -89,6 +83,14 @@ pub struct SurfaceSetup {
     pub warnings: Vec<String>,
     /// Findings worth a log line only.
     pub notes: Vec<String>,
+}
+
+impl SurfaceSetup {
+    /// The faces of the measured elements.
+    pub fn measured_faces(&self, measured_elements: &[bool]) -> Vec<Vec<u32>> {
+        let measured = |e: u32| measured_elements.get(e as usize).copied().unwrap_or(false);
+        self.faces.iter().zip(&self.face_elements).filter(|(_, &e)| measured(e)).map(|(f, _)| f.clone()).collect()
+    }
 }
 
 /// `measured_elements[e]`: element e faces the scan (only shells count). Faces are the shell

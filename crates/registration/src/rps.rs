@@ -111,13 +111,14 @@ fn normal_matrix(points: &[RpsPoint], at: &[V3], c: Vector3<f64>, scale: f64) ->
 }
 
 fn describe_mode(w: Vector3<f64>, t: Vector3<f64>, c: Vector3<f64>) -> String {
+    let translation = w.norm() < 1e-6 * t.norm().max(1e-300);
     // a null vector's sign is arbitrary: name it with its largest component positive
-    let k = if w.norm() < 1e-6 * t.norm().max(1e-300) { t.iamax() } else { w.iamax() };
-    let sign = if (if w.norm() < 1e-6 * t.norm().max(1e-300) { t[k] } else { w[k] }) < 0.0 { -1.0 } else { 1.0 };
+    let lead = if translation { t } else { w };
+    let sign = if lead[lead.iamax()] < 0.0 { -1.0 } else { 1.0 };
     let (w, t) = (w * sign, t * sign);
     let c3 = |x: f64| if x.abs() < 5e-4 { 0.0 } else { x };
     let f = |a: Vector3<f64>| format!("({:.3}, {:.3}, {:.3})", c3(a[0]), c3(a[1]), c3(a[2]));
-    if w.norm() < 1e-6 * t.norm().max(1e-300) {
+    if translation {
         return format!("translation along {}", f(t.normalize()));
     }
     let axis_point = c + w.cross(&t) / w.norm_squared();
