@@ -16,3 +16,4 @@ pub mod fe_model;
 pub mod morph;
 pub mod outdir;
 pub mod outputs;
+pub mod solver_choice;

@@ -37,7 +37,8 @@ fn assert_only_coordinates_changed(nominal: &str, morphed: &str) -> usize {
 fn morph_bundled_sample_writes_outputs_and_changes_only_coordinates() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
-    let o = bin().args(["morph"]).arg(sample("model.inp")).arg(sample("scan.stl")).arg("-o").arg(&out).output().unwrap();
+    let o =
+        bin().args(["morph", "--solver", "builtin"]).arg(sample("model.inp")).arg(sample("scan.stl")).arg("-o").arg(&out).output().unwrap();
     assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
     let nominal = std::fs::read_to_string(sample("model.inp")).unwrap();
     let morphed = std::fs::read_to_string(out.join("morphed.inp")).unwrap();
@@ -69,8 +70,10 @@ fn write_shifted_scan(dir: &Path, dz: f64, scale: f64) -> PathBuf {
     p
 }
 
+/// A morph with the built-in solver unless `args` name another (CI has ccx, which `auto` picks).
 fn morph_exit(args: &[&str], model: &Path, scan: &Path, out: &Path) -> (Option<i32>, String) {
-    let o = bin().arg("morph").arg(model).arg(scan).arg("-o").arg(out).args(args).output().unwrap();
+    let solver: &[&str] = if args.contains(&"--solver") { &[] } else { &["--solver", "builtin"] };
+    let o = bin().arg("morph").arg(model).arg(scan).arg("-o").arg(out).args(solver).args(args).output().unwrap();
     (o.status.code(), String::from_utf8_lossy(&o.stderr).to_string())
 }
 
@@ -317,7 +320,7 @@ fn scan_vtu_carries_the_reported_scan_to_model() {
         .arg(sample("scan.stl"))
         .arg("-o")
         .arg(&out)
-        .args(["--scan-vtu", "--json"])
+        .args(["--scan-vtu", "--json", "--solver", "builtin"])
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
@@ -460,6 +463,7 @@ fn align_bestfit_morphs_a_scan_in_its_own_frame_as_well_as_one_in_the_model_fram
                 .arg("-o")
                 .arg(&settled)
                 .args(morph_args)
+                .args(["--solver", "builtin"])
                 .arg("--align-start")
                 .arg(&start)
                 .output()
@@ -533,7 +537,17 @@ fn rps_moves_the_result_into_the_reference_frame_and_keeps_its_shape() {
     let scan = dir.path().join("scan.stl");
     std::fs::write(&scan, twinmorph::cases::deck_out::stl_binary(&coords, &case.scan_tris)).unwrap();
     let out = dir.path().join("out");
-    let o = bin().arg("morph").arg(&model).arg(&scan).arg("-o").arg(&out).arg("--rps").arg(&rps).output().unwrap();
+    let o = bin()
+        .arg("morph")
+        .arg(&model)
+        .arg(&scan)
+        .arg("-o")
+        .arg(&out)
+        .arg("--rps")
+        .arg(&rps)
+        .args(["--solver", "builtin"])
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
     let (reference, model_frame) = (deck_nodes(&out.join("morphed.inp")), deck_nodes(&out.join("morphed-model-frame.inp")));
     for (id, axes) in [(a, "z"), (b, "z"), (c, "z"), (a, "xy"), (b, "y")] {

@@ -13,8 +13,10 @@ fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
+/// A morph with the built-in solver unless `args` name another (CI has ccx, which `auto` picks).
 fn morph(model: &Path, scan: &Path, out: &Path, args: &[&str]) -> Output {
-    bin().arg("morph").arg(model).arg(scan).arg("-o").arg(out).args(args).output().unwrap()
+    let solver: &[&str] = if args.contains(&"--solver") { &[] } else { &["--solver", "builtin"] };
+    bin().arg("morph").arg(model).arg(scan).arg("-o").arg(out).args(solver).args(args).output().unwrap()
 }
 
 fn executable(path: &Path, text: &str) {
@@ -307,7 +309,7 @@ fn runs_are_repeatable_and_a_killed_run_resumes_to_the_same_bytes() {
             .arg("morph")
             .arg(sample("model.inp"))
             .arg(sample("scan.stl"))
-            .args(["--threads", "1", "-o"])
+            .args(["--solver", "builtin", "--threads", "1", "-o"])
             .arg(&out)
             .stdout(std::process::Stdio::null())
             .stderr(std::process::Stdio::null())
@@ -328,7 +330,7 @@ fn resume_accepts_the_same_inputs_named_another_way_and_refuses_a_broken_checkpo
     let decks = sample("model.inp").parent().unwrap().to_path_buf();
     let o = bin()
         .current_dir(&decks)
-        .args(["morph", "model.inp", "./scan.stl", "--threads", "1", "--max-iterations", "1", "-o"])
+        .args(["morph", "model.inp", "./scan.stl", "--solver", "builtin", "--threads", "1", "--max-iterations", "1", "-o"])
         .arg(&out)
         .output()
         .unwrap();
@@ -349,7 +351,7 @@ fn an_interrupt_is_reported_once() {
         .arg("morph")
         .arg(sample("model.inp"))
         .arg(sample("scan.stl"))
-        .args(["--threads", "1", "-o"])
+        .args(["--solver", "builtin", "--threads", "1", "-o"])
         .arg(&out)
         .stderr(std::process::Stdio::piped())
         .stdout(std::process::Stdio::null())

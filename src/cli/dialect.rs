@@ -35,11 +35,18 @@ pub fn choose(arg: DialectArg, deck: &Path, solver: Option<Dialect>) -> DialectG
 
 /// Parse options for `deck` in the chosen dialect; says which one on standard error.
 pub fn options(arg: DialectArg, deck: &Path, solver: Option<Dialect>, allow_include_outside: bool) -> ParseOptions {
+    let (opts, note) = options_noted(arg, deck, solver, allow_include_outside);
+    eprintln!("{note}");
+    opts
+}
+
+/// [`options`] with the line that says which dialect, to print later.
+pub fn options_noted(arg: DialectArg, deck: &Path, solver: Option<Dialect>, allow_include_outside: bool) -> (ParseOptions, String) {
     let guess = choose(arg, deck, solver);
     let name = match guess.dialect {
         Dialect::Calculix => "calculix",
         Dialect::Abaqus => "abaqus",
     };
-    eprintln!("dialect: {name} ({})", guess.reason);
-    ParseOptions { dialect: guess.dialect, allow_include_outside, ..ParseOptions::default() }
+    let note = format!("dialect: {name} ({})", guess.reason);
+    (ParseOptions { dialect: guess.dialect, allow_include_outside, ..ParseOptions::default() }, note)
 }

@@ -33,6 +33,8 @@ pub enum Command {
     Morph(morph::MorphArgs),
     /// Move a scan into the model's frame by a robust rigid best fit; writes the moved scan.
     Align(align::AlignArgs),
+    /// List the solvers this machine has: usable or why not, version, launcher.
+    Solvers(solvers::SolversArgs),
 }
 
 pub mod align;
@@ -41,6 +43,7 @@ pub mod compare;
 pub mod generate;
 pub mod morph;
 pub mod solve;
+pub mod solvers;
 
 /// Logs go to stderr, filtered by `RUST_LOG` (default: warnings).
 pub fn init_tracing() {
@@ -57,5 +60,6 @@ pub fn run(cli: Cli) -> Result<Outcome, CliError> {
         Command::Solve(args) => solve::run(args),
         Command::Morph(args) => morph::run(args),
         Command::Align(args) => align::run(args),
+        Command::Solvers(args) => solvers::run(args),
     }
 }

@@ -2,28 +2,21 @@
 //! the chosen solver, write `morphed.inp`, `report.json`, the VTU series and a summary.
 
 use super::align::{fit_settings, read_rps, AlignChoice, FitOptions};
+use super::solvers::{probe, SolverPreference};
 use super::{CliError, Outcome};
 use crate::fe_model::load_deck_and_model;
 use crate::morph::{self, MorphError, MorphParams, RunOptions};
 use crate::outdir::{refuse_replacing_inputs, OutputLock, LOCK_FILE};
 use crate::outputs::{write_deck_files, IterationWriter};
+use crate::solver_choice::{describe, first_capable, SolverArg, SolverKind};
 use anyhow::{anyhow, Context};
 use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
 use twinmorph_deck::Dialect;
 use twinmorph_geom::{BvhIndex, ReadOptions};
 use twinmorph_morph::alignment::{align_scan, misalignment_hint, AlignmentReport};
+use twinmorph_morph::report::{SolverChoiceReport, SolverStatus};
 use twinmorph_solver_api::{ExternalJobs, Limits, Solver};
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum SolverChoice {
-    /// The built-in Rust shell solver (no licence; the default).
-    Builtin,
-    /// CalculiX `ccx` (`$TWINMORPH_CCX`, `$TWINMORPH_WRAPPER_DIR/calculix/run` or PATH).
-    Calculix,
-    /// Abaqus (`$TWINMORPH_ABAQUS`, `$TWINMORPH_WRAPPER_DIR/abaqus/run` or PATH).
-    Abaqus,
-}
 
 #[derive(Debug, clap::Args)]
 pub struct MorphArgs {
@@ -34,8 +27,12 @@ pub struct MorphArgs {
     /// Parameters (JSON; see decks/params/). Default: decks/params/default.json's values.
     #[arg(short = 'c', long = "params")]
     pub params: Option<PathBuf>,
-    #[arg(long, value_enum, default_value_t = SolverChoice::Builtin)]
-    pub solver: SolverChoice,
+    /// The solver (`auto`: Abaqus when licensed, else CalculiX, else built-in; see
+    /// `twinmorph solvers`).
+    #[arg(long, value_enum, default_value = "auto")]
+    pub solver: SolverArg,
+    #[command(flatten)]
+    pub preference: SolverPreference,
     /// Output directory.
     #[arg(short, long, default_value = "morph-out")]
     pub output: PathBuf,
@@ -122,8 +119,8 @@ fn load_params(args: &MorphArgs) -> Result<MorphParams, CliError> {
 
 /// Fingerprint of the inputs by content: include paths relative to the root deck's
 /// directory, so that the same files named another way (absolute, `./`) resume.
-fn input_hash(args: &MorphArgs, deck_files: &[(PathBuf, Vec<u8>)], params: &MorphParams) -> Result<String, CliError> {
-    let (scan, solver) = (&args.scan, args.solver);
+fn input_hash(args: &MorphArgs, solver: SolverKind, deck_files: &[(PathBuf, Vec<u8>)], params: &MorphParams) -> Result<String, CliError> {
+    let scan = &args.scan;
     let mut h = Sha256::new();
     let root_dir = deck_files.first().and_then(|(p, _)| std::fs::canonicalize(p).ok()?.parent().map(Path::to_path_buf));
     for (k, (path, bytes)) in deck_files.iter().enumerate() {
@@ -153,12 +150,12 @@ fn input_hash(args: &MorphArgs, deck_files: &[(PathBuf, Vec<u8>)], params: &Morp
 pub fn run(args: MorphArgs) -> Result<Outcome, CliError> {
     let params = load_params(&args)?;
     let threads = super::limits::thread_count(args.threads)?;
-    let (mut deck, model) = load_model(&args)?;
+    let (solver, choice, mut deck, model) = choose_and_load(&args, threads)?;
     let measured_elements = measured_mask(&args.model, &deck, &model, &params.measured_sets)?;
     let scan = read_scan(&args.scan, args.scan_scale, &model)?;
     let align = alignment_settings(&args, &params)?;
     let rps = args.rps.as_deref().map(|p| read_rps(p, &model)).transpose()?;
-    let hash = input_hash(&args, &deck.write_files(), &params)?;
+    let hash = input_hash(&args, solver, &deck.write_files(), &params)?;
     let prepared = prepare_scan(&args, &model, &measured_elements, &scan.mesh, align)?;
     let limits = Limits { timeout: super::limits::solve_timeout(args.timeout, model.coords.len())?, threads, ..Limits::default() };
     let _lock = claim_output(&args, &deck)?;
@@ -170,14 +167,13 @@ pub fn run(args: MorphArgs) -> Result<Outcome, CliError> {
     let mut outcome = rt.block_on(async {
         let _ = twinmorph_solver_api::runner::forward_termination_signals();
         let job = Job { args: &args, params: &params, model: &model, measured_elements: &measured_elements, scan: &prepared, hash, limits };
-        match args.solver {
-            SolverChoice::Builtin => job.run(twinmorph_builtin::BuiltinSolver::new()).await,
-            SolverChoice::Calculix => {
-                job.run(twinmorph_calculix::CalculixSolver::new().with_jobs(external_jobs(&args, &deck, &model))).await
-            }
-            SolverChoice::Abaqus => job.run(twinmorph_abaqus::AbaqusSolver::new().with_jobs(external_jobs(&args, &deck, &model))).await,
+        match solver {
+            SolverKind::Builtin => job.run(twinmorph_builtin::BuiltinSolver::new()).await,
+            SolverKind::Calculix => job.run(twinmorph_calculix::CalculixSolver::new().with_jobs(external_jobs(&args, &deck, &model))).await,
+            SolverKind::Abaqus => job.run(twinmorph_abaqus::AbaqusSolver::new().with_jobs(external_jobs(&args, &deck, &model))).await,
         }
     })?;
+    outcome.report.solver_choice = Some(choice);
     if args.align == AlignChoice::None {
         let r = &outcome.report;
         if let Some(hint) = misalignment_hint(r.initial.covered, r.measured_nodes, r.perimeters.matched, r.perimeters.fe_perimeters) {
@@ -205,22 +201,97 @@ pub fn run(args: MorphArgs) -> Result<Outcome, CliError> {
     })
 }
 
-/// The deck and its model, in the dialect asked for or detected, refused before any output
-/// when the chosen solver cannot morph it.
-fn load_model(args: &MorphArgs) -> Result<(twinmorph_deck::LoadedDeck, twinmorph_solver_api::FeModel), CliError> {
-    let reader = match args.solver {
-        SolverChoice::Builtin => None,
-        SolverChoice::Calculix => Some(Dialect::Calculix),
-        SolverChoice::Abaqus => Some(Dialect::Abaqus),
+/// The solver of the run and the deck read the way it reads decks. Under `auto`, the first
+/// solver of the order that is usable here and can model the deck; a named solver is taken
+/// as it is, or refused. The choice is the run's first line.
+fn choose_and_load(
+    args: &MorphArgs,
+    threads: usize,
+) -> Result<(SolverKind, SolverChoiceReport, twinmorph_deck::LoadedDeck, twinmorph_solver_api::FeModel), CliError> {
+    let (order, order_from) = args.preference.order()?;
+    let wait = args.preference.licence_wait()?;
+    let candidates: Vec<(SolverKind, SolverStatus)> = match args.solver.named() {
+        Some(kind) => {
+            let status = probe(kind, threads, wait, false);
+            if status.program.is_none() && kind != SolverKind::Builtin {
+                return Err(usage(format!("{} solver unavailable: {}", kind.id(), status.reason.unwrap_or_default())));
+            }
+            vec![(kind, SolverStatus { usable: true, ..status })]
+        }
+        None => order.iter().map(|&k| (k, probe(k, threads, wait, true))).collect(),
     };
-    let opts = super::dialect::options(args.dialect, &args.model, reader, args.allow_include_outside);
-    let (deck, mut model) = load_deck_and_model(&args.model, &opts).map_err(|e| CliError::Input(e.into()))?;
-    for w in deck.warnings() {
-        eprintln!("warning: {w}");
+    let student = candidates.iter().any(|(_, s)| s.version.as_deref().is_some_and(twinmorph_abaqus::licence::is_student_edition));
+    let mut loaded: Option<LoadedModel> = None;
+    let mut failure = None;
+    let (chosen, tried) = first_capable(candidates, |kind| {
+        if failure.is_some() {
+            return Err("the deck could not be read".into());
+        }
+        if loaded.as_ref().map(|l| l.reader) != Some(kind.dialect()) {
+            match load_model(args, kind.dialect()) {
+                Ok(l) => loaded = Some(l),
+                Err(e) => {
+                    failure = Some(e);
+                    return Err("the deck could not be read".into());
+                }
+            }
+        }
+        let l = loaded.as_ref().ok_or("the deck could not be read")?;
+        can_model(kind, student, l)
+    });
+    if let Some(e) = failure {
+        return Err(e);
     }
-    for w in crate::fe_model::leave_out_for_morph(&deck, &mut model) {
-        eprintln!("warning: {w}");
+    let (Some(kind), Some(l)) = (chosen, loaded) else {
+        if let (Some(_), Some(why)) = (args.solver.named(), tried.first().and_then(|s| s.skipped.clone())) {
+            return Err(CliError::Input(anyhow!("{why}")));
+        }
+        let why: Vec<String> =
+            tried.iter().map(|s| format!("{}: {}", s.solver, s.skipped.as_deref().or(s.reason.as_deref()).unwrap_or("?"))).collect();
+        return Err(CliError::Input(anyhow!("{}: no solver can morph this deck here ({})", args.model.display(), why.join("; "))));
+    };
+    eprintln!("{}", describe(kind, args.solver, &tried));
+    for note in &l.notes {
+        eprintln!("{note}");
     }
+    let asked = args.solver.named().map_or("auto", SolverKind::id).to_string();
+    let order = order.iter().map(|k| k.id().to_string()).collect();
+    let choice = SolverChoiceReport { asked, order, order_from, chosen: kind.id().into(), candidates: tried };
+    Ok((kind, choice, l.deck, l.model))
+}
+
+/// A deck read for one reader (a solver's dialect, or `None`: detected), with what to say
+/// about it once the solver is chosen.
+struct LoadedModel {
+    reader: Option<Dialect>,
+    deck: twinmorph_deck::LoadedDeck,
+    model: twinmorph_solver_api::FeModel,
+    notes: Vec<String>,
+}
+
+/// Can `kind` morph this model? Named solvers that cannot are refused with this reason.
+fn can_model(kind: SolverKind, student_edition: bool, l: &LoadedModel) -> Result<(), String> {
+    use twinmorph_abaqus::licence::STUDENT_NODE_LIMIT;
+    match kind {
+        SolverKind::Builtin => crate::fe_model::check_builtin_solvable(&l.deck, &l.model).map_err(|e| e.to_string()),
+        SolverKind::Abaqus if student_edition && l.model.coords.len() > STUDENT_NODE_LIMIT => {
+            Err(format!("the Abaqus Student Edition takes at most {STUDENT_NODE_LIMIT} nodes, the model has {}", l.model.coords.len()))
+        }
+        _ => Ok(()),
+    }
+}
+
+/// The deck and its model in the dialect asked for, the reader's or detected; refused when
+/// it holds nothing a morph can move.
+fn load_model(args: &MorphArgs, reader: Option<Dialect>) -> Result<LoadedModel, CliError> {
+    let (opts, dialect_note) = super::dialect::options_noted(args.dialect, &args.model, reader, args.allow_include_outside);
+    let (deck, mut model) = load_deck_and_model(&args.model, &opts).map_err(|e| {
+        eprintln!("{dialect_note}");
+        CliError::Input(e.into())
+    })?;
+    let mut notes = vec![dialect_note];
+    notes.extend(deck.warnings().iter().map(|w| format!("warning: {w}")));
+    notes.extend(crate::fe_model::leave_out_for_morph(&deck, &mut model).iter().map(|w| format!("warning: {w}")));
     if !model.elements.iter().any(|e| e.family.is_shell()) {
         const SECOND_ORDER_SHELLS: &[&str] = &["S6", "S8", "S8R", "S8R5", "S9R5", "STRI65"];
         let second = deck.flat.elements.iter().find(|e| SECOND_ORDER_SHELLS.contains(&e.type_name.to_ascii_uppercase().as_str()));
@@ -235,10 +306,7 @@ fn load_model(args: &MorphArgs) -> Result<(twinmorph_deck::LoadedDeck, twinmorph
         }));
     }
     crate::fe_model::check_node_placement(&deck, &model).map_err(|e| CliError::Input(e.into()))?;
-    if args.solver == SolverChoice::Builtin {
-        crate::fe_model::check_builtin_solvable(&deck, &model).map_err(|e| CliError::Input(e.into()))?;
-    }
-    Ok((deck, model))
+    Ok(LoadedModel { reader, deck, model, notes })
 }
 
 /// The element mask of the measured sets (all elements when none are named).
@@ -438,7 +506,6 @@ struct Job<'a> {
 
 impl Job<'_> {
     async fn run<S: Solver>(self, mut solver: S) -> Result<morph::MorphOutcome, CliError> {
-        solver.probe().map_err(|e| CliError::Usage(anyhow!("{} solver unavailable: {e}", solver.id())))?;
         let scan = &self.scan.mesh;
         let bvh = BvhIndex::build(scan);
         let mut problem = morph::set_up(self.model, self.measured_elements, &bvh, &self.params.perimeters);

@@ -1,7 +1,8 @@
 //! `twinmorph solve DECK.inp`: solve the deck's static step(s) with the built-in shell solver
-//! and write a CalculiX-compatible `DECK.dat` (`*NODE PRINT` U blocks), atomically.
+//! or ccx and write a CalculiX-compatible `DECK.dat` (`*NODE PRINT` U blocks), atomically.
 
 use super::{CliError, Outcome};
+use crate::solver_choice::{describe, first_capable, SolverArg, SolverKind};
 use anyhow::{anyhow, bail};
 use std::collections::{BTreeMap, HashMap};
 use std::path::PathBuf;
@@ -26,6 +27,12 @@ pub struct SolveArgs {
     /// Input dialect (default: detected from the deck, and printed).
     #[arg(long, value_enum, default_value = "auto")]
     pub dialect: super::dialect::DialectArg,
+    /// The solver: `builtin`, `calculix`, or `auto` (the first of the preference order that
+    /// is usable and can solve the deck; solve runs no Abaqus).
+    #[arg(long, value_enum, default_value = "auto")]
+    pub solver: SolverArg,
+    #[command(flatten)]
+    pub preference: super::solvers::SolverPreference,
 }
 
 /// Accumulated prescribed DOFs and loads of one step (dense node, DOF 0..6 → value).
@@ -237,18 +244,118 @@ fn to_case(model: &FeModel, steps: &Steps, s: &StepData) -> anyhow::Result<Stati
 }
 
 pub fn run(args: SolveArgs) -> Result<Outcome, CliError> {
-    let (loaded, model) = crate::fe_model::load_deck_and_model(&args.deck, &super::dialect::options(args.dialect, &args.deck, None, false))
-        .map_err(|e| CliError::Input(e.into()))?;
+    let threads = super::limits::thread_count(args.threads)?;
+    let candidates = candidates(&args, threads)?;
+    let reader = candidates.iter().find(|(_, s)| s.usable).and_then(|(k, _)| k.dialect());
+    let (opts, dialect_note) = super::dialect::options_noted(args.dialect, &args.deck, reader, false);
+    let (loaded, model) = crate::fe_model::load_deck_and_model(&args.deck, &opts).map_err(|e| CliError::Input(e.into()))?;
     let path = args.output.clone().unwrap_or_else(|| args.deck.with_extension("dat"));
     let inputs: Vec<PathBuf> = loaded.write_files().into_iter().map(|(p, _)| p).collect();
     crate::outdir::refuse_replacing_inputs(std::slice::from_ref(&path), &inputs).map_err(|e| CliError::Usage(anyhow!("{e}")))?;
     crate::fe_model::check_node_placement(&loaded, &model).map_err(|e| CliError::Input(e.into()))?;
-    crate::fe_model::check_builtin_solvable(&loaded, &model).map_err(|e| CliError::Input(e.into()))?;
-    let steps = read_steps(&loaded).map_err(CliError::Input)?;
-    if steps.steps.is_empty() {
+    if loaded.model.steps.is_empty() {
         return Err(CliError::Input(anyhow!("{}: no *STEP … *END STEP to solve", args.deck.display())));
     }
-    let threads = super::limits::thread_count(args.threads)?;
+    let (chosen, tried) = first_capable(candidates, |kind| match kind {
+        SolverKind::Builtin => builtin_can_solve(&loaded, &model).map(|_| ()).map_err(|e| format!("{e:#}")),
+        _ => Ok(()),
+    });
+    let Some(kind) = chosen else {
+        let why = tried.iter().filter_map(|s| s.skipped.as_deref().or(s.reason.as_deref())).collect::<Vec<_>>().join("; ");
+        return Err(CliError::Input(anyhow!("{why}")));
+    };
+    eprintln!("{}\n{dialect_note}", describe(kind, args.solver, &tried));
+    match kind {
+        SolverKind::Calculix => solve_calculix(&loaded, &path, threads, model.coords.len()),
+        _ => {
+            let steps = builtin_can_solve(&loaded, &model).map_err(CliError::Input)?;
+            solve_builtin(&args, &loaded, &model, &steps, &path, threads)
+        }
+    }
+}
+
+/// The solvers `solve` may use: a named one (built-in or ccx), or those of the order.
+fn candidates(args: &SolveArgs, threads: usize) -> Result<Vec<(SolverKind, twinmorph_morph::report::SolverStatus)>, CliError> {
+    let wait = args.preference.licence_wait()?;
+    let usable_here = |k: SolverKind| (k, super::solvers::probe(k, threads, wait, true));
+    match args.solver.named() {
+        Some(SolverKind::Abaqus) => Err(CliError::Usage(anyhow!("twinmorph solve runs the built-in solver or ccx, not Abaqus"))),
+        Some(k) => {
+            let (k, s) = usable_here(k);
+            match &s.reason {
+                Some(why) if s.program.is_none() => Err(CliError::Usage(anyhow!("{} solver unavailable: {why}", k.id()))),
+                _ => Ok(vec![(k, twinmorph_morph::report::SolverStatus { usable: true, ..s })]),
+            }
+        }
+        None => {
+            let (order, from) = args.preference.order()?;
+            let order: Vec<SolverKind> = order.into_iter().filter(|&k| k != SolverKind::Abaqus).collect();
+            if order.is_empty() {
+                return Err(CliError::Usage(anyhow!(
+                    "the solver order ({from}) names neither builtin nor calculix, the solvers of twinmorph solve"
+                )));
+            }
+            Ok(order.into_iter().map(usable_here).collect())
+        }
+    }
+}
+
+/// The deck's steps as the built-in solver reads them, or why it cannot solve the deck.
+fn builtin_can_solve(loaded: &LoadedDeck, model: &FeModel) -> anyhow::Result<Steps> {
+    crate::fe_model::check_builtin_solvable(loaded, model)?;
+    let steps = read_steps(loaded)?;
+    if steps.steps.is_empty() {
+        bail!("no *STEP … *END STEP the built-in solver can read");
+    }
+    for s in &steps.steps {
+        to_case(model, &steps, s)?;
+    }
+    Ok(steps)
+}
+
+/// Run the whole deck (includes inlined) with ccx in a scratch directory; its `.dat` becomes the output.
+fn solve_calculix(loaded: &LoadedDeck, path: &std::path::Path, threads: usize, nodes: usize) -> Result<Outcome, CliError> {
+    let files = loaded.write_files();
+    let text = if files.len() == 1 && !loaded.has_parts() {
+        String::from_utf8_lossy(&files[0].1).into_owned()
+    } else {
+        let (text, omitted) = loaded.flattened_deck();
+        for o in omitted {
+            eprintln!("warning: {o}");
+        }
+        text
+    };
+    let scratch = tempfile::Builder::new()
+        .prefix("twinmorph-solve-")
+        .tempdir()
+        .map_err(|e| CliError::Output(anyhow!("cannot make a scratch directory: {e}")))?;
+    let limits = twinmorph_solver_api::Limits { threads, timeout: super::limits::solve_timeout(None, nodes)?, ..Default::default() };
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .map_err(|e| CliError::Output(anyhow!("cannot start the runtime: {e}")))?;
+    let dat = rt.block_on(async {
+        let _ = twinmorph_solver_api::runner::forward_termination_signals();
+        twinmorph_calculix::CalculixSolver::new().run_deck(scratch.path(), "deck", text, &limits).await
+    });
+    let dat = dat.map_err(|e| match e {
+        twinmorph_solver_api::SolveError::TimedOut { .. } => CliError::Timeout(anyhow!("ccx: {e}")),
+        twinmorph_solver_api::SolveError::Interrupted => CliError::Interrupted(format!("ccx: {e}")),
+        _ => CliError::Solver(anyhow!("ccx: {e}")),
+    })?;
+    crate::atomic::write_atomic(path, dat.as_bytes()).map_err(|e| CliError::Output(anyhow!("{}: {e}", path.display())))?;
+    eprintln!("wrote {}", path.display());
+    Ok(Outcome::Ok)
+}
+
+fn solve_builtin(
+    args: &SolveArgs,
+    loaded: &LoadedDeck,
+    model: &FeModel,
+    steps: &Steps,
+    path: &std::path::Path,
+    threads: usize,
+) -> Result<Outcome, CliError> {
     let mut engine = Engine::new(threads);
     let sets: HashMap<String, &Vec<i64>> = loaded.flat.nsets.iter().map(|(k, v)| (k.to_ascii_uppercase(), v)).collect();
     let mut out = String::new();
@@ -256,8 +363,8 @@ pub fn run(args: SolveArgs) -> Result<Outcome, CliError> {
         for i in &s.ignored {
             eprintln!("warning: step {}: {i} ignored by the built-in solver", k + 1);
         }
-        let case = to_case(&model, &steps, s).map_err(CliError::Input)?;
-        let sol = engine.solve(&model, &case).map_err(|e| CliError::Solver(anyhow!("{}: step {}: {e}", args.deck.display(), k + 1)))?;
+        let case = to_case(model, steps, s).map_err(CliError::Input)?;
+        let sol = engine.solve(model, &case).map_err(|e| CliError::Solver(anyhow!("{}: step {}: {e}", args.deck.display(), k + 1)))?;
         let st = &sol.stats;
         eprintln!(
             "step {}: {} DOF, L {} values, assembly {:.3} s, symbolic {:.3} s{}, numeric {:.3} s, solve {:.3} s, {:.1} MB",
@@ -273,7 +380,7 @@ pub fn run(args: SolveArgs) -> Result<Outcome, CliError> {
         );
         let time = (k + 1) as f64; // total time with the default step period 1.0
         let forces = if s.prints.iter().any(|p| p.vars.iter().any(|v| v == "RF")) {
-            Some(internal_forces(&model, &sol.u).map_err(|e| CliError::Input(anyhow!("{e}")))?)
+            Some(internal_forces(model, &sol.u).map_err(|e| CliError::Input(anyhow!("{e}")))?)
         } else {
             None
         };
@@ -317,7 +424,7 @@ pub fn run(args: SolveArgs) -> Result<Outcome, CliError> {
             }
         }
     }
-    crate::atomic::write_atomic(&path, out.as_bytes()).map_err(|e| CliError::Output(anyhow!("{}: {e}", path.display())))?;
+    crate::atomic::write_atomic(path, out.as_bytes()).map_err(|e| CliError::Output(anyhow!("{}: {e}", path.display())))?;
     eprintln!("wrote {}", path.display());
     Ok(Outcome::Ok)
 }
@@ -325,6 +432,17 @@ pub fn run(args: SolveArgs) -> Result<Outcome, CliError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn builtin_args(deck: PathBuf) -> SolveArgs {
+        SolveArgs {
+            deck,
+            output: None,
+            threads: Some(1),
+            dialect: Default::default(),
+            solver: SolverArg::Builtin,
+            preference: Default::default(),
+        }
+    }
 
     /// The 2-element S4 deck of a real CalculiX 2.20 run recorded by the project (kept in
     /// solver-adapters/calculix/tests/data/tiny.inp; here without its comment line, RF and *NODE FILE
@@ -366,7 +484,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("strip.inp");
         std::fs::write(&path, deck).unwrap();
-        run(SolveArgs { deck: path, output: None, threads: Some(1), dialect: Default::default() }).unwrap();
+        run(builtin_args(path)).unwrap();
         let dat = std::fs::read_to_string(dir.path().join("strip.dat")).unwrap();
         let heads: Vec<&str> = dat.lines().filter(|l| l.contains(" for set ")).map(|l| l.split(" for set ").next().unwrap_or("")).collect();
         assert_eq!(heads, [" forces (fx,fy,fz)", " total force (fx,fy,fz)", " displacements (vx,vy,vz)", " forces (fx,fy,fz)"]);
@@ -401,7 +519,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let deck = dir.path().join("tiny.inp");
         std::fs::write(&deck, TINY).unwrap();
-        run(SolveArgs { deck: deck.clone(), output: None, threads: Some(1), dialect: Default::default() }).unwrap();
+        run(builtin_args(deck.clone())).unwrap();
         let dat = std::fs::read_to_string(dir.path().join("tiny.dat")).unwrap();
         let blocks = parse_blocks(&dat);
         assert_eq!(blocks.len(), 3);
@@ -430,7 +548,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let deck = dir.path().join("d.inp");
         std::fs::write(&deck, TINY.replace("*STATIC\n*BOUNDARY\nLEFT", "*STATIC\n*DLOAD\nEALL, P, 1.\n*BOUNDARY\nLEFT")).unwrap();
-        let e = run(SolveArgs { deck, output: None, threads: Some(1), dialect: Default::default() }).unwrap_err();
+        let e = run(builtin_args(deck)).unwrap_err();
         assert_eq!(e.exit_code(), 3);
         assert!(e.to_string().contains("*DLOAD") && e.to_string().contains("--solver calculix"), "{e}");
     }

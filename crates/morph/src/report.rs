@@ -193,4 +193,37 @@ pub struct MorphReport {
     /// The 3-2-1 move of the result into the reference frame (`--rps`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rps: Option<crate::alignment::RpsReport>,
+    /// How the solver of the run was chosen.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub solver_choice: Option<SolverChoiceReport>,
+}
+
+/// How a run's solver was chosen: by name, or by `auto` down a preference order.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SolverChoiceReport {
+    /// `auto`, or the solver named with `--solver`.
+    pub asked: String,
+    /// The order `auto` tried the solvers in, and where that order came from.
+    pub order: Vec<String>,
+    pub order_from: String,
+    pub chosen: String,
+    /// Each solver tried, in order, up to the chosen one.
+    pub candidates: Vec<SolverStatus>,
+}
+
+/// One solver on this machine, and for a run whether it could model the deck.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SolverStatus {
+    pub solver: String,
+    /// Found, answering, licensed and recent enough here.
+    pub usable: bool,
+    pub version: Option<String>,
+    pub program: Option<String>,
+    /// Where the launcher was found, licence tokens and similar facts.
+    pub detail: Option<String>,
+    /// Why it is not usable here.
+    pub reason: Option<String>,
+    /// Usable, but it cannot model this deck: why.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub skipped: Option<String>,
 }

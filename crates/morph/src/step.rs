@@ -500,6 +500,7 @@ impl<'p, 'a> Morph<'p, 'a> {
             total_seconds: 0.0,
             alignment: None,
             rps: None,
+            solver_choice: None,
         }
     }
 }

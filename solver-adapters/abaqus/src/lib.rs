@@ -6,6 +6,7 @@
 
 pub mod dat;
 pub mod fil;
+pub mod licence;
 pub mod status;
 
 use std::collections::HashMap;

@@ -16,7 +16,9 @@ mod error;
 pub use checks::{check_physics, check_restrained, PhysicsTolerance};
 pub use error::{SolveError, SolverLogExcerpt};
 pub use launcher::{resolve_launcher, Launcher, LauncherSource, LauncherSpec};
-pub use runner::{forward_termination_signals, CancelToken, Finished, Invocation, ProcessRunner, RunOptions};
+pub use runner::{
+    forward_termination_signals, query, CancelToken, Finished, Invocation, ProcessRunner, QueryError, QueryOutput, RunOptions,
+};
 pub use twinmorph_fe::*;
 
 use std::future::Future;

@@ -4,10 +4,12 @@
 mod capture;
 mod interrupt;
 mod pgroup;
+mod query;
 
 pub use capture::{TailBuffer, CAPTURE_CAP_BYTES, TAIL_LINES};
 pub use interrupt::{forward_termination_signals, CancelToken};
 pub use pgroup::{group_alive, live_members};
+pub use query::{query, QueryError, QueryOutput};
 
 use crate::{Limits, SolveError};
 use std::os::unix::process::ExitStatusExt;

@@ -37,24 +37,28 @@ pub fn launcher_spec(configured: Option<Vec<String>>) -> LauncherSpec {
 /// The command line of one job: `<launcher> -i <name>` in the job directory `dir`, with the
 /// deck (`model_deck` + morph step) as the one file to write and `OMP_NUM_THREADS` from the limits.
 pub fn invocation(launcher: &Launcher, job: &SolveJob<'_>, dir: &Path, model_deck: &str) -> Result<Invocation, SolveError> {
+    deck_invocation(launcher, job.name, dir, deck::full_deck(job, model_deck)?, job.limits.threads)
+}
+
+/// `<launcher> -i <name>` in `dir` with `deck` as `name.inp`, on `threads` threads.
+pub fn deck_invocation(launcher: &Launcher, name: &str, dir: &Path, deck: String, threads: usize) -> Result<Invocation, SolveError> {
     if dir.to_string_lossy().contains(char::is_whitespace) {
         return Err(SolveError::ModelRefused(format!("job directory {} contains blanks; ccx strips them", dir.display())));
     }
-    let deck = deck::full_deck(job, model_deck)?;
     let mut args = launcher.args.clone();
-    args.extend(["-i".to_string(), job.name.to_string()]);
+    args.extend(["-i".to_string(), name.to_string()]);
     Ok(Invocation {
         program: launcher.program.clone(),
         args,
         env: vec![
-            ("OMP_NUM_THREADS".into(), job.limits.threads.max(1).to_string()),
+            ("OMP_NUM_THREADS".into(), threads.max(1).to_string()),
             // Unbuffered Fortran output: the stdout tail survives a kill.
             ("GFORTRAN_UNBUFFERED_PRECONNECTED".into(), "y".into()),
         ],
         cwd: dir.to_path_buf(),
-        files: vec![(PathBuf::from(format!("{}.inp", job.name)), deck)],
-        stdout_file: format!("{}.stdout", job.name).into(),
-        stderr_file: format!("{}.stderr", job.name).into(),
+        files: vec![(PathBuf::from(format!("{name}.inp")), deck)],
+        stdout_file: format!("{name}.stdout").into(),
+        stderr_file: format!("{name}.stderr").into(),
     })
 }
 
@@ -80,18 +84,23 @@ fn mtime(p: &Path) -> Option<std::time::SystemTime> {
     std::fs::metadata(p).and_then(|m| m.modified()).ok()
 }
 
+/// The success rule on the logs of job `name` in `dir`.
+fn check_logs(name: &str, dir: &Path, fin: &Finished, timeout: Duration) -> Result<(), SolveError> {
+    let stdout_path = dir.join(format!("{name}.stdout"));
+    let logs = status::RunLogs {
+        stdout: read_opt(&stdout_path).unwrap_or_else(|| fin.stdout_tail.join("\n")),
+        stderr: read_opt(&dir.join(format!("{name}.stderr"))).unwrap_or_else(|| fin.stderr_tail.join("\n")),
+        spooles: read_opt(&dir.join("spooles.out")),
+        sta: read_opt(&dir.join(format!("{name}.sta"))),
+        stdout_path,
+    };
+    status::check_run(fin, &logs, timeout)
+}
+
 /// Read a finished job: success rule on the logs, then the single `U` block of the print
 /// set (every model node, global axes, finite), then the physics check.
 pub fn collect(job: &SolveJob<'_>, dir: &Path, fin: &Finished) -> Result<Displacements, SolveError> {
-    let stdout_path = dir.join(format!("{}.stdout", job.name));
-    let logs = status::RunLogs {
-        stdout: read_opt(&stdout_path).unwrap_or_else(|| fin.stdout_tail.join("\n")),
-        stderr: read_opt(&dir.join(format!("{}.stderr", job.name))).unwrap_or_else(|| fin.stderr_tail.join("\n")),
-        spooles: read_opt(&dir.join("spooles.out")),
-        sta: read_opt(&dir.join(format!("{}.sta", job.name))),
-        stdout_path,
-    };
-    status::check_run(fin, &logs, job.limits.timeout)?;
+    check_logs(job.name, dir, fin, job.limits.timeout)?;
 
     let dat_path = dir.join(format!("{}.dat", job.name));
     let inp_path = dir.join(format!("{}.inp", job.name));
@@ -185,31 +194,55 @@ impl CalculixSolver {
         let fin = self.runner.run_with(&inv, &job.limits, &self.run_options).await?;
         collect(job, &dir, &fin)
     }
+
+    /// Run a whole deck as it is (`twinmorph solve`): `deck` as `dir/name.inp`, then the
+    /// success rule; returns the `.dat` ccx wrote.
+    pub async fn run_deck(
+        &self,
+        dir: &Path,
+        name: &str,
+        deck: String,
+        limits: &twinmorph_solver_api::Limits,
+    ) -> Result<String, SolveError> {
+        let inv = deck_invocation(&self.launcher()?, name, dir, deck, limits.threads)?;
+        clean_stale(name, dir)?;
+        let fin = self.runner.run_with(&inv, limits, &self.run_options).await?;
+        check_logs(name, dir, &fin, limits.timeout)?;
+        let dat = dir.join(format!("{name}.dat"));
+        std::fs::read_to_string(&dat).map_err(|e| match e.kind() {
+            std::io::ErrorKind::NotFound => SolveError::ResultsMissing { path: dat.clone() },
+            _ => SolveError::io(&dat, e),
+        })
+    }
 }
 
-/// The version ccx reports with `-v` (`This is Version 2.20` → `2.20`), bounded in time.
-fn query_version(l: &Launcher) -> Option<String> {
-    let mut child = std::process::Command::new(&l.program)
-        .args(&l.args)
-        .arg("-v")
-        .stdin(std::process::Stdio::null())
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .ok()?;
-    let t0 = std::time::Instant::now();
-    while child.try_wait().ok()?.is_none() {
-        if t0.elapsed() > Duration::from_secs(10) {
-            let _ = child.kill();
-            let _ = child.wait();
-            return None;
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    let mut out = String::new();
-    std::io::Read::read_to_string(&mut child.stdout.take()?, &mut out).ok()?;
-    let line = out.lines().find(|l| l.contains("Version"))?;
-    Some(line[line.find("Version")? + "Version".len()..].trim().to_string())
+/// The oldest ccx that `auto` picks: the input and `.dat` rules of docs/SOLVERS.md are those of
+/// 2.11 (the test suite read) to 2.20 (the release run); an older one runs only when asked for.
+pub const MIN_VERSION: (u32, u32) = (2, 11);
+
+/// How long `ccx -v` may take before the launcher counts as broken.
+pub const VERSION_PROBE_TIMEOUT: Duration = Duration::from_secs(10);
+
+/// The version in `ccx -v` output (`This is Version 2.20` → `2.20`).
+pub fn parse_version(stdout: &str) -> Option<String> {
+    let line = stdout.lines().find(|l| l.contains("Version"))?;
+    let v = line[line.find("Version")? + "Version".len()..].trim();
+    (!v.is_empty()).then(|| v.to_string())
+}
+
+/// `(major, minor)` of a version such as `2.20` or `2.21.1`.
+pub fn version_number(v: &str) -> Option<(u32, u32)> {
+    let mut parts = v.split(|c: char| !c.is_ascii_digit());
+    Some((parts.next()?.parse().ok()?, parts.next()?.parse().ok()?))
+}
+
+/// Ask the launcher for its version, bounded in time; the error says why there is none.
+pub fn query_version(l: &Launcher) -> Result<String, String> {
+    let out = twinmorph_solver_api::query(l, &["-v"], VERSION_PROBE_TIMEOUT).map_err(|e| e.to_string())?;
+    parse_version(&out.stdout).ok_or_else(|| {
+        let said = out.last_words().map(|w| format!(": {w}")).unwrap_or_default();
+        format!("{} -v printed no version (exit {:?}){said}", l.program.display(), out.exit_code)
+    })
 }
 
 impl Solver for CalculixSolver {
@@ -219,7 +252,7 @@ impl Solver for CalculixSolver {
 
     fn probe(&self) -> Result<Capabilities, SolveError> {
         let l = self.launcher()?;
-        let version = query_version(&l).map(|v| format!("CalculiX {v}")).unwrap_or_else(|| "CalculiX (version unknown)".into());
+        let version = query_version(&l).map(|v| format!("CalculiX {v}")).unwrap_or_else(|_| "CalculiX (version unknown)".into());
         Ok(Capabilities { version, program: Some(l.program), in_process: false })
     }
 
