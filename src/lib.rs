@@ -10,6 +10,7 @@ pub use twinmorph_registration as registration;
 pub use twinmorph_solver_api as solver_api;
 
 pub mod atomic;
+pub mod batch;
 pub mod cases;
 pub mod cli;
 pub mod fe_model;

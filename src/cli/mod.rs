@@ -35,9 +35,12 @@ pub enum Command {
     Align(align::AlignArgs),
     /// List the solvers this machine has: usable or why not, version, launcher.
     Solvers(solvers::SolversArgs),
+    /// Morph a series of parts (PARTS.csv) here or as a SLURM array job; writes a summary.
+    Batch(batch::BatchArgs),
 }
 
 pub mod align;
+pub mod batch;
 pub mod check;
 pub mod compare;
 pub mod generate;
@@ -61,5 +64,6 @@ pub fn run(cli: Cli) -> Result<Outcome, CliError> {
         Command::Morph(args) => morph::run(args),
         Command::Align(args) => align::run(args),
         Command::Solvers(args) => solvers::run(args),
+        Command::Batch(args) => batch::run(args),
     }
 }

@@ -83,10 +83,27 @@ pub struct MorphArgs {
     /// before the move.
     #[arg(long)]
     pub rps: Option<PathBuf>,
+    /// Abaqus `mp_mode` for a site's parallel set-up: threads or mpi.
+    #[arg(long)]
+    pub abaqus_mp_mode: Option<String>,
+    /// Abaqus `memory`, e.g. "90%" or "16 gb".
+    #[arg(long)]
+    pub abaqus_memory: Option<String>,
 }
 
 fn usage(e: impl std::fmt::Display) -> CliError {
     CliError::Usage(anyhow!("{e}"))
+}
+
+/// Where the run ran, when a scheduler says so (SLURM's job and array task ids).
+fn run_environment() -> Option<twinmorph_morph::report::RunEnvironment> {
+    let var = |k: &str| std::env::var(k).ok().filter(|v| !v.is_empty());
+    let env = twinmorph_morph::report::RunEnvironment {
+        slurm_job_id: var("SLURM_JOB_ID"),
+        slurm_array_job_id: var("SLURM_ARRAY_JOB_ID"),
+        slurm_array_task_id: var("SLURM_ARRAY_TASK_ID"),
+    };
+    env.slurm_job_id.is_some().then_some(env)
 }
 
 fn load_params(args: &MorphArgs) -> Result<MorphParams, CliError> {
@@ -109,6 +126,8 @@ fn load_params(args: &MorphArgs) -> Result<MorphParams, CliError> {
         Some(path) => usage(format!("{}: {e}", path.display())),
         None => usage(e),
     })?;
+    let abaqus = twinmorph_abaqus::AbaqusOptions { mp_mode: args.abaqus_mp_mode.clone(), memory: args.abaqus_memory.clone() };
+    abaqus.check().map_err(usage)?;
     if let Some(s) = args.scan_scale {
         if !(s > 0.0 && s.is_finite()) {
             return Err(usage(format!("--scan-scale must be > 0, got {s}")));
@@ -170,10 +189,18 @@ pub fn run(args: MorphArgs) -> Result<Outcome, CliError> {
         match solver {
             SolverKind::Builtin => job.run(twinmorph_builtin::BuiltinSolver::new()).await,
             SolverKind::Calculix => job.run(twinmorph_calculix::CalculixSolver::new().with_jobs(external_jobs(&args, &deck, &model))).await,
-            SolverKind::Abaqus => job.run(twinmorph_abaqus::AbaqusSolver::new().with_jobs(external_jobs(&args, &deck, &model))).await,
+            SolverKind::Abaqus => {
+                let options = twinmorph_abaqus::AbaqusOptions { mp_mode: args.abaqus_mp_mode.clone(), memory: args.abaqus_memory.clone() };
+                job.run(twinmorph_abaqus::AbaqusSolver {
+                    options,
+                    ..twinmorph_abaqus::AbaqusSolver::new().with_jobs(external_jobs(&args, &deck, &model))
+                })
+                .await
+            }
         }
     })?;
     outcome.report.solver_choice = Some(choice);
+    outcome.report.environment = run_environment();
     if args.align == AlignChoice::None {
         let r = &outcome.report;
         if let Some(hint) = misalignment_hint(r.initial.covered, r.measured_nodes, r.perimeters.matched, r.perimeters.fe_perimeters) {

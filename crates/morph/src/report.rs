@@ -196,6 +196,17 @@ pub struct MorphReport {
     /// How the solver of the run was chosen.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub solver_choice: Option<SolverChoiceReport>,
+    /// The scheduler job the run was part of, if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub environment: Option<RunEnvironment>,
+}
+
+/// The SLURM job (and array task) a run ran in.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunEnvironment {
+    pub slurm_job_id: Option<String>,
+    pub slurm_array_job_id: Option<String>,
+    pub slurm_array_task_id: Option<String>,
 }
 
 /// How a run's solver was chosen: by name, or by `auto` down a preference order.

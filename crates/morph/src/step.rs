@@ -501,6 +501,7 @@ impl<'p, 'a> Morph<'p, 'a> {
             alignment: None,
             rps: None,
             solver_choice: None,
+            environment: None,
         }
     }
 }

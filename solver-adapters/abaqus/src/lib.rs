@@ -41,8 +41,46 @@ pub fn launcher_spec(configured: Option<Vec<String>>) -> LauncherSpec {
     LauncherSpec { adapter: "abaqus".into(), env_var: ENV_VAR.into(), default_program: "abaqus".into(), configured }
 }
 
+/// A site's parallel and memory settings: `mp_mode=threads|mpi`, `memory=…`.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct AbaqusOptions {
+    pub mp_mode: Option<String>,
+    pub memory: Option<String>,
+}
+
+impl AbaqusOptions {
+    /// `mp_mode` is `threads` or `mpi`; `memory` a number with `%`, `kb`, `mb`, `gb` or `tb`.
+    pub fn check(&self) -> Result<(), String> {
+        if let Some(m) = self.mp_mode.as_deref().filter(|m| !matches!(*m, "threads" | "mpi")) {
+            return Err(format!("Abaqus mp_mode {m:?} must be threads or mpi"));
+        }
+        if let Some(m) = &self.memory {
+            let t = m.trim().to_ascii_lowercase();
+            let digits = t.find(|c: char| !(c.is_ascii_digit() || c == '.')).unwrap_or(t.len());
+            let ok = digits > 0
+                && t[..digits].parse::<f64>().is_ok_and(|v| v > 0.0)
+                && ["", "%", "kb", "mb", "gb", "tb"].contains(&t[digits..].trim());
+            if !ok {
+                return Err(format!("Abaqus memory {m:?} must be like 90% or 16 gb"));
+            }
+        }
+        Ok(())
+    }
+}
+
 /// `abaqus job=J input=J.inp cpus=N scratch=<job dir> ask_delete=OFF interactive`.
 pub fn invocation(launcher: &Launcher, job: &SolveJob<'_>, dir: &Path, model_deck: &str) -> Result<Invocation, SolveError> {
+    invocation_with(launcher, job, dir, model_deck, &AbaqusOptions::default())
+}
+
+/// [`invocation`] with `mp_mode=` and `memory=` before `interactive` when set.
+pub fn invocation_with(
+    launcher: &Launcher,
+    job: &SolveJob<'_>,
+    dir: &Path,
+    model_deck: &str,
+    o: &AbaqusOptions,
+) -> Result<Invocation, SolveError> {
     let deck = full_deck(job, model_deck)?;
     let mut args = launcher.args.clone();
     args.extend([
@@ -51,8 +89,10 @@ pub fn invocation(launcher: &Launcher, job: &SolveJob<'_>, dir: &Path, model_dec
         format!("cpus={}", job.limits.threads.max(1)),
         format!("scratch={}", dir.display()),
         "ask_delete=OFF".into(),
-        "interactive".into(),
     ]);
+    args.extend(o.mp_mode.iter().map(|m| format!("mp_mode={m}")));
+    args.extend(o.memory.iter().map(|m| format!("memory={m}")));
+    args.push("interactive".into());
     Ok(Invocation {
         program: launcher.program.clone(),
         args,
@@ -232,6 +272,7 @@ pub struct AbaqusSolver {
     pub cancel: Option<CancelToken>,
     /// Where jobs run and how the model definition is written; a solve without it is refused.
     pub jobs: Option<ExternalJobs>,
+    pub options: AbaqusOptions,
 }
 
 impl AbaqusSolver {
@@ -256,7 +297,7 @@ impl AbaqusSolver {
         let jobs = self.jobs.as_ref().ok_or_else(|| SolveError::ModelRefused("the Abaqus adapter has no job directory".into()))?;
         let launcher = self.launcher()?;
         let (dir, model_deck) = jobs.prepare(job)?;
-        let inv = invocation(&launcher, job, &dir, &model_deck)?;
+        let inv = invocation_with(&launcher, job, &dir, &model_deck, &self.options)?;
         let opts = RunOptions { cancel: self.cancel.clone(), on_timeout: Some(terminate_invocation(&launcher, job, &dir)) };
         let token = self.cancel.clone().unwrap_or_else(|| CancelToken::global().clone());
         let mut attempt = 0;

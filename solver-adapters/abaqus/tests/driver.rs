@@ -5,7 +5,7 @@
 use std::os::unix::fs::PermissionsExt;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
-use twinmorph_abaqus::{invocation, terminate_invocation, AbaqusSolver, LicencePolicy};
+use twinmorph_abaqus::{invocation, invocation_with, terminate_invocation, AbaqusOptions, AbaqusSolver, LicencePolicy};
 use twinmorph_solver_api::runner::group_alive;
 use twinmorph_solver_api::{
     CancelToken, Element, ElementFamily, ExternalJobs, FeModel, Launcher, LauncherSource, Limits, LoadCase, Prescribed, SolveError,
@@ -96,6 +96,14 @@ fn invocation_snapshot() {
     assert!(text.contains("*EQUATION\n2\n5, 3, 1.000000000000e0, 10, 1, -5.000000000000e-1\n"), "{text}");
     let t = terminate_invocation(&l, &j, dir);
     assert_eq!(t.args, vec!["job=iter_003", "terminate"]);
+    // A site's MPI set-up and memory go before `interactive`.
+    let o = AbaqusOptions { mp_mode: Some("mpi".into()), memory: Some("16 gb".into()) };
+    assert_eq!(o.check(), Ok(()));
+    let inv = invocation_with(&l, &j, dir, &deck, &o).unwrap();
+    assert_eq!(inv.args[5..], ["mp_mode=mpi", "memory=16 gb", "interactive"]);
+    assert!(AbaqusOptions { mp_mode: Some("openmp".into()), memory: None }.check().unwrap_err().contains("threads or mpi"));
+    assert!(AbaqusOptions { mp_mode: None, memory: Some("lots".into()) }.check().unwrap_err().contains("like 90%"));
+    assert_eq!(AbaqusOptions { mp_mode: None, memory: Some("90%".into()) }.check(), Ok(()));
 }
 
 #[test]

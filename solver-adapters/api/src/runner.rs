@@ -8,7 +8,7 @@ mod query;
 
 pub use capture::{TailBuffer, CAPTURE_CAP_BYTES, TAIL_LINES};
 pub use interrupt::{forward_termination_signals, CancelToken};
-pub use pgroup::{group_alive, live_members};
+pub use pgroup::{group_alive, live_members, terminate as terminate_group};
 pub use query::{query, QueryError, QueryOutput};
 
 use crate::{Limits, SolveError};

@@ -15,7 +15,8 @@ fn kill_group(pgid: u32, signal: libc::c_int) -> bool {
     unsafe { libc::kill(-pid, signal) == 0 }
 }
 
-pub(crate) fn terminate(pgid: u32) -> bool {
+/// SIGTERM to every process of group `pgid` (a child started in a group of its own).
+pub fn terminate(pgid: u32) -> bool {
     kill_group(pgid, libc::SIGTERM)
 }
 
