@@ -17,4 +17,5 @@ pub mod fe_model;
 pub mod morph;
 pub mod outdir;
 pub mod outputs;
+pub mod report_html;
 pub mod solver_choice;

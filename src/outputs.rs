@@ -12,11 +12,22 @@ pub struct IterationWriter {
     dir: PathBuf,
     faces: Vec<Vec<u32>>,
     entries: Vec<(f64, String)>,
+    /// Each iteration's signed node-to-scan distance seen by this run, for report.html.
+    signed: std::collections::BTreeMap<usize, Vec<f64>>,
 }
 
 impl IterationWriter {
     pub fn new(out_dir: &Path, faces: Vec<Vec<u32>>) -> IterationWriter {
-        IterationWriter { dir: out_dir.to_path_buf(), faces, entries: Vec::new() }
+        IterationWriter { dir: out_dir.to_path_buf(), faces, entries: Vec::new(), signed: Default::default() }
+    }
+
+    /// The signed distances of `iteration`, if this run computed them (not one resumed past).
+    pub fn signed(&self, iteration: usize) -> Option<&[f64]> {
+        self.signed.get(&iteration).map(Vec::as_slice)
+    }
+
+    pub fn faces(&self) -> &[Vec<u32>] {
+        &self.faces
     }
 
     /// Iterations already written by an earlier run (resume): they stay in the series.
@@ -52,6 +63,7 @@ impl IterationWriter {
         write_vtu(&mut bytes, v.coords, &self.faces, &point_data, &cell_data)?;
         let name = format!("iterations/{:02}.vtu", v.iteration);
         write_atomic_named(&self.dir.join(&name), &bytes)?;
+        self.signed.insert(v.iteration, v.signed_distance.to_vec());
         self.entries.retain(|e| e.1 != name);
         self.entries.push((v.iteration as f64, name));
         let mut pvd = Vec::new();

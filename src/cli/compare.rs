@@ -28,6 +28,10 @@ pub struct CompareArgs {
     /// 2 near an outline corner, 3 beside the outline).
     #[arg(long, value_name = "OUT.vtu")]
     pub scan_vtu: Option<PathBuf>,
+    /// Write the comparison as one self-contained HTML page: colour maps of the signed
+    /// distance from three views, its histogram and this report.
+    #[arg(long, value_name = "OUT.html")]
+    pub html: Option<PathBuf>,
     /// Coverage distance (mm): nodes whose closest scan point is farther, or that lie off to
     /// the side of the scan's outline, are "not covered" and left out of the statistics. The
     /// default is the morph's (its initial search distance), so both count the same nodes.
@@ -90,6 +94,19 @@ pub fn run(args: CompareArgs) -> Result<Outcome, CliError> {
         ];
         write_vtu_file(out, &scan.mesh.vertices, &cells, &pd, &[])
             .map_err(|e| CliError::Output(anyhow!("cannot write {}: {e}", out.display())))?;
+    }
+    if let Some(out) = &args.html {
+        crate::outdir::refuse_replacing_inputs(std::slice::from_ref(out), &[args.model.clone(), args.scan.clone()])
+            .map_err(|e| CliError::Usage(anyhow!("{e}")))?;
+        let header = vec![
+            ("model".to_string(), report.model.clone()),
+            ("scan".to_string(), report.scan.clone()),
+            ("coverage distance".to_string(), format!("{} mm", args.cover)),
+            ("twinmorph".to_string(), env!("CARGO_PKG_VERSION").to_string()),
+        ];
+        let html = crate::report_html::compare_page(&header, &text(&report), &fields.coords, &fields.cells, &fields.signed)
+            .map_err(|e| CliError::Output(anyhow!("{}: {e}", out.display())))?;
+        crate::atomic::write_atomic(out, html.as_bytes()).map_err(|e| CliError::Output(anyhow!("cannot write {}: {e}", out.display())))?;
     }
     let out = if args.json { serde_json::to_string_pretty(&report).map_err(|e| CliError::Output(e.into()))? + "\n" } else { text(&report) };
     super::exit::print_stdout(&out)?;

@@ -183,7 +183,7 @@ pub fn run(args: MorphArgs) -> Result<Outcome, CliError> {
         .enable_all()
         .build()
         .map_err(|e| CliError::Output(anyhow!("cannot start the runtime: {e}")))?;
-    let mut outcome = rt.block_on(async {
+    let (mut outcome, page_fields) = rt.block_on(async {
         let _ = twinmorph_solver_api::runner::forward_termination_signals();
         let job = Job { args: &args, params: &params, model: &model, measured_elements: &measured_elements, scan: &prepared, hash, limits };
         match solver {
@@ -213,6 +213,7 @@ pub fn run(args: MorphArgs) -> Result<Outcome, CliError> {
     crate::atomic::write_atomic(&args.output.join("report.json"), &report)
         .with_context(|| format!("cannot write {}", args.output.join("report.json").display()))
         .map_err(CliError::Output)?;
+    write_report_html(&args, &model, &outcome, &page_fields, &params)?;
     if args.json {
         super::exit::print_stdout(&(String::from_utf8_lossy(&report).into_owned() + "\n"))?;
     } else {
@@ -470,7 +471,7 @@ fn claim_output(args: &MorphArgs, deck: &twinmorph_deck::LoadedDeck) -> Result<O
         let frame = model_frame_deck(out, deck);
         outputs.extend(deck.files_for_output(&frame).0.into_iter().map(|(p, _)| p));
     }
-    outputs.extend(["report.json", "morph.pvd", LOCK_FILE, SCAN_VTU].map(|f| out.join(f)));
+    outputs.extend(["report.json", "report.html", "morph.pvd", LOCK_FILE, SCAN_VTU].map(|f| out.join(f)));
     outputs.extend((0..=args.max_iterations.unwrap_or(1000).min(1000)).map(|i| out.join(format!("iterations/{i:02}.vtu"))));
     let inputs = input_files(args, deck);
     refuse_replacing_inputs(&outputs, &inputs).map_err(|e| CliError::Usage(anyhow!("{e}")))?;
@@ -532,7 +533,7 @@ struct Job<'a> {
 }
 
 impl Job<'_> {
-    async fn run<S: Solver>(self, mut solver: S) -> Result<morph::MorphOutcome, CliError> {
+    async fn run<S: Solver>(self, mut solver: S) -> Result<(morph::MorphOutcome, PageFields), CliError> {
         let scan = &self.scan.mesh;
         let bvh = BvhIndex::build(scan);
         let mut problem = morph::set_up(self.model, self.measured_elements, &bvh, &self.params.perimeters);
@@ -556,8 +557,64 @@ impl Job<'_> {
         if self.args.scan_vtu {
             write_scan_vtu(&self.args.output.join(SCAN_VTU), scan, &outcome, &problem.faces)?;
         }
-        Ok(outcome)
+        let best = outcome.report.best_iteration;
+        let fields = PageFields {
+            faces: writer.faces().to_vec(),
+            nominal: writer.signed(0).map(<[f64]>::to_vec),
+            last: writer.signed(best).map(<[f64]>::to_vec),
+        };
+        Ok((outcome, fields))
     }
+}
+
+/// The per-node fields report.html maps, kept from the run's iterations.
+struct PageFields {
+    faces: Vec<Vec<u32>>,
+    nominal: Option<Vec<f64>>,
+    last: Option<Vec<f64>>,
+}
+
+/// OUT/report.html, written atomically like report.json.
+fn write_report_html(
+    args: &MorphArgs,
+    model: &twinmorph_solver_api::FeModel,
+    outcome: &morph::MorphOutcome,
+    fields: &PageFields,
+    params: &MorphParams,
+) -> Result<(), CliError> {
+    let r = &outcome.report;
+    let solver = match r.solver_choice.as_ref().and_then(|c| c.candidates.iter().find(|s| s.solver == c.chosen)) {
+        Some(s) => format!(
+            "{} ({}; asked: {})",
+            s.solver,
+            s.version.as_deref().unwrap_or("version unknown"),
+            r.solver_choice.as_ref().map_or("", |c| c.asked.as_str())
+        ),
+        None => r.solver.clone(),
+    };
+    let header = vec![
+        ("model".to_string(), args.model.display().to_string()),
+        ("scan".to_string(), args.scan.display().to_string()),
+        ("solver".to_string(), solver),
+        ("parameters".to_string(), serde_json::to_string(params).unwrap_or_default()),
+        ("twinmorph".to_string(), env!("CARGO_PKG_VERSION").to_string()),
+        ("model size".to_string(), format!("{} nodes, {} shells, element size {:.3} mm", r.nodes, r.shell_elements, r.element_size)),
+    ];
+    let inputs = crate::report_html::PageInputs {
+        title: "twinmorph morph report",
+        header,
+        report: r,
+        nominal: &model.coords,
+        last: &outcome.coords,
+        faces: &fields.faces,
+        nominal_signed: fields.nominal.as_deref(),
+        last_signed: fields.last.as_deref(),
+    };
+    let html = crate::report_html::page(&inputs).map_err(|e| CliError::Output(anyhow!("report.html: {e}")))?;
+    let path = args.output.join("report.html");
+    crate::atomic::write_atomic(&path, html.as_bytes())
+        .with_context(|| format!("cannot write {}", path.display()))
+        .map_err(CliError::Output)
 }
 
 /// The scan the loop morphs onto: cleaned of debris and spikes, and moved into the model's

@@ -307,6 +307,13 @@ fn icp_step(pairs: &[(V3, V3, V3)]) -> Option<RigidMotion> {
     Some(RigidMotion::from_parts(&r, &t))
 }
 
+/// Area-weighted centroid and principal axes of a surface (rows, largest moment first,
+/// right-handed): the frame of the best fit's starts and of the report's views.
+pub fn principal_axes(mesh: &TriMesh) -> ([f64; 3], [[f64; 3]; 3]) {
+    let (c, e) = principal_frame(mesh);
+    ([c.x, c.y, c.z], std::array::from_fn(|k| [e[(0, k)], e[(1, k)], e[(2, k)]]))
+}
+
 /// Area-weighted centroid and principal axes (columns, largest moment first, right-handed).
 fn principal_frame(mesh: &TriMesh) -> (Vector3<f64>, Matrix3<f64>) {
     let (mut area, mut first, mut second) = (0.0, Vector3::zeros(), Matrix3::zeros());
