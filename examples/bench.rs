@@ -5,6 +5,7 @@
 //! bench solve  ELEMENTS builtin|calculix U_OUT   one morph load case on a curved S4R plate
 //! bench compare U_A U_B                          max |Δu| / max |u| of two solve outputs
 //! bench morph  ELEMENTS builtin|calculix OUTDIR  a whole morph of a generated bead panel
+//! bench html   ELEMENTS                           the report page's maps of one field
 //! ```
 
 use std::time::Instant;
@@ -221,9 +222,26 @@ fn main() {
                 peak_rss_mb()
             );
         }
+        "html" => {
+            // The report's maps for one field over a generated bead panel of ELEMENTS shells
+            // (a morph's page draws two such columns).
+            let elements: f64 = args[2].parse().expect("ELEMENTS");
+            let case = cases::generate(CaseKind::BeadPanel, (31_150.0 / elements).sqrt(), ScanVariant::default());
+            let mesh = &case.parts[0].mesh;
+            let signed: Vec<f64> = mesh.coords.iter().map(|&p| case.field.displacement(p)[2]).collect();
+            let t = Instant::now();
+            let html = twinmorph::report_html::compare_page(&[], "", &mesh.coords, &mesh.faces, &signed).unwrap();
+            let secs = t.elapsed().as_secs_f64();
+            println!(
+                "{{\"bench\":\"html\",\"elements\":{},\"html_s\":{secs:.3},\"bytes\":{},\"peak_rss_mb\":{:.1}}}",
+                mesh.faces.len(),
+                html.len(),
+                peak_rss_mb()
+            );
+        }
         _ => {
             eprintln!(
-                "usage: bench solve ELEMENTS builtin|calculix U_OUT | bench compare U_A U_B | bench morph ELEMENTS builtin|calculix OUTDIR"
+                "usage: bench solve ELEMENTS builtin|calculix U_OUT | bench compare U_A U_B | bench morph ELEMENTS builtin|calculix OUTDIR | bench html ELEMENTS"
             );
             std::process::exit(2);
         }

@@ -2,9 +2,7 @@
 //! named by row; and on a real single-node SLURM (scripts/slurm-up): an array job submitted
 //! and waited for, and a task stopped with SIGTERM that requeues and ends byte-identical.
 
-mod common;
-
-use common::{bin, ccx_available};
+use crate::common::{bin, ccx_available};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
@@ -26,6 +24,13 @@ fn series(dir: &Path, element_size: &str) -> PathBuf {
     dir.join("g1/model.inp")
 }
 
+/// `twinmorph batch DIR/parts.csv -o DIR/out EXTRA…` with `csv` as parts.csv.
+fn batch(dir: &Path, csv: &str, extra: &[&str]) -> (Output, PathBuf) {
+    std::fs::write(dir.join("parts.csv"), csv).unwrap();
+    let out = dir.join("out");
+    (bin().arg("batch").arg(dir.join("parts.csv")).arg("-o").arg(&out).args(extra).output().unwrap(), out)
+}
+
 fn json(path: &Path) -> serde_json::Value {
     serde_json::from_slice(&std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))).unwrap()
 }
@@ -35,20 +40,8 @@ fn a_local_series_runs_in_parallel_and_a_broken_part_fails_alone() {
     let d = tempfile::tempdir().unwrap();
     series(d.path(), "5");
     std::fs::write(d.path().join("broken.inp"), "*NODE\n1, 0, 0, 0\n*ELEMENT, TYPE=S4R, ELSET=P\n1, 1, 2, 3, 4\n").unwrap();
-    std::fs::write(
-        d.path().join("parts.csv"),
-        "name,model,scan\np1,g1/model.inp,g1/scan.stl\np2,g1/model.inp,g2/scan.stl\nbroken,broken.inp,g3/scan.stl\n",
-    )
-    .unwrap();
-    let out = d.path().join("out");
-    let o = bin()
-        .arg("batch")
-        .arg(d.path().join("parts.csv"))
-        .arg("-o")
-        .arg(&out)
-        .args(["--jobs", "2", "--solver", "builtin"])
-        .output()
-        .unwrap();
+    let csv = "name,model,scan\np1,g1/model.inp,g1/scan.stl\np2,g1/model.inp,g2/scan.stl\nbroken,broken.inp,g3/scan.stl\n";
+    let (o, out) = batch(d.path(), csv, &["--jobs", "2", "--solver", "builtin"]);
     assert_eq!(o.status.code(), Some(1), "not every part converged: {}", text(&o));
     let summary = json(&out.join("summary.json"));
     let rows = summary["parts"].as_array().unwrap();
@@ -124,25 +117,14 @@ fn wait_until_gone(job: &str, limit: Duration) {
 
 #[test]
 fn on_slurm_an_array_job_runs_the_series_and_a_stopped_task_requeues_and_resumes() {
+    let _heavy = crate::heavy();
     if !slurm_up() {
         return;
     }
     let d = tempfile::tempdir().unwrap();
     series(d.path(), "5");
-    std::fs::write(
-        d.path().join("parts.csv"),
-        "name,model,scan\np1,g1/model.inp,g1/scan.stl\np2,g1/model.inp,g2/scan.stl\np3,g1/model.inp,g3/scan.stl\n",
-    )
-    .unwrap();
-    let out = d.path().join("out");
-    let o = bin()
-        .arg("batch")
-        .arg(d.path().join("parts.csv"))
-        .arg("-o")
-        .arg(&out)
-        .args(["--slurm", "--submit", "--wait", "--solver", "builtin"])
-        .output()
-        .unwrap();
+    let csv = "name,model,scan\np1,g1/model.inp,g1/scan.stl\np2,g1/model.inp,g2/scan.stl\np3,g1/model.inp,g3/scan.stl\n";
+    let (o, out) = batch(d.path(), csv, &["--slurm", "--submit", "--wait", "--solver", "builtin"]);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     let job = std::fs::read_to_string(out.join("slurm_job_id")).unwrap().trim().to_string();
     for (task, name) in ["p1", "p2", "p3"].iter().enumerate() {

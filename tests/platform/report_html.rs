@@ -3,9 +3,7 @@
 //! bead panel with the right sign in the right place (red where the scan lies above the
 //! nominal surface along the normal, green within ±0.05 mm after the morph).
 
-mod common;
-
-use common::{bin, sample};
+use crate::common::{bin, sample};
 use std::path::Path;
 use std::process::Command;
 
@@ -69,6 +67,7 @@ fn numbers(s: &str) -> Vec<f64> {
 
 #[test]
 fn the_report_renders_offline_with_the_known_deviation_in_place() {
+    let _heavy = crate::heavy();
     let Some(program) = chromium() else {
         assert!(std::env::var("CI").as_deref() != Ok("true"), "chromium is missing (scripts/setup-test-deps installs it)");
         eprintln!("SKIPPED: chromium is not installed");

@@ -2,9 +2,7 @@
 //! from a locally made Debian base (`scripts/container-base`) around the binary this test
 //! run built. Runs unless podman is missing (under `CI=true` a missing podman fails).
 
-mod common;
-
-use common::sample;
+use crate::common::sample;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
@@ -64,6 +62,7 @@ fn ccx_processes_in(dir_name: &str) -> Vec<String> {
 
 #[test]
 fn the_image_builds_runs_ccx_like_the_host_and_stops_cleanly() {
+    let _heavy = crate::heavy();
     if Command::new("podman").arg("--version").output().is_err() {
         assert!(std::env::var("CI").as_deref() != Ok("true"), "podman is missing (scripts/setup-test-deps installs it)");
         eprintln!("SKIPPED: podman is not installed");

@@ -2,9 +2,7 @@
 //! documented Abaqus and FlexNet commands and the recorded `ccx -v` do: licensed, all tokens
 //! in use, queued (no answer), server down, missing, broken; then real ccx where installed.
 
-mod common;
-
-use common::{bin, ccx_available, sample};
+use crate::common::{bin, ccx_available, sample};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
@@ -182,6 +180,20 @@ fn the_preference_order_is_the_sites() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("unknown solver \"ansys\""));
 }
 
+/// A one-iteration morph of the bundled panel into `out` with the command's solver setting.
+fn one_iteration(c: &mut Command, out: &Path) -> Output {
+    let o = c
+        .arg("morph")
+        .arg(sample("model.inp"))
+        .arg(sample("scan.stl"))
+        .args(["--threads", "1", "--max-iterations", "1", "-o"])
+        .arg(out)
+        .output()
+        .unwrap();
+    assert!(matches!(o.status.code(), Some(0 | 1)), "{}", String::from_utf8_lossy(&o.stderr));
+    o
+}
+
 fn first_line(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).lines().next().unwrap_or_default().to_string()
 }
@@ -192,15 +204,7 @@ fn a_morph_names_its_solver_first_and_skips_one_that_cannot_model_the_deck() {
     // A licensed Student Edition takes 1000 nodes; the bundled panel has 1360.
     abaqus(&d.path().join("bin"), "Abaqus Student Edition 2023\n", Licensing::Prints(&lmstat(0)));
     let out = d.path().join("out");
-    let o = twinmorph(&d.path().join("bin"), &ccx(d.path(), None))
-        .arg("morph")
-        .arg(sample("model.inp"))
-        .arg(sample("scan.stl"))
-        .args(["--threads", "1", "--max-iterations", "1", "-o"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(matches!(o.status.code(), Some(0 | 1)), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = one_iteration(&mut twinmorph(&d.path().join("bin"), &ccx(d.path(), None)), &out);
     let line = first_line(&o);
     assert!(
         line.starts_with("solver: builtin (auto; abaqus skipped: the Abaqus Student Edition takes at most 1000 nodes, the model has 1360"),
@@ -263,15 +267,7 @@ fn with_real_ccx_and_no_abaqus_auto_picks_ccx_for_morph_and_solve() {
     let out = d.path().join("out");
     let mut c = twinmorph(&bin_dir, Path::new("unused"));
     real(&mut c);
-    let o = c
-        .arg("morph")
-        .arg(sample("model.inp"))
-        .arg(sample("scan.stl"))
-        .args(["--threads", "1", "--max-iterations", "1", "-o"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(matches!(o.status.code(), Some(0 | 1)), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = one_iteration(&mut c, &out);
     let line = first_line(&o);
     assert!(line.starts_with("solver: calculix (auto; abaqus not usable: solver executable not found: abaqus"), "{line}");
     assert!(out.join("solver/iter_001/iter_001.inp").exists(), "ccx ran no job");
