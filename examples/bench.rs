@@ -232,10 +232,19 @@ fn main() {
             let t = Instant::now();
             let html = twinmorph::report_html::compare_page(&[], "", &mesh.coords, &mesh.faces, &signed).unwrap();
             let secs = t.elapsed().as_secs_f64();
+            // The scan-to-model map: the scan's triangles in one view.
+            use twinmorph::report_html::maps;
+            let frame = maps::Frame::fit(maps::views(&[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])[0], &mesh.coords);
+            let distance: Vec<f64> = case.scan_coords.iter().map(|&p| case.field.displacement(p)[0].abs()).collect();
+            let t = Instant::now();
+            let png = maps::render(&frame, &case.scan_coords, &case.scan_tris, &distance, 1.0).unwrap();
+            let scan_secs = t.elapsed().as_secs_f64();
             println!(
-                "{{\"bench\":\"html\",\"elements\":{},\"html_s\":{secs:.3},\"bytes\":{},\"peak_rss_mb\":{:.1}}}",
+                "{{\"bench\":\"html\",\"elements\":{},\"html_s\":{secs:.3},\"bytes\":{},\"scan_triangles\":{},\"scan_map_s\":{scan_secs:.3},\"scan_map_bytes\":{},\"peak_rss_mb\":{:.1}}}",
                 mesh.faces.len(),
                 html.len(),
+                case.scan_tris.len(),
+                png.len(),
                 peak_rss_mb()
             );
         }

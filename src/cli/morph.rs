@@ -213,7 +213,7 @@ pub fn run(args: MorphArgs) -> Result<Outcome, CliError> {
     crate::atomic::write_atomic(&args.output.join("report.json"), &report)
         .with_context(|| format!("cannot write {}", args.output.join("report.json").display()))
         .map_err(CliError::Output)?;
-    write_report_html(&args, &model, &outcome, &page_fields, &params)?;
+    write_report_html(&args, &model, (&outcome, &page_fields), &prepared.mesh, &params)?;
     if args.json {
         super::exit::print_stdout(&(String::from_utf8_lossy(&report).into_owned() + "\n"))?;
     } else {
@@ -558,10 +558,16 @@ impl Job<'_> {
             write_scan_vtu(&self.args.output.join(SCAN_VTU), scan, &outcome, &problem.faces)?;
         }
         let best = outcome.report.best_iteration;
+        let mut perimeter_matched = vec![false; self.model.coords.len()];
+        for &(i, _) in &problem.perimeter_targets {
+            perimeter_matched[i as usize] = true;
+        }
         let fields = PageFields {
             faces: writer.faces().to_vec(),
             nominal: writer.signed(0).map(<[f64]>::to_vec),
             last: writer.signed(best).map(<[f64]>::to_vec),
+            perimeter_matched,
+            scan_distance: scan_distances(scan, &outcome, &problem.faces),
         };
         Ok((outcome, fields))
     }
@@ -572,14 +578,17 @@ struct PageFields {
     faces: Vec<Vec<u32>>,
     nominal: Option<Vec<f64>>,
     last: Option<Vec<f64>>,
+    perimeter_matched: Vec<bool>,
+    /// Each scan vertex's distance to the morphed model (NaN beside its outline).
+    scan_distance: Vec<f64>,
 }
 
 /// OUT/report.html, written atomically like report.json.
 fn write_report_html(
     args: &MorphArgs,
     model: &twinmorph_solver_api::FeModel,
-    outcome: &morph::MorphOutcome,
-    fields: &PageFields,
+    (outcome, fields): (&morph::MorphOutcome, &PageFields),
+    scan: &twinmorph_geom::TriMesh,
     params: &MorphParams,
 ) -> Result<(), CliError> {
     let r = &outcome.report;
@@ -609,6 +618,8 @@ fn write_report_html(
         faces: &fields.faces,
         nominal_signed: fields.nominal.as_deref(),
         last_signed: fields.last.as_deref(),
+        perimeter_matched: Some(&fields.perimeter_matched),
+        scan: Some(crate::report_html::ScanField { vertices: &scan.vertices, triangles: &scan.faces, distance: &fields.scan_distance }),
     };
     let html = crate::report_html::page(&inputs).map_err(|e| CliError::Output(anyhow!("report.html: {e}")))?;
     let path = args.output.join("report.html");
@@ -647,11 +658,29 @@ fn prepare_scan(
 const SCAN_VTU: &str = "scan_to_model.vtu";
 
 /// The scan with its scan-to-model field against the written (best) coordinates.
-fn write_scan_vtu(path: &Path, scan: &twinmorph_geom::TriMesh, outcome: &morph::MorphOutcome, faces: &[Vec<u32>]) -> Result<(), CliError> {
-    use morph::scan_to_model::{node_regions, per_point, PointToModel};
-    use twinmorph_geom::vtu::{write_vtu_file, DataArray, Values};
+/// Each scan vertex's closest point on the morphed model: distance (NaN beside the outline) and region.
+fn scan_results(
+    scan: &twinmorph_geom::TriMesh,
+    outcome: &morph::MorphOutcome,
+    faces: &[Vec<u32>],
+) -> Vec<morph::scan_to_model::PointToModel> {
+    use morph::scan_to_model::{node_regions, per_point};
     let regions = node_regions(&outcome.coords, faces);
-    let results = per_point(&scan.vertices, &outcome.coords, faces, &regions, outcome.report.element_size);
+    per_point(&scan.vertices, &outcome.coords, faces, &regions, outcome.report.element_size)
+}
+
+fn scan_distances(scan: &twinmorph_geom::TriMesh, outcome: &morph::MorphOutcome, faces: &[Vec<u32>]) -> Vec<f64> {
+    use morph::scan_to_model::PointToModel;
+    scan_results(scan, outcome, faces)
+        .iter()
+        .map(|r| if let PointToModel::Over { distance, .. } = r { *distance } else { f64::NAN })
+        .collect()
+}
+
+fn write_scan_vtu(path: &Path, scan: &twinmorph_geom::TriMesh, outcome: &morph::MorphOutcome, faces: &[Vec<u32>]) -> Result<(), CliError> {
+    use morph::scan_to_model::PointToModel;
+    use twinmorph_geom::vtu::{write_vtu_file, DataArray, Values};
+    let results = scan_results(scan, outcome, faces);
     let distance: Vec<f64> =
         results.iter().map(|r| if let PointToModel::Over { distance, .. } = r { *distance } else { f64::NAN }).collect();
     let region: Vec<u8> = results.iter().map(|r| if let PointToModel::Over { region, .. } = r { *region as u8 } else { 3 }).collect();

@@ -89,20 +89,60 @@ impl Frame {
 }
 
 /// The map as PNG: each face filled with the colour of its nodes' mean value, far faces first.
-pub fn render(frame: &Frame, coords: &[[f64; 3]], faces: &[Vec<u32>], values: &[f64], limit: f64) -> Result<Vec<u8>, String> {
+pub fn render<F: AsRef<[u32]>>(frame: &Frame, coords: &[[f64; 3]], faces: &[F], values: &[f64], limit: f64) -> Result<Vec<u8>, String> {
+    let colours: Vec<[u8; 3]> = faces.iter().map(|f| colour(mean_known(f.as_ref(), values), limit)).collect();
+    let pixmap = fill_faces(frame, coords, faces, &colours)?;
+    pixmap.encode_png().map_err(|e| format!("cannot encode the map: {e}"))
+}
+
+/// The mean of the finite values at a face's nodes (NaN when none is).
+fn mean_known(f: &[u32], values: &[f64]) -> f64 {
+    let known: Vec<f64> = f.iter().map(|&n| values[n as usize]).filter(|v| v.is_finite()).collect();
+    if known.is_empty() {
+        f64::NAN
+    } else {
+        known.iter().sum::<f64>() / known.len() as f64
+    }
+}
+
+/// The model in one grey with its outline edges drawn over it, green where `matched` holds
+/// at both ends and red elsewhere.
+pub fn render_outline(frame: &Frame, coords: &[[f64; 3]], faces: &[Vec<u32>], matched: &[bool]) -> Result<Vec<u8>, String> {
+    use tiny_skia::{Paint, PathBuilder, Stroke, Transform};
+    let mut pixmap = fill_faces(frame, coords, faces, &vec![[225, 225, 225]; faces.len()])?;
+    let mut paint = Paint { anti_alias: true, ..Paint::default() };
+    let stroke = Stroke { width: 2.5, ..Stroke::default() };
+    for [a, b] in twinmorph_geom::topo::EdgeTable::new(faces).boundary_edges() {
+        let ok = matched[a as usize] && matched[b as usize];
+        if ok {
+            paint.set_color_rgba8(30, 150, 60, 255);
+        } else {
+            paint.set_color_rgba8(210, 40, 40, 255);
+        }
+        let ((xa, ya, _), (xb, yb, _)) = (frame.project(coords[a as usize]), frame.project(coords[b as usize]));
+        let mut pb = PathBuilder::new();
+        pb.move_to(xa, ya);
+        pb.line_to(xb, yb);
+        if let Some(path) = pb.finish() {
+            pixmap.stroke_path(&path, &paint, &stroke, Transform::identity(), None);
+        }
+    }
+    pixmap.encode_png().map_err(|e| format!("cannot encode the map: {e}"))
+}
+
+/// Faces filled in their colours, far faces first (painter's order along the view).
+fn fill_faces<F: AsRef<[u32]>>(frame: &Frame, coords: &[[f64; 3]], faces: &[F], colours: &[[u8; 3]]) -> Result<tiny_skia::Pixmap, String> {
     use tiny_skia::{FillRule, Paint, PathBuilder, Pixmap, Transform};
     let mut pixmap = Pixmap::new(MAP_W, MAP_H).ok_or("cannot make the map's pixmap")?;
     pixmap.fill(tiny_skia::Color::WHITE);
     let projected: Vec<(f32, f32, f64)> = coords.iter().map(|&p| frame.project(p)).collect();
-    let depth = |f: &Vec<u32>| f.iter().map(|&i| projected[i as usize].2).sum::<f64>() / f.len() as f64;
+    let depth = |f: &[u32]| f.iter().map(|&i| projected[i as usize].2).sum::<f64>() / f.len() as f64;
     let mut order: Vec<usize> = (0..faces.len()).collect();
-    order.sort_by(|&a, &b| depth(&faces[a]).total_cmp(&depth(&faces[b])));
+    order.sort_by(|&a, &b| depth(faces[a].as_ref()).total_cmp(&depth(faces[b].as_ref())));
     let mut paint = Paint { anti_alias: false, ..Paint::default() };
     for i in order {
-        let f = &faces[i];
-        let known: Vec<f64> = f.iter().map(|&n| values[n as usize]).filter(|v| v.is_finite()).collect();
-        let v = if known.is_empty() { f64::NAN } else { known.iter().sum::<f64>() / known.len() as f64 };
-        let [r, g, b] = colour(v, limit);
+        let f = faces[i].as_ref();
+        let [r, g, b] = colours[i];
         paint.set_color_rgba8(r, g, b, 255);
         let mut pb = PathBuilder::new();
         for (k, &n) in f.iter().enumerate() {
@@ -118,7 +158,7 @@ pub fn render(frame: &Frame, coords: &[[f64; 3]], faces: &[Vec<u32>], values: &[
             pixmap.fill_path(&path, &paint, FillRule::Winding, Transform::identity(), None);
         }
     }
-    pixmap.encode_png().map_err(|e| format!("cannot encode the map: {e}"))
+    Ok(pixmap)
 }
 
 #[cfg(test)]
@@ -142,7 +182,7 @@ mod tests {
         let frame = Frame::fit(views(&axes)[0], &coords);
         let (x, y, _) = frame.project([0.5, 0.5, 0.0]);
         assert!((x - MAP_W as f32 / 2.0).abs() < 1e-3 && (y - MAP_H as f32 / 2.0).abs() < 1e-3);
-        let png = render(&frame, &coords, &[vec![0, 1, 2, 3]], &[0.5; 4], 1.0).unwrap();
+        let png = render(&frame, &coords, &[vec![0u32, 1, 2, 3]], &[0.5; 4], 1.0).unwrap();
         let pixmap = tiny_skia::Pixmap::decode_png(&png).unwrap();
         let px = pixmap.pixel(MAP_W / 2, MAP_H / 2).unwrap();
         assert_eq!([px.red(), px.green(), px.blue()], colour(0.5, 1.0));

@@ -20,6 +20,16 @@ pub struct PageInputs<'a> {
     pub faces: &'a [Vec<u32>],
     pub nominal_signed: Option<&'a [f64]>,
     pub last_signed: Option<&'a [f64]>,
+    /// Per node: an FE perimeter node matched to the scan's outline (it got a vector BC).
+    pub perimeter_matched: Option<&'a [bool]>,
+    pub scan: Option<ScanField<'a>>,
+}
+
+/// The scan and each vertex's distance to the morphed model (NaN beside its outline).
+pub struct ScanField<'a> {
+    pub vertices: &'a [[f64; 3]],
+    pub triangles: &'a [[u32; 3]],
+    pub distance: &'a [f64],
 }
 
 pub fn escape(s: &str) -> String {
@@ -28,7 +38,7 @@ pub fn escape(s: &str) -> String {
 
 const STYLE: &str = "body{font-family:sans-serif;margin:16px;color:#222;max-width:1100px}h1{font-size:20px}h2{font-size:16px;margin-top:26px;border-bottom:1px solid #ccc}\
 table{border-collapse:collapse;font-size:12px;max-width:1060px}td,th{border:1px solid #ccc;padding:2px 6px;text-align:right;overflow-wrap:anywhere}th{background:#f2f2f2;white-space:nowrap}td.l,th.l{text-align:left}\
-.maps{display:grid;grid-template-columns:repeat(auto-fill,482px);gap:8px 16px}.maps img{display:block;border:1px solid #ccc}.cap{font-size:12px;margin:2px 0 8px}.warn{color:#8a4b00}";
+.maps{display:grid;grid-template-columns:repeat(auto-fill,482px);gap:8px 16px}.maps img{display:block;border:1px solid #ccc}.mapbox{position:relative}.mk{position:absolute;transform:translate(-50%,-50%);width:18px;height:18px;border:2px solid #000;border-radius:50%;background:#fffd;font:bold 11px sans-serif;text-align:center;line-height:18px}.cap{font-size:12px;margin:2px 0 8px}.warn{color:#8a4b00}";
 
 /// The scale limit shared by every map: the nominal field's 99th percentile of |d|, at least 0.1 mm.
 fn scale_limit(fields: &[Option<&[f64]>]) -> f64 {
@@ -64,13 +74,17 @@ pub fn page(p: &PageInputs<'_>) -> Result<String, String> {
         MapColumn { label: "final", coords: p.last, signed: p.last_signed },
     ];
     let limit = scale_limit(&[p.nominal_signed]);
-    s.push_str(&map_section(p.nominal, p.faces, &columns, limit)?);
+    let markers: Vec<[f64; 3]> = r.located.iter().map(|w| w.at).collect();
+    s.push_str(&map_section(p.nominal, p.faces, &columns, limit, &markers)?);
+    if let Some(scan) = &p.scan {
+        s.push_str(&scan_section(p, scan)?);
+    }
     s.push_str(&convergence_section(r));
     if let (Some(a), Some(b)) = (p.nominal_signed, p.last_signed) {
         let _ = write!(s, "<h2>Distance histogram</h2>{}", charts::histogram(&[("nominal", "#9aa7c7", a), ("final", "#2f7d3a", b)], limit));
     }
     s.push_str(&iteration_table(r));
-    s.push_str(&perimeter_and_quality(r));
+    s.push_str(&perimeter_and_quality(p)?);
     s.push_str(&warnings(r));
     s.push_str(foot());
     Ok(s)
@@ -87,7 +101,7 @@ pub fn compare_page(
 ) -> Result<String, String> {
     let mut s = head("twinmorph compare", header);
     let limit = scale_limit(&[Some(signed)]);
-    s.push_str(&map_section(coords, faces, &[MapColumn { label: "model", coords, signed: Some(signed) }], limit)?);
+    s.push_str(&map_section(coords, faces, &[MapColumn { label: "model", coords, signed: Some(signed) }], limit, &[])?);
     let _ = write!(
         s,
         "<h2>Distance histogram</h2>{}<h2>Comparison</h2><pre>{}</pre>",
@@ -148,23 +162,46 @@ fn probes(nominal_coords: &[[f64; 3]], faces: &[Vec<u32>], columns: &[MapColumn<
         .join(";")
 }
 
-fn map_section(nominal: &[[f64; 3]], faces: &[Vec<u32>], columns: &[MapColumn<'_>], limit: f64) -> Result<String, String> {
+/// The three views of the nominal shape (its principal axes).
+fn views_of(nominal: &[[f64; 3]], faces: &[Vec<u32>]) -> [maps::View; 3] {
     let tri: Vec<[u32; 3]> = faces.iter().flat_map(|f| (1..f.len().saturating_sub(1)).map(move |k| [f[0], f[k], f[k + 1]])).collect();
     let mesh = twinmorph_geom::TriMesh { vertices: nominal.to_vec(), faces: tri };
-    let (_, axes) = twinmorph_registration::bestfit::principal_axes(&mesh);
+    maps::views(&twinmorph_registration::bestfit::principal_axes(&mesh).1)
+}
+
+/// Numbered rings over a map at the places of the located warnings.
+fn marker_spans(frame: &maps::Frame, markers: &[[f64; 3]]) -> String {
+    markers
+        .iter()
+        .enumerate()
+        .map(|(k, &at)| {
+            let (x, y, _) = frame.project(at);
+            format!("<span class=\"mk\" style=\"left:{:.0}px;top:{:.0}px\">{}</span>", x + 1.0, y + 1.0, k + 1)
+        })
+        .collect()
+}
+
+fn map_section(
+    nominal: &[[f64; 3]],
+    faces: &[Vec<u32>],
+    columns: &[MapColumn<'_>],
+    limit: f64,
+    markers: &[[f64; 3]],
+) -> Result<String, String> {
     let normals = twinmorph_geom::normals::vertex_normals(nominal, faces);
     let labels: Vec<&str> = columns.iter().map(|c| c.label).collect();
     let mut s = format!("<h2>Signed node-to-scan distance: {}</h2>{}<div class=\"maps\">", labels.join(" and "), charts::scale_bar(limit));
-    for (k, view) in maps::views(&axes).into_iter().enumerate() {
+    for (k, view) in views_of(nominal, faces).into_iter().enumerate() {
         let frame = maps::Frame::fit(view, nominal);
         let probe = probes(nominal, faces, columns, &frame, &normals);
         for c in columns {
-            s.push_str("<div>");
+            s.push_str("<div class=\"mapbox\">");
             match c.signed {
                 Some(values) => {
                     let png = maps::render(&frame, c.coords, faces, values, limit)?;
                     let data = base64::engine::general_purpose::STANDARD.encode(png);
                     let _ = write!(s, "<img class=\"map\" id=\"map-{}-{k}\" width=\"{}\" height=\"{}\" alt=\"{}, {}\" data-probes=\"{probe}\" src=\"data:image/png;base64,{data}\">", c.label, maps::MAP_W, maps::MAP_H, c.label, view.name);
+                    s.push_str(&marker_spans(&frame, markers));
                 }
                 None => {
                     let _ = write!(s, "<p class=\"warn\">The {} field is not at hand (a resumed run); see iterations/*.vtu.</p>", c.label);
@@ -207,13 +244,51 @@ fn iteration_table(r: &MorphReport) -> String {
     s + "</table>\n"
 }
 
-fn perimeter_and_quality(r: &MorphReport) -> String {
-    let p = &r.perimeters;
+fn png_img(id: &str, alt: &str, png: Vec<u8>) -> String {
+    let data = base64::engine::general_purpose::STANDARD.encode(png);
+    format!(
+        "<img class=\"map\" id=\"{id}\" width=\"{}\" height=\"{}\" alt=\"{}\" src=\"data:image/png;base64,{data}\">",
+        maps::MAP_W,
+        maps::MAP_H,
+        escape(alt)
+    )
+}
+
+/// The scan coloured by each vertex's distance to the morphed model, in the first view.
+fn scan_section(p: &PageInputs<'_>, scan: &ScanField<'_>) -> Result<String, String> {
+    let view = views_of(p.nominal, p.faces)[0];
+    let frame = maps::Frame::fit(view, p.nominal);
+    let limit = scale_limit(&[Some(scan.distance)]);
+    let png = maps::render(&frame, scan.vertices, scan.triangles, scan.distance, limit)?;
+    let t = &p.report.scan_to_model_regions;
+    Ok(format!(
+        "<h2>Scan-to-model: each scan vertex's distance to the morphed surface</h2>{}<div class=\"mapbox\">{}</div>\
+         <p class=\"cap\">the scan, {}; max {:.4} mm (interior {:.4}, near the outline {:.4}, near corners {:.4}); grey: beside the model's outline ({} vertices)</p>\n",
+        charts::scale_bar(limit),
+        png_img("map-scan-to-model-0", "scan-to-model", png),
+        view.name,
+        t.over_model.max,
+        t.interior_max,
+        t.outline_max,
+        t.corner_max,
+        t.beyond_outline
+    ))
+}
+
+fn perimeter_and_quality(p: &PageInputs<'_>) -> Result<String, String> {
+    let r = p.report;
+    let sum = &r.perimeters;
     let mut s = format!(
-        "<h2>Perimeters</h2><p>{} FE perimeters, {} scan perimeters, {} matched; {} nodes with vector BCs.</p><ul>",
-        p.fe_perimeters, p.scan_perimeters, p.matched, p.nodes_with_vectors
+        "<h2>Perimeters</h2><p>{} FE perimeters, {} scan perimeters, {} matched; {} nodes with vector BCs.</p>",
+        sum.fe_perimeters, sum.scan_perimeters, sum.matched, sum.nodes_with_vectors
     );
-    for d in &p.details {
+    if let Some(matched) = p.perimeter_matched {
+        let view = views_of(p.nominal, p.faces)[0];
+        let png = maps::render_outline(&maps::Frame::fit(view, p.nominal), p.nominal, p.faces, matched)?;
+        let _ = write!(s, "<div class=\"mapbox\">{}</div><p class=\"cap\">the model's outline, {}: green where matched to the scan's outline (vector BCs), red where not</p>", png_img("map-perimeters", "perimeters", png), view.name);
+    }
+    s.push_str("<ul>");
+    for d in &sum.details {
         let _ = write!(s, "<li>{}</li>", escape(d));
     }
     let last = r.iterations.iter().find(|i| i.iteration == r.best_iteration).map_or(r.initial_quality_failures, |i| i.quality_failures);
@@ -222,13 +297,20 @@ fn perimeter_and_quality(r: &MorphReport) -> String {
         "</ul><h2>Mesh quality (Table 4)</h2><p>Elements failing a Table-4 limit: nominal {}, written iteration {last}.</p>",
         r.initial_quality_failures
     );
-    s
+    Ok(s)
 }
 
 fn warnings(r: &MorphReport) -> String {
     if r.warnings.is_empty() {
         return "<h2>Warnings</h2><p>None.</p>\n".into();
     }
-    let items: String = r.warnings.iter().map(|w| format!("<li class=\"warn\">{}</li>", escape(w))).collect();
-    format!("<h2>Warnings</h2><ul>{items}</ul>\n")
+    let mut items = String::new();
+    for w in &r.warnings {
+        let at = r.located.iter().position(|l| &l.message == w).map(|k| {
+            let p = r.located[k].at;
+            format!("<b>({})</b> at ({:.1}, {:.1}, {:.1}): ", k + 1, p[0], p[1], p[2])
+        });
+        let _ = write!(items, "<li class=\"warn\">{}{}</li>", at.unwrap_or_default(), escape(w));
+    }
+    format!("<h2>Warnings</h2><p>Numbered rings on the maps mark where a warning applies.</p><ul>{items}</ul>\n")
 }

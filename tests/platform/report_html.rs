@@ -61,6 +61,14 @@ fn attribute(dom: &str, id: &str, name: &str) -> String {
     v[..v.find('"').unwrap()].to_string()
 }
 
+/// The PNG of the `<img id=…>` data URI.
+fn embedded_png(html: &str, id: &str) -> tiny_skia::Pixmap {
+    use base64::Engine as _;
+    let src = attribute(html, id, "src");
+    let data = src.strip_prefix("data:image/png;base64,").expect("a PNG data URI");
+    tiny_skia::Pixmap::decode_png(&base64::engine::general_purpose::STANDARD.decode(data).unwrap()).unwrap()
+}
+
 fn numbers(s: &str) -> Vec<f64> {
     s.split(',').map(|x| x.parse().unwrap()).collect()
 }
@@ -146,6 +154,19 @@ fn the_report_renders_offline_with_the_known_deviation_in_place() {
             [r, g, b]
         );
     }
+
+    // The located warnings are rings on all six maps; the scan-to-model map and the outline
+    // map are there, the bundled panel's outline all matched (green, no red).
+    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    let located = report["located"].as_array().map_or(0, Vec::len);
+    assert!(located > 0, "the sample's scan has features between nodes: {}", report["warnings"]);
+    assert_eq!(html.matches("class=\"mk\"").count(), 6 * located, "rings");
+    assert!(html.contains("id=\"map-scan-to-model-0\""));
+    let outline = embedded_png(&html, "map-perimeters");
+    let count = |want: fn(&tiny_skia::PremultipliedColorU8) -> bool| outline.pixels().iter().filter(|p| want(p)).count();
+    let green = count(|p| p.green() > 120 && p.red() < 80);
+    let red = count(|p| p.red() > 180 && p.green() < 80);
+    assert!(green > 200 && red == 0, "outline: {green} green, {red} red pixels");
 
     // compare --html draws the same nominal map for a plain comparison.
     let page = d.path().join("compare.html");

@@ -179,6 +179,9 @@ pub struct MorphReport {
     /// Plain-language findings (unresolved features …).
     #[serde(default)]
     pub warnings: Vec<String>,
+    /// The findings that have a place on the part, with that place (model coordinates).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub located: Vec<LocatedWarning>,
     /// The iteration whose coordinates were written (the best RMS over the fixed set).
     pub best_iteration: usize,
     /// Why the result is rejected: no iteration came closer to the scan than the nominal
@@ -207,6 +210,15 @@ pub struct RunEnvironment {
     pub slurm_job_id: Option<String>,
     pub slurm_array_job_id: Option<String>,
     pub slurm_array_task_id: Option<String>,
+}
+
+/// A warning with a place: `kind` is `uncovered` (measured nodes the scan does not cover,
+/// at the one that moved most) or `sub_resolution` (the scan between nodes, at its peak).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LocatedWarning {
+    pub kind: String,
+    pub message: String,
+    pub at: [f64; 3],
 }
 
 /// How a run's solver was chosen: by name, or by `auto` down a preference order.

@@ -34,6 +34,9 @@ pub struct ScanToModel {
     pub corner_max: f64,
     /// The region of the largest distance.
     pub peak: Region,
+    /// The scan point of the largest distance.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub peak_at: Option<[f64; 3]>,
 }
 
 /// The region of every model node: within [`NEAR_ROWS`] rows of an outline corner turning more
@@ -126,7 +129,13 @@ pub fn scan_to_model(
     h: f64,
 ) -> ScanToModel {
     let sample: Vec<[f64; 3]> = points.iter().step_by(stride.max(1)).copied().collect();
-    summary(&per_point(&sample, coords, faces, regions, h))
+    let results = per_point(&sample, coords, faces, regions, h);
+    let over =
+        sample
+            .iter()
+            .zip(&results)
+            .filter_map(|(p, r)| if let PointToModel::Over { distance, .. } = r { Some((*distance, *p)) } else { None });
+    ScanToModel { peak_at: over.max_by(|a, b| a.0.total_cmp(&b.0)).map(|(_, p)| p), ..summary(&results) }
 }
 
 /// The figures of per-point results.

@@ -9,7 +9,7 @@ use crate::report::*;
 use crate::scan_to_model::{node_regions, scan_to_model, stride_for, Region, ScanToModel};
 use std::collections::HashSet;
 use twinmorph_fe::{LoadCase, Prescribed};
-use twinmorph_geom::vec::{dot, sub};
+use twinmorph_geom::vec::{dist, dot, sub};
 use twinmorph_geom::QueryOrder;
 
 /// Why a morph cannot start: the scan does not cover the model.
@@ -463,17 +463,29 @@ impl<'p, 'a> Morph<'p, 'a> {
         let node_max = state.records.get(state.best.iteration.max(1) - 1).map(|r| r.after.max).unwrap_or(initial.max);
         let moves = self.moves(&state.best.coords);
         let mut warnings = problem.warnings.clone();
+        let mut located = Vec::new();
         if moves.uncovered_nodes > 0 {
-            warnings.push(format!(
+            let message = format!(
                 "{} measured nodes were not covered by the scan at the start and were filled by the FE solution alone: moved up to {:.3} mm (RMS {:.3}), the covered ones up to {:.3} mm",
                 moves.uncovered_nodes, moves.uncovered_max, moves.uncovered_rms, moves.covered_max
-            ));
+            );
+            let nominal = &problem.model.coords;
+            let moved = (0..nominal.len()).filter(|&i| problem.measured[i] && !self.fixed[i]);
+            let farthest = moved.max_by(|&a, &b| dist(state.best.coords[a], nominal[a]).total_cmp(&dist(state.best.coords[b], nominal[b])));
+            located.extend(farthest.map(|i| LocatedWarning {
+                kind: "uncovered".into(),
+                message: message.clone(),
+                at: state.best.coords[i],
+            }));
+            warnings.push(message);
         }
         if scan_to_model.max > 0.05 && scan_to_model.max > 5.0 * node_max {
-            warnings.push(format!(
+            let message = format!(
                 "the scan deviates from the morphed surface by up to {:.3} mm between nodes (node distances are at most {:.4} mm): features smaller than the mesh resolution ({:.2} mm) are not represented",
                 scan_to_model.max, node_max, self.element_size
-            ));
+            );
+            located.extend(regions.peak_at.map(|at| LocatedWarning { kind: "sub_resolution".into(), message: message.clone(), at }));
+            warnings.push(message);
         }
         MorphReport {
             solver: solver.to_string(),
@@ -489,6 +501,7 @@ impl<'p, 'a> Morph<'p, 'a> {
             scan_to_model,
             scan_to_model_regions: regions,
             warnings,
+            located,
             best_iteration: state.best.iteration,
             rejected: (state.best.iteration == 0 && !state.records.is_empty()).then(|| {
                 format!(
