@@ -223,15 +223,15 @@ fn part_outcome(part: &Part, out: &Path, wall: Option<f64>) -> PartOutcome {
     PartOutcome { name: part.name.clone(), exit_code, report, error, seconds: wall }
 }
 
-/// Write summary.csv, summary.json and, when all parts share one model, series.vtu. The exit
-/// code is 0 when every part converged, else 1.
+/// Write summary.csv, summary.json, summary.html and, when all parts share one model,
+/// series.vtu. The exit code is 0 when every part converged, else 1.
 fn summarize(parts: &[Part], out: &Path, wall: &[(usize, f64)]) -> Result<Outcome, CliError> {
     let outcomes: Vec<PartOutcome> =
         parts.iter().enumerate().map(|(i, p)| part_outcome(p, out, wall.iter().find(|w| w.0 == i).map(|w| w.1))).collect();
     let rows: Vec<SummaryRow> = outcomes.iter().map(summary_row).collect();
     let series = series_statistics(parts, &outcomes, out);
     let series_json = match &series {
-        Ok(s) => serde_json::to_value(s).unwrap_or_default(),
+        Ok((s, _)) => serde_json::to_value(s).unwrap_or_default(),
         Err(why) => serde_json::json!({ "skipped": why }),
     };
     let json = serde_json::json!({ "parts": rows, "series": series_json });
@@ -239,6 +239,7 @@ fn summarize(parts: &[Part], out: &Path, wall: &[(usize, f64)]) -> Result<Outcom
     crate::atomic::write_atomic(&csv_path, summary_csv(&rows).as_bytes()).map_err(|e| output(&csv_path, e))?;
     let json_path = out.join("summary.json");
     crate::atomic::write_atomic(&json_path, &serde_json::to_vec_pretty(&json).unwrap_or_default()).map_err(|e| output(&json_path, e))?;
+    write_summary_html(parts, &rows, series.as_ref().ok().map(|(_, f)| f), out)?;
     let mut text = String::new();
     for r in &rows {
         let max = r.max.map(|m| format!(", max {m:.4} mm")).unwrap_or_default();
@@ -254,6 +255,50 @@ fn summarize(parts: &[Part], out: &Path, wall: &[(usize, f64)]) -> Result<Outcom
     Ok(if converged == rows.len() { Outcome::Ok } else { Outcome::NotConverged })
 }
 
+/// OUT/summary.html: the parts table and the series maps.
+fn write_summary_html(parts: &[Part], rows: &[SummaryRow], series: Option<&SeriesFields>, out: &Path) -> Result<(), CliError> {
+    let num = |v: Option<f64>| v.map(|x| format!("{x:.4}")).unwrap_or_default();
+    let cells: Vec<Vec<String>> = rows
+        .iter()
+        .map(|r| {
+            let (iterations, failures) =
+                (r.iterations.map(|i| i.to_string()).unwrap_or_default(), r.quality_failures.map(|q| q.to_string()).unwrap_or_default());
+            vec![
+                r.name.clone(),
+                r.status.clone(),
+                r.exit_code.map(|c| c.to_string()).unwrap_or_default(),
+                iterations,
+                num(r.rms),
+                num(r.max),
+                num(r.p99),
+                num(r.scan_to_model_max),
+                failures,
+                r.message.clone().unwrap_or_default(),
+            ]
+        })
+        .collect();
+    let head = ["part", "status", "exit", "iterations", "RMS mm", "max mm", "p99 mm", "scan→model max mm", "Table-4 failures", "message"];
+    let table = crate::report_html::table(&head, &cells);
+    let models: std::collections::BTreeSet<String> = parts.iter().map(|p| p.model.display().to_string()).collect();
+    let header = vec![
+        ("parts".to_string(), parts.len().to_string()),
+        ("models".to_string(), models.into_iter().collect::<Vec<_>>().join(", ")),
+        ("twinmorph".to_string(), env!("CARGO_PKG_VERSION").to_string()),
+    ];
+    let maps = series.map(|f| crate::report_html::SeriesMaps { coords: &f.coords, faces: &f.faces, mean: &f.mean, sigma: &f.sigma });
+    let html = crate::report_html::series_page(&header, &table, maps).map_err(|e| CliError::Output(anyhow!("summary.html: {e}")))?;
+    let path = out.join("summary.html");
+    crate::atomic::write_atomic(&path, html.as_bytes()).map_err(|e| output(&path, e))
+}
+
+/// The nominal mesh and the per-node series fields, for the maps.
+struct SeriesFields {
+    coords: Vec<[f64; 3]>,
+    faces: Vec<Vec<u32>>,
+    mean: Vec<f64>,
+    sigma: Vec<f64>,
+}
+
 #[derive(Debug, serde::Serialize)]
 struct Series {
     parts: Vec<String>,
@@ -265,7 +310,7 @@ struct Series {
 
 /// Per node over the finished parts: mean and σ of the morphed deck's deviation from the
 /// nominal model along the nominal normal, and the mean displacement; as OUT/series.vtu.
-fn series_statistics(parts: &[Part], outcomes: &[PartOutcome], out: &Path) -> Result<Series, String> {
+fn series_statistics(parts: &[Part], outcomes: &[PartOutcome], out: &Path) -> Result<(Series, SeriesFields), String> {
     if parts.iter().any(|p| p.model != parts[0].model) {
         return Err("the parts have different models".into());
     }
@@ -309,13 +354,14 @@ fn series_statistics(parts: &[Part], outcomes: &[PartOutcome], out: &Path) -> Re
     let vtu = out.join("series.vtu");
     crate::atomic::write_atomic(&vtu, &bytes).map_err(|e| format!("{}: {e}", vtu.display()))?;
     let max_abs = |v: &[f64]| v.iter().fold(0.0f64, |a, x| a.max(x.abs()));
-    Ok(Series {
+    let series = Series {
         parts: done.iter().map(|p| p.name.clone()).collect(),
         nodes: mean.len(),
         max_abs_mean_mm: max_abs(&mean),
         max_sigma_mm: max_abs(&sigma),
         vtu: "series.vtu".into(),
-    })
+    };
+    Ok((series, SeriesFields { coords: nominal.coords, faces, mean, sigma }))
 }
 
 /// Write OUT/twinmorph.sbatch; with `--submit` hand it to sbatch, with `--wait` wait for the

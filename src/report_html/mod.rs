@@ -75,7 +75,7 @@ pub fn page(p: &PageInputs<'_>) -> Result<String, String> {
     ];
     let limit = scale_limit(&[p.nominal_signed]);
     let markers: Vec<[f64; 3]> = r.located.iter().map(|w| w.at).collect();
-    s.push_str(&map_section(p.nominal, p.faces, &columns, limit, &markers)?);
+    s.push_str(&map_section("Signed node-to-scan distance: nominal and final", p.nominal, p.faces, &columns, limit, &markers)?);
     if let Some(scan) = &p.scan {
         s.push_str(&scan_section(p, scan)?);
     }
@@ -101,13 +101,68 @@ pub fn compare_page(
 ) -> Result<String, String> {
     let mut s = head("twinmorph compare", header);
     let limit = scale_limit(&[Some(signed)]);
-    s.push_str(&map_section(coords, faces, &[MapColumn { label: "model", coords, signed: Some(signed) }], limit, &[])?);
+    s.push_str(&map_section(
+        "Signed node-to-scan distance",
+        coords,
+        faces,
+        &[MapColumn { label: "model", coords, signed: Some(signed) }],
+        limit,
+        &[],
+    )?);
     let _ = write!(
         s,
         "<h2>Distance histogram</h2>{}<h2>Comparison</h2><pre>{}</pre>",
         charts::histogram(&[("model", "#2f7d3a", signed)], limit),
         escape(report_text)
     );
+    s.push_str(foot());
+    Ok(s)
+}
+
+/// A plain table: header cells and rows of cells (escaped here), numbers right-aligned.
+pub fn table(head: &[&str], rows: &[Vec<String>]) -> String {
+    let mut s = String::from("<table><tr>");
+    for h in head {
+        let _ = write!(s, "<th>{}</th>", escape(h));
+    }
+    s.push_str("</tr>");
+    for r in rows {
+        s.push_str("<tr>");
+        for c in r {
+            let class = if c.parse::<f64>().is_ok() || c.is_empty() { "" } else { " class=\"l\"" };
+            let _ = write!(s, "<td{class}>{}</td>", escape(c));
+        }
+        s.push_str("</tr>");
+    }
+    s + "</table>\n"
+}
+
+/// The series fields over the nominal mesh, per node.
+pub struct SeriesMaps<'a> {
+    pub coords: &'a [[f64; 3]],
+    pub faces: &'a [Vec<u32>],
+    pub mean: &'a [f64],
+    pub sigma: &'a [f64],
+}
+
+/// A batch's summary.html: the parts table and, for a series on one model, maps of the mean
+/// and σ of the parts' deviation from nominal along the normal.
+pub fn series_page(header: &[(String, String)], parts_table: &str, series: Option<SeriesMaps<'_>>) -> Result<String, String> {
+    let mut s = head("twinmorph batch", header);
+    let _ = write!(s, "<h2>Parts</h2>{parts_table}");
+    if let Some(SeriesMaps { coords, faces, mean, sigma }) = series {
+        let limit = scale_limit(&[Some(mean), Some(sigma)]);
+        let columns = [MapColumn { label: "mean", coords, signed: Some(mean) }, MapColumn { label: "sigma", coords, signed: Some(sigma) }];
+        s.push_str(&map_section(
+            "Series: each part's deviation from nominal along the normal, per node",
+            coords,
+            faces,
+            &columns,
+            limit,
+            &[],
+        )?);
+        s.push_str("<p>Left: the mean over the parts. Right: its standard deviation σ. Both on the nominal shape.</p>");
+    }
     s.push_str(foot());
     Ok(s)
 }
@@ -182,6 +237,7 @@ fn marker_spans(frame: &maps::Frame, markers: &[[f64; 3]]) -> String {
 }
 
 fn map_section(
+    title: &str,
     nominal: &[[f64; 3]],
     faces: &[Vec<u32>],
     columns: &[MapColumn<'_>],
@@ -189,8 +245,7 @@ fn map_section(
     markers: &[[f64; 3]],
 ) -> Result<String, String> {
     let normals = twinmorph_geom::normals::vertex_normals(nominal, faces);
-    let labels: Vec<&str> = columns.iter().map(|c| c.label).collect();
-    let mut s = format!("<h2>Signed node-to-scan distance: {}</h2>{}<div class=\"maps\">", labels.join(" and "), charts::scale_bar(limit));
+    let mut s = format!("<h2>{}</h2>{}<div class=\"maps\">", escape(title), charts::scale_bar(limit));
     for (k, view) in views_of(nominal, faces).into_iter().enumerate() {
         let frame = maps::Frame::fit(view, nominal);
         let probe = probes(nominal, faces, columns, &frame, &normals);

@@ -54,6 +54,8 @@ fn a_local_series_runs_in_parallel_and_a_broken_part_fails_alone() {
     let csv = std::fs::read_to_string(out.join("summary.csv")).unwrap();
     assert_eq!(csv.lines().count(), 4, "{csv}");
     assert!(csv.lines().nth(3).unwrap().starts_with("broken,failed,3,"), "{csv}");
+    let page = std::fs::read_to_string(out.join("summary.html")).unwrap();
+    assert!(page.contains("<td class=\"l\">failed</td>") && !page.contains("map-mean-0"), "summary.html of parts on different models");
     // Each morph ran with half the cores (two at a time).
     let threads = (std::thread::available_parallelism().unwrap().get() / 2).max(1).to_string();
     assert!(text(&o).contains(&format!("started p1 ({threads} thread(s))")), "{}", text(&o));
@@ -138,6 +140,11 @@ fn on_slurm_an_array_job_runs_the_series_and_a_stopped_task_requeues_and_resumes
     let summary = json(&out.join("summary.json"));
     assert_eq!(summary["series"]["parts"].as_array().map(Vec::len), Some(3), "{summary}");
     assert!(out.join("series.vtu").exists());
+    let page = std::fs::read_to_string(out.join("summary.html")).unwrap();
+    assert!(
+        page.contains("id=\"map-mean-0\"") && page.contains("id=\"map-sigma-0\"") && page.contains("<td class=\"l\">p3</td>"),
+        "summary.html"
+    );
     assert!(std::fs::read_to_string(out.join("twinmorph.sbatch")).unwrap().contains("#SBATCH --signal=B:TERM@120"));
 
     // A task stopped the way a time limit stops it (TERM to the batch shell) checkpoints,
