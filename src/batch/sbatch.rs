@@ -71,7 +71,8 @@ pub fn sbatch_script(program: &Path, tasks: &[(String, Vec<OsString>)], out: &Pa
          # On TERM (the time limit near, or scancel --batch --signal=TERM): let twinmorph checkpoint, then requeue.\n\
          trap 'term=1; kill -TERM \"$pid\" 2>/dev/null' TERM\n\
          wait \"$pid\"; rc=$?\n\
-         while kill -0 \"$pid\" 2>/dev/null; do wait \"$pid\"; rc=$?; done\n\
+         # The trap cuts the first wait short (143); the second gets twinmorph's own status.\n\
+         if [ \"$term\" = 1 ]; then wait \"$pid\"; rc=$?; fi\n\
          if [ \"$term\" = 1 ] && [ \"$rc\" = 130 ]; then\n  scontrol requeue \"${SLURM_ARRAY_JOB_ID}_${SLURM_ARRAY_TASK_ID}\"\n  exit 0\nfi\n\
          echo \"$rc\" >\"$out/status/$name.exit\"\nexit \"$rc\"\n",
     );
