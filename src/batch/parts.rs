@@ -61,13 +61,20 @@ fn cells(line: &str) -> Result<Vec<String>, String> {
     Ok(out)
 }
 
-/// A part name becomes a directory name: letters, digits, `_ - .`, not starting with `.` or `-`.
+/// What the batch itself keeps in OUT: no part may be named like one of these.
+pub const BATCH_ENTRIES: [&str; 9] =
+    ["logs", "status", "parts.json", "summary.csv", "summary.json", "summary.html", "series.vtu", "twinmorph.sbatch", "slurm_job_id"];
+
+/// A part name becomes a directory name: letters, digits, `_ - .`, not starting with `.` or `-`,
+/// and none of the batch's own entries.
 fn check_name(name: &str) -> Result<(), String> {
     let ok = !name.is_empty() && !name.starts_with(['.', '-']) && name.chars().all(|c| c.is_ascii_alphanumeric() || "_-.".contains(c));
-    if ok {
-        Ok(())
-    } else {
-        Err(format!("part name {name:?} must be letters, digits, _ - . (it names the part's output directory)"))
+    if !ok {
+        return Err(format!("part name {name:?} must be letters, digits, _ - . (it names the part's output directory)"));
+    }
+    match BATCH_ENTRIES.iter().find(|e| e.eq_ignore_ascii_case(name)) {
+        Some(e) => Err(format!("part name {name:?} is taken by the batch's own {e} in the output directory")),
+        None => Ok(()),
     }
 }
 
@@ -99,7 +106,8 @@ pub fn parse_parts(text: &str, file: &Path) -> Result<Vec<Part>, PartsError> {
         let path = |col: &str| get(col).map(|v| base.join(v));
         let name = get("name").unwrap_or_default();
         check_name(&name).map_err(|m| err(line, m))?;
-        if let Some(first) = parts.iter().find(|p| p.name == name) {
+        // Case-blind: on a case-insensitive file system P1 and p1 would share a directory.
+        if let Some(first) = parts.iter().find(|p| p.name.eq_ignore_ascii_case(&name)) {
             return Err(err(line, format!("part name {name} is also on line {}", first.line)));
         }
         let (Some(model), Some(scan)) = (path("model"), path("scan")) else {
@@ -204,6 +212,9 @@ mod tests {
         assert!(e("name,model,scan\np1,m\n").contains(":2: 2 cells, the header has 3"));
         assert!(e("name,model,scan\n../x,m,s\n").contains(":2: part name \"../x\""));
         assert!(e("name,model,scan\n").contains("no parts"));
+        assert!(e("name,model,scan\nlogs,m,s\n").contains(":2: part name \"logs\" is taken by the batch's own logs"));
+        assert!(e("name,model,scan\nSummary.csv,m,s\n").contains("taken by the batch's own summary.csv"));
+        assert_eq!(e("name,model,scan\np1,m,s\nP1,m,t\n"), "/data/parts.csv:3: part name P1 is also on line 2");
         assert!(e("name,model,scan\np1,,s\n").contains(":2: model and scan must not be empty"));
     }
 }
