@@ -10,7 +10,7 @@ pub mod shapes;
 
 pub use damage::Damage;
 pub use deck_out::{PartSpec, Weld};
-pub use field::KnownField;
+pub use field::{FieldShape, KnownField};
 pub use shapes::ShellMesh;
 
 /// Which generated part.
@@ -20,6 +20,8 @@ pub enum CaseKind {
     HatRail,
     BentBracket,
     Assembly,
+    /// A flat 450 × 390 mm plate of triangles (S3) with a bump that leaves its corners in place.
+    BumpPlate,
 }
 
 /// How the scan differs from the clean, complete target surface.
@@ -74,6 +76,19 @@ impl Case {
             .collect()
     }
 
+    /// The scan-to-model of the model at its known deformed positions against the scan: no
+    /// morph of this mesh can do better between its nodes.
+    pub fn scan_to_model_floor(&self) -> crate::morph::scan_to_model::ScanToModel {
+        use crate::morph::scan_to_model::{node_regions, scan_to_model};
+        let model = self.fe_model();
+        let truth: Vec<[f64; 3]> = (0..self.parts.len()).flat_map(|p| self.target_coords(p)).collect();
+        let faces: Vec<Vec<u32>> = model.elements.iter().filter(|e| e.family.is_shell()).map(|e| e.nodes.clone()).collect();
+        let h = crate::morph::mesh_info::median_edge(&truth, &faces);
+        let scan = twinmorph_geom::TriMesh { vertices: self.scan_coords.clone(), faces: self.scan_tris.clone() };
+        let points: Vec<[f64; 3]> = scan.vertices.iter().zip(scan.used_vertices()).filter(|(_, u)| *u).map(|(p, _)| *p).collect();
+        scan_to_model(&points, 1, &truth, &faces, &node_regions(&truth, &faces), h)
+    }
+
     pub fn scan_stl(&self) -> Vec<u8> {
         deck_out::stl_binary(&self.scan_coords, &self.scan_tris)
     }
@@ -85,6 +100,10 @@ fn part_mesh(kind: CaseKind, h: f64) -> ShellMesh {
         CaseKind::HatRail => shapes::hat_rail(h),
         CaseKind::BentBracket => shapes::bent_bracket(h),
         CaseKind::Assembly => skin(h),
+        CaseKind::BumpPlate => {
+            let (nu, nv) = (((450.0 / h).round() as usize).max(2), ((390.0 / h).round() as usize).max(2));
+            shapes::grid(nu, nv, |u, v| [450.0 * u, 390.0 * v, 0.0]).triangulated()
+        }
     }
 }
 
@@ -137,7 +156,11 @@ pub fn generate(kind: CaseKind, h: f64, variant: ScanVariant) -> Case {
         parts.push(PartSpec { elset: "INNER".into(), mesh: rail, thickness: 1.2 });
     }
     let all: Vec<[f64; 3]> = parts.iter().flat_map(|p| p.mesh.coords.iter().copied()).collect();
-    let field = KnownField::for_points(&all, 3.0);
+    let mut field = KnownField::for_points(&all, 3.0);
+    if kind == CaseKind::BumpPlate {
+        field.shape = FieldShape::Bump;
+        field.amplitude = 8.0;
+    }
     let title = format!("{kind:?} (generated verification case, h = {h} mm)");
     let deck = deck_out::write_deck(&title, &parts, &welds);
 
@@ -377,7 +400,7 @@ mod tests {
 
     #[test]
     fn cases_are_well_formed() {
-        for kind in [CaseKind::BeadPanel, CaseKind::HatRail, CaseKind::BentBracket, CaseKind::Assembly] {
+        for kind in [CaseKind::BeadPanel, CaseKind::HatRail, CaseKind::BentBracket, CaseKind::Assembly, CaseKind::BumpPlate] {
             let case = generate(kind, 6.0, ScanVariant::default());
             for p in &case.parts {
                 assert!(p.mesh.faces.iter().all(|f| f.iter().all(|&i| (i as usize) < p.mesh.coords.len())));

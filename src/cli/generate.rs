@@ -12,6 +12,7 @@ pub enum CaseArg {
     HatRail,
     BentBracket,
     Assembly,
+    BumpPlate,
 }
 
 impl From<CaseArg> for CaseKind {
@@ -21,6 +22,7 @@ impl From<CaseArg> for CaseKind {
             CaseArg::HatRail => CaseKind::HatRail,
             CaseArg::BentBracket => CaseKind::BentBracket,
             CaseArg::Assembly => CaseKind::Assembly,
+            CaseArg::BumpPlate => CaseKind::BumpPlate,
         }
     }
 }
@@ -88,20 +90,11 @@ fn scan_frame(values: &[f64]) -> Result<Option<twinmorph_registration::RigidMoti
     }
 }
 
-/// The scan-to-model of the truth: the model's nodes at their known deformed positions against
-/// the scan. No morph of this mesh can do better between its nodes (issue 13's floor).
+/// The scan-to-model of the truth, the floor a morph can reach (issue 13).
 fn scan_to_model_floor(case: &crate::cases::Case) -> serde_json::Value {
-    use crate::morph::scan_to_model::{node_regions, scan_to_model};
-    let model = case.fe_model();
-    let truth: Vec<[f64; 3]> = (0..case.parts.len()).flat_map(|p| case.target_coords(p)).collect();
-    let faces: Vec<Vec<u32>> = model.elements.iter().filter(|e| e.family.is_shell()).map(|e| e.nodes.clone()).collect();
-    let h = crate::morph::mesh_info::median_edge(&truth, &faces);
-    let scan = twinmorph_geom::TriMesh { vertices: case.scan_coords.clone(), faces: case.scan_tris.clone() };
-    let points: Vec<[f64; 3]> = scan.vertices.iter().zip(scan.used_vertices()).filter(|(_, u)| *u).map(|(p, _)| *p).collect();
-    let floor = scan_to_model(&points, 1, &truth, &faces, &node_regions(&truth, &faces), h);
     serde_json::json!({
         "what": "scan-to-model of the model at its known deformed positions (the truth mesh): the floor a morph can reach",
-        "scan_to_model": floor,
+        "scan_to_model": case.scan_to_model_floor(),
     })
 }
 

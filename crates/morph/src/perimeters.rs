@@ -7,7 +7,8 @@ use crate::report::PerimeterSummary;
 use twinmorph_geom::topo::EdgeTable;
 use twinmorph_geom::{perimeters, Perimeter};
 use twinmorph_registration::{
-    edge_agreement, register_part, Agreement, CpdParams, MatchParams, Pair, PerimeterRegistration, Polyline, RegParams,
+    edge_agreement, node_corners, pair_corners, pin_corners, register_part, sharp_corners, Agreement, CpdParams, MatchParams, Pair,
+    PerimeterRegistration, Polyline, RegParams, MIN_CORNER_TURN_DEG,
 };
 
 /// Perimeters shorter than this many median element edges are noise (scan) or too small to
@@ -85,9 +86,11 @@ pub fn register(
         let fe_normals: Vec<[f64; 3]> = fe[pair.fe].nodes.iter().map(|&k| normals[k as usize]).collect();
         let agreement = edge_agreement(&fe_lines[pair.fe], &fe_normals, &scan_lines[pair.scan], tol);
         let along = runs_along(&fe[pair.fe], coords, &agreement.fe_offsets, tol, MIN_RUN_EDGES * element_size);
-        let kept = kept_targets(coords, &fe[pair.fe], &scan_pts[pair.scan], &r.targets, reach, &along);
+        let curve = Polyline::new(&scan_pts[pair.scan].0, scan_pts[pair.scan].1);
+        let (placed, landmarks) = placed_on_outline(&fe_lines[pair.fe], &curve, &r.targets, &along, element_size);
+        let kept = kept_targets(coords, &fe[pair.fe], &placed, reach, &along);
         summary.details.push(pair_detail(pair, (&fe[pair.fe], &scan[pair.scan]), r, (kept.len(), reach), false));
-        summary.details.push(agreement_detail(pair.fe, &agreement, tol, kept.len(), fe[pair.fe].nodes.len()));
+        summary.details.push(agreement_detail(pair.fe, &agreement, tol, (kept.len(), fe[pair.fe].nodes.len()), landmarks));
         if !kept.is_empty() {
             summary.matched += 1;
             targets.extend(kept);
@@ -142,19 +145,34 @@ fn registration_params(params: &PerimeterParams) -> (MatchParams, RegParams) {
     (mp, rp)
 }
 
-/// The registered targets of one FE perimeter's nodes, snapped onto the scan's boundary curve
-/// (CPD and the slip fix place them along it), without the nodes that must move farther than
-/// `reach` beyond the perimeter's median move.
-fn kept_targets(
-    coords: &[[f64; 3]],
-    fe: &Perimeter,
-    curve: &(Vec<[f64; 3]>, bool),
-    targets: &[[f64; 3]],
-    reach: f64,
-    along: &[bool],
-) -> Vec<(u32, [f64; 3])> {
-    let snapped: Vec<[f64; 3]> = targets.iter().map(|&t| Polyline::new(&curve.0, curve.1).closest_point(t)).collect();
-    let moves: Vec<f64> = fe.nodes.iter().zip(&snapped).map(|(&node, &t)| twinmorph_geom::vec::dist(coords[node as usize], t)).collect();
+/// The registered targets snapped onto the scan's boundary curve (CPD and the slip fix place
+/// them along it), with the sharp corners of the agreeing stretches pinned to the scan's own
+/// corners (CPD rounds a corner off, and the snap then slides its node along an edge). Also
+/// returns how many corners were pinned.
+fn placed_on_outline(fe: &Polyline, curve: &Polyline, targets: &[[f64; 3]], along: &[bool], element_size: f64) -> (Vec<[f64; 3]>, usize) {
+    let snapped: Vec<[f64; 3]> = targets.iter().map(|&t| curve.closest_point(t)).collect();
+    let min_turn = MIN_CORNER_TURN_DEG.to_radians();
+    let fe_corners: Vec<_> = node_corners(fe, min_turn).into_iter().filter(|c| along[c.index]).collect();
+    if fe_corners.is_empty() {
+        return (snapped, 0);
+    }
+    let scan_corners = sharp_corners(curve, CORNER_WINDOW * element_size, min_turn);
+    let pairs = pair_corners(&fe_corners, &snapped, &scan_corners, CORNER_REACH * element_size);
+    (pin_corners(fe, &snapped, curve, &pairs), pairs.len())
+}
+
+/// How far (element sizes) CPD may have slid a corner's target from the scan's corner and
+/// still be pinned to it: a shallow corner (150° inside) gives CPD little to hold on to.
+const CORNER_REACH: f64 = 2.0;
+
+/// Scan corners are measured over chords of half an element either side: long enough to
+/// step over the zig-zag of its boundary edges, short enough to tell two FE corners apart.
+const CORNER_WINDOW: f64 = 0.5;
+
+/// The placed targets of one FE perimeter's nodes without the nodes off the agreeing runs and
+/// those that must move farther than `reach` beyond the perimeter's median move.
+fn kept_targets(coords: &[[f64; 3]], fe: &Perimeter, placed: &[[f64; 3]], reach: f64, along: &[bool]) -> Vec<(u32, [f64; 3])> {
+    let moves: Vec<f64> = fe.nodes.iter().zip(placed).map(|(&node, &t)| twinmorph_geom::vec::dist(coords[node as usize], t)).collect();
     let mut sorted = moves.clone();
     sorted.sort_by(f64::total_cmp);
     let typical = sorted[sorted.len() / 2];
@@ -165,7 +183,7 @@ fn kept_targets(
         .iter()
         .enumerate()
         .filter(|&(k, _)| along[k] && (moves[k] - typical).abs() <= reach)
-        .map(|(k, &node)| (node, snapped[k]))
+        .map(|(k, &node)| (node, placed[k]))
         .collect()
 }
 
@@ -214,7 +232,7 @@ fn runs_along(fe: &Perimeter, coords: &[[f64; 3]], offsets: &[f64], tol: f64, mi
 }
 
 /// The report line of the agreement test of one perimeter.
-fn agreement_detail(fe_index: usize, a: &Agreement, tol: f64, kept: usize, nodes: usize) -> String {
+fn agreement_detail(fe_index: usize, a: &Agreement, tol: f64, (kept, nodes): (usize, usize), landmarks: usize) -> String {
     let what = if kept == 0 {
         "refused: the scan outline does not run along it (a cropped or unmeasured border), no vector BCs".to_string()
     } else if kept < nodes {
@@ -223,10 +241,11 @@ fn agreement_detail(fe_index: usize, a: &Agreement, tol: f64, kept: usize, nodes
         "matched whole".to_string()
     };
     format!(
-        "FE perimeter {fe_index}: {:.0} % of its length runs within {tol:.2} mm of the scan outline (in the surface), {:.0} % of the scan outline's along it (pose {:.2} mm, {:.2}°); {what}",
+        "FE perimeter {fe_index}: {:.0} % of its length runs within {tol:.2} mm of the scan outline (in the surface), {:.0} % of the scan outline's along it (pose {:.2} mm, {:.2}°); {what}{}",
         100.0 * a.fe_share,
         100.0 * a.scan_share,
         a.pose.0,
-        a.pose.1
+        a.pose.1,
+        if landmarks > 0 { format!("; {landmarks} corners pinned to the scan's corners") } else { String::new() }
     )
 }

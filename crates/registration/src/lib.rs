@@ -142,6 +142,7 @@
 
 pub mod agreement;
 pub mod bestfit;
+pub mod corners;
 pub mod cpd;
 pub mod error;
 pub mod matching;
@@ -153,6 +154,7 @@ pub mod slip;
 
 pub use agreement::{edge_agreement, Agreement};
 pub use bestfit::{best_fit, BestFit, BestFitError, BestFitParams, FitCandidate};
+pub use corners::{node_corners, pair_corners, pin_corners, sharp_corners, Corner, MIN_CORNER_TURN_DEG};
 pub use cpd::{cpd, CpdOutput, CpdParams, KernelSolve, Model, Normalisation, Normaliser, Transform};
 pub use error::{RegError, Side};
 pub use matching::{match_perimeters, Candidate, MatchParams, MatchReport, Pair, PerimeterStats, Unmatched};

@@ -167,6 +167,21 @@ impl<'a> Polyline<'a> {
         }
         best.1
     }
+    /// The parameter, in the table `cum` of [`Polyline::eval`] (of total `length`), of the
+    /// nearest point of the curve to `p`.
+    pub fn closest_param(&self, cum: &[f64], length: f64, p: [f64; 3]) -> f64 {
+        let mut best = (f64::INFINITY, 0.0);
+        for e in 0..self.n_segments() {
+            let (a, b) = self.segment(e);
+            let (q, t) = twinmorph_geom::closest::tri::closest_on_segment(p, a, b);
+            let d = dist(p, q);
+            let end = if e + 1 < cum.len() { cum[e + 1] } else { length };
+            if d < best.0 {
+                best = (d, cum[e] + t * (end - cum[e]));
+            }
+        }
+        best.1
+    }
     /// Distances from many points to the curve (parallel brute force; perimeters are small).
     pub fn distances_to(&self, pts: &[[f64; 3]]) -> Vec<f64> {
         pts.par_iter().map(|&p| self.distance_to(p)).collect()
