@@ -300,7 +300,8 @@ fn damaged_scans_never_come_out_worse_than_the_nominal_model() {
 }
 
 /// Issue 13: the twin has the scan's shape, not only its nodes on it. On every generated part
-/// (the bump plate's corners stay in place, so a corner that slides shows), the scan-to-model
+/// (the bump plate's corners stay in place, so a corner that slides shows; a node sliding off
+/// the sharp bracket's fold shows too), the scan-to-model
 /// max stays within 0.02 mm of the truth mesh's own (the floor `generate` writes), node-to-scan
 /// max ≤ 0.01 mm, in ≤ 6 iterations, with no new Table-4 failures.
 #[test]
@@ -316,6 +317,8 @@ fn every_generated_part_reaches_the_scan_to_model_floor() {
         (HatRail, 4.0),
         (BentBracket, 4.0),
         (BentBracket, 6.0),
+        (SharpBracket, 3.0),
+        (SharpBracket, 5.0),
         (Assembly, 6.0),
         (BumpPlate, 15.0),
         (BumpPlate, 30.0),
@@ -339,6 +342,8 @@ fn every_generated_part_reaches_the_scan_to_model_floor() {
             r.initial_quality_failures
         );
         eprintln!("{line}");
+        // a clean scan has no spikes: a sharp fold running onto the outline once looked like one
+        assert!(!r.warnings.iter().any(|w| w.contains("spikes")), "{kind:?} h {h}: {:?}", r.warnings);
         let ok = stm.over_model.max <= floor + 0.02
             && best.after.max <= 0.01
             && r.iterations.len() <= 6

@@ -22,6 +22,8 @@ pub enum CaseKind {
     Assembly,
     /// A flat 450 × 390 mm plate of triangles (S3) with a bump that leaves its corners in place.
     BumpPlate,
+    /// The bent bracket's legs folded sharply (no bend radius), quads.
+    SharpBracket,
 }
 
 /// How the scan differs from the clean, complete target surface.
@@ -100,6 +102,7 @@ fn part_mesh(kind: CaseKind, h: f64) -> ShellMesh {
         CaseKind::HatRail => shapes::hat_rail(h),
         CaseKind::BentBracket => shapes::bent_bracket(h),
         CaseKind::Assembly => skin(h),
+        CaseKind::SharpBracket => shapes::sharp_bracket(h),
         CaseKind::BumpPlate => {
             let (nu, nv) = (((450.0 / h).round() as usize).max(2), ((390.0 / h).round() as usize).max(2));
             shapes::grid(nu, nv, |u, v| [450.0 * u, 390.0 * v, 0.0]).triangulated()
@@ -400,7 +403,9 @@ mod tests {
 
     #[test]
     fn cases_are_well_formed() {
-        for kind in [CaseKind::BeadPanel, CaseKind::HatRail, CaseKind::BentBracket, CaseKind::Assembly, CaseKind::BumpPlate] {
+        for kind in
+            [CaseKind::BeadPanel, CaseKind::HatRail, CaseKind::BentBracket, CaseKind::Assembly, CaseKind::BumpPlate, CaseKind::SharpBracket]
+        {
             let case = generate(kind, 6.0, ScanVariant::default());
             for p in &case.parts {
                 assert!(p.mesh.faces.iter().all(|f| f.iter().all(|&i| (i as usize) < p.mesh.coords.len())));

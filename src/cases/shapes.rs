@@ -208,6 +208,18 @@ pub fn hat_rail(h: f64) -> ShellMesh {
     extrude(&profile, 300.0, ((300.0 / h).round() as usize).max(4))
 }
 
+/// L-bracket folded without a radius: 60 mm leg, sharp 90° fold, 50 mm leg, 40 mm wide; quads.
+pub fn sharp_bracket(h: f64) -> ShellMesh {
+    let corners: [[f64; 2]; 3] = [[0.0, 0.0], [60.0, 0.0], [60.0, 50.0]];
+    let mut profile = vec![corners[0]];
+    for w in corners.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let n = (((b[0] - a[0]).hypot(b[1] - a[1]) / h).round() as usize).max(1);
+        profile.extend((1..=n).map(|i| i as f64 / n as f64).map(|t| [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]));
+    }
+    extrude(&profile, 40.0, ((40.0 / h).round() as usize).max(2))
+}
+
 /// L-bracket: 60 mm leg, R4 90° bend, 50 mm leg, 40 mm wide; triangles.
 pub fn bent_bracket(h: f64) -> ShellMesh {
     let corners = [[0.0, 0.0], [60.0, 0.0], [60.0, 50.0]];

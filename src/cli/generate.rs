@@ -13,6 +13,7 @@ pub enum CaseArg {
     BentBracket,
     Assembly,
     BumpPlate,
+    SharpBracket,
 }
 
 impl From<CaseArg> for CaseKind {
@@ -23,6 +24,7 @@ impl From<CaseArg> for CaseKind {
             CaseArg::BentBracket => CaseKind::BentBracket,
             CaseArg::Assembly => CaseKind::Assembly,
             CaseArg::BumpPlate => CaseKind::BumpPlate,
+            CaseArg::SharpBracket => CaseKind::SharpBracket,
         }
     }
 }

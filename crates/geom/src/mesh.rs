@@ -147,15 +147,16 @@ impl TriMesh {
             on_outline[a as usize] = true;
             on_outline[b as usize] = true;
         }
-        let offset: Vec<f64> = (0..n)
+        let raw: Vec<f64> = (0..n)
             .map(|v| {
-                if ring[v].len() < 3 || on_outline[v] {
+                if ring[v].len() < 3 {
                     return 0.0;
                 }
                 let c = ring[v].iter().fold([0.0; 3], |a, &j| add(a, self.vertices[j as usize]));
                 dot(sub(self.vertices[v], scale(c, 1.0 / ring[v].len() as f64)), normals[v])
             })
             .collect();
+        let offset: Vec<f64> = (0..n).map(|v| if on_outline[v] { 0.0 } else { raw[v] }).collect();
         let median = |mut x: Vec<f64>| -> f64 {
             if x.is_empty() {
                 return 0.0;
@@ -177,8 +178,9 @@ impl TriMesh {
         let mut out = self.clone();
         let mut moved = 0;
         for v in 0..n {
-            // alone (at most one partner: a crease has a line of them), and the peak of its ring
-            let partners = ring[v].iter().filter(|&&j| offset[j as usize] * offset[v].signum() >= 0.5 * offset[v].abs()).count();
+            // alone (at most one partner: a crease has a line of them, which may run on to the
+            // outline), and the peak of its ring
+            let partners = ring[v].iter().filter(|&&j| raw[j as usize] * offset[v].signum() >= 0.5 * offset[v].abs()).count();
             let alone = partners <= 1;
             let peak = ring[v].iter().all(|&j| excess[j as usize].abs() < excess[v].abs());
             if excess[v].abs() > limit && alone && peak {

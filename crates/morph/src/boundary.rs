@@ -35,6 +35,8 @@ pub enum NodeRole {
     NormalClassC,
     /// The nominal state (iteration 0): covered and measured, no boundary condition yet.
     Unassigned,
+    /// On a sharp fold that the scan has too: moved onto the scan's fold, both sides' planes.
+    FoldVector,
 }
 
 impl NodeRole {
@@ -60,6 +62,8 @@ pub struct NodeGeometry<'a> {
 pub struct BoundaryInputs<'a> {
     pub geometry: NodeGeometry<'a>,
     pub matches: &'a [Option<ScanMatch>],
+    /// The scan's fold point of the nodes on sharp folds ([`crate::problem::Matches::folds`]).
+    pub folds: &'a [Option<[f64; 3]>],
     /// Node faces the scan (belongs to a measured set).
     pub measured: &'a [bool],
     /// Nodes in the removed rows (near perimeters and the coverage outline).
@@ -114,13 +118,26 @@ pub fn build(inp: &BoundaryInputs<'_>, stage: &StageValues) -> Boundary {
         if has_vector[i] || !inp.measured[i] {
             continue;
         }
-        let b = match filtered_distance(inp, stage, i, cos_max) {
-            Ok(b) => b,
-            Err(role) => {
+        let filtered = filtered_distance(inp, stage, i, cos_max);
+        // a fold is no perimeter: its nodes next to one keep their fold move
+        let fold = match filtered {
+            Ok(_) | Err(NodeRole::FilteredRows) => fold_move(inp, i),
+            Err(_) => None,
+        };
+        let b = match (filtered, fold) {
+            (Ok(b), None) => b,
+            (Err(role), None) => {
                 roles[i] = role;
                 continue;
             }
+            (_, Some(_)) => 0.0,
         };
+        if let Some(u) = fold {
+            let f = stage.weight.weight(twinmorph_geom::vec::norm(u), inp.element_size);
+            roles[i] = NodeRole::FoldVector;
+            load.prescribed.push((i as u32, Prescribed::Vector(u.map(|c| c * f))));
+            continue;
+        }
         let class = if b.abs() <= a_up {
             0
         } else if b.abs() <= b_up {
@@ -179,6 +196,11 @@ fn filtered_distance(inp: &BoundaryInputs<'_>, stage: &StageValues, i: usize, co
         return Err(NodeRole::FilteredRows);
     }
     Ok(b)
+}
+
+/// The move of a node on a sharp FE fold onto the scan's fold, where the scan has one.
+fn fold_move(inp: &BoundaryInputs<'_>, i: usize) -> Option<[f64; 3]> {
+    Some(sub(inp.folds.get(i).copied().flatten()?, inp.geometry.coords[i]))
 }
 
 /// Every n-th member of a class: literally in list (node) order, or spatially even.
@@ -259,6 +281,7 @@ mod tests {
         let inp = BoundaryInputs {
             geometry: NodeGeometry { coords: &c, normals: &normals, max_edge: &h, mean_edge: &h },
             matches: &m,
+            folds: &vec![None; n],
             measured: &vec![true; n],
             blocked: &vec![false; n],
             perimeter: &[(0, [0.1, 0.0, 0.0])],

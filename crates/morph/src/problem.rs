@@ -91,18 +91,18 @@ pub fn covered_sample(m: &ScanMatch, x: [f64; 3], normal: [f64; 3], h: f64, cove
 pub struct Matches {
     pub matches: Vec<Option<ScanMatch>>,
     pub stats: DistanceStats,
+    /// For nodes on a sharp FE fold where the scan is sharp too: the point of the scan's fold.
+    pub folds: Vec<Option<[f64; 3]>>,
 }
+
+/// How far (element sizes) the meeting line of a fold's two scan planes may lie off the scan
+/// for the scan's fold to count as sharp there: a rounded scan bend lies farther inside.
+const FOLD_ON_SCAN: f64 = 0.02;
 
 impl Problem<'_> {
     /// Match the nodes at `coords` to the scan (`order`: the query order of the model's nodes).
-    pub fn match_scan(
-        &self,
-        coords: &[[f64; 3]],
-        order: &QueryOrder,
-        normals: &[[f64; 3]],
-        mean_edge: &[f64],
-        coverage_distance: f64,
-    ) -> Matches {
+    pub fn match_scan(&self, coords: &[[f64; 3]], order: &QueryOrder, geometry: &crate::step::Geometry, coverage_distance: f64) -> Matches {
+        let (normals, mean_edge) = (&geometry.normals, &geometry.mean_edge);
         let hits = self.scan.closest_batch(coords, order, &QueryOptions::default(), None, true);
         let faces = &self.scan.mesh().faces;
         let matches: Vec<Option<ScanMatch>> = hits
@@ -115,7 +115,39 @@ impl Problem<'_> {
             .enumerate()
             .filter_map(|(i, m)| covered_sample(m.as_ref()?, coords[i], normals[i], mean_edge[i], coverage_distance))
             .collect();
-        Matches { stats: DistanceStats::from_samples(&samples), matches }
+        let folds = (0..coords.len()).map(|i| self.fold_point(coords, geometry, &matches, i, coverage_distance)).collect();
+        Matches { stats: DistanceStats::from_samples(&samples), matches, folds }
+    }
+
+    /// The scan's fold next to fold node `i`: where the scan planes at its two partners' matches
+    /// meet, nearest to the node, taken onto the scan. None unless the planes meet at 45° or
+    /// more and that line lies on the scan (a sharp scan fold, not a rounded bend).
+    fn fold_point(
+        &self,
+        coords: &[[f64; 3]],
+        g: &crate::step::Geometry,
+        matches: &[Option<ScanMatch>],
+        i: usize,
+        reach: f64,
+    ) -> Option<[f64; 3]> {
+        let [a, b] = g.folds.get(i).copied().flatten()?;
+        matches[i]?;
+        let plane = |j: u32| {
+            covered_sample(matches[j as usize].as_ref()?, coords[j as usize], g.normals[j as usize], g.mean_edge[j as usize], reach)
+                .and(matches[j as usize])
+        };
+        let (pa, pb) = (plane(a)?, plane(b)?);
+        let c = dot(pa.normal, pb.normal);
+        if c.abs() > 45f64.to_radians().cos() {
+            return None;
+        }
+        let x = coords[i];
+        let (ra, rb) = (dot(sub(pa.point, x), pa.normal), dot(sub(pb.point, x), pb.normal));
+        let det = 1.0 - c * c;
+        let (alpha, beta) = ((ra - c * rb) / det, (rb - c * ra) / det);
+        let line: [f64; 3] = std::array::from_fn(|k| x[k] + alpha * pa.normal[k] + beta * pb.normal[k]);
+        let hit = self.scan.closest(line, &QueryOptions::default(), None)?;
+        (hit.distance <= FOLD_ON_SCAN * g.mean_edge[i]).then_some(hit.point)
     }
 }
 

@@ -52,6 +52,9 @@ pub struct RoleCounts {
     pub filtered_rows: usize,
     pub uncovered: usize,
     pub not_measured: usize,
+    /// Nodes on sharp folds moved onto the scan's fold.
+    #[serde(default)]
+    pub fold_vector: usize,
 }
 
 impl RoleCounts {
@@ -69,6 +72,7 @@ impl RoleCounts {
                 NodeRole::FilteredRows => c.filtered_rows += 1,
                 NodeRole::Uncovered => c.uncovered += 1,
                 NodeRole::NotMeasured => c.not_measured += 1,
+                NodeRole::FoldVector => c.fold_vector += 1,
                 NodeRole::Unassigned => {}
             }
         }

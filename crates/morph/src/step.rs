@@ -27,12 +27,14 @@ pub struct Geometry {
     pub normals: Vec<[f64; 3]>,
     pub max_edge: Vec<f64>,
     pub mean_edge: Vec<f64>,
+    /// A node on each side of the nodes on sharp folds.
+    pub folds: Vec<Option<[u32; 2]>>,
 }
 
 impl Geometry {
     pub fn of(coords: &[[f64; 3]], faces: &[Vec<u32>]) -> Geometry {
         let (max_edge, mean_edge) = mesh_info::edge_lengths(coords, faces);
-        Geometry { normals: mesh_info::node_normals(coords, faces), max_edge, mean_edge }
+        Geometry { normals: mesh_info::node_normals(coords, faces), max_edge, mean_edge, folds: mesh_info::fold_partners(coords, faces) }
     }
 }
 
@@ -156,7 +158,7 @@ impl<'p, 'a> Morph<'p, 'a> {
         let order = QueryOrder::morton(coords);
         let coverage_distance = params.initial.search_distance;
         let nominal_geometry = Geometry::of(coords, faces);
-        let nominal = problem.match_scan(coords, &order, &nominal_geometry.normals, &nominal_geometry.mean_edge, coverage_distance);
+        let nominal = problem.match_scan(coords, &order, &nominal_geometry, coverage_distance);
         let covered = nominal.stats.covered;
         if covered == 0 {
             return Err(CoverageError::NoCoverage { search: coverage_distance });
@@ -209,7 +211,7 @@ impl<'p, 'a> Morph<'p, 'a> {
     }
 
     pub fn match_scan(&self, coords: &[[f64; 3]], geometry: &Geometry) -> Matches {
-        self.problem.match_scan(coords, &self.order, &geometry.normals, &geometry.mean_edge, self.coverage_distance)
+        self.problem.match_scan(coords, &self.order, geometry, self.coverage_distance)
     }
 
     /// The iteration to run next, or `None` when the morph has stopped.
@@ -268,6 +270,7 @@ impl<'p, 'a> Morph<'p, 'a> {
         let inputs = BoundaryInputs {
             geometry: NodeGeometry { coords, normals: &geometry.normals, max_edge: &geometry.max_edge, mean_edge: &geometry.mean_edge },
             matches: &current.matches,
+            folds: &current.folds,
             measured: if perimeters_only { &nobody } else { &problem.measured },
             blocked: &blocked,
             perimeter: &perimeter,
