@@ -195,7 +195,7 @@ pub fn collect(job: &SolveJob<'_>, dir: &Path, fin: &Finished) -> Result<Displac
             })?
         }
     };
-    check_physics(job.load, &u, &PhysicsTolerance::default())?;
+    check_physics(job.load, job.coords, &u, &PhysicsTolerance::default())?;
     Ok(u)
 }
 

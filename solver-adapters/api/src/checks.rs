@@ -28,10 +28,31 @@ impl Default for PhysicsTolerance {
     }
 }
 
-/// Verify a solver's displacements against the load case: finite everywhere, |u·n − d| and
-/// |u − v| within tolerance on prescribed nodes, and max |u| bounded (a near-singular system
-/// solved by SPOOLES shows up as huge displacements, not as an error).
-pub fn check_physics(load: &LoadCase, u: &Displacements, tol: &PhysicsTolerance) -> Result<(), SolveError> {
+/// How far a motion fixed on the prescribed nodes can carry the rest of the model: the
+/// model's extent over the spread of those nodes (at least 1). A scan that covers the middle
+/// of a part turns its unmeasured flanges about it, and their ends move by that lever.
+fn lever(load: &LoadCase, coords: &[[f64; 3]]) -> f64 {
+    let pts: Vec<[f64; 3]> = load.prescribed.iter().filter_map(|(i, _)| coords.get(*i as usize).copied()).collect();
+    let (Some((lo, hi)), false) = (twinmorph_geom::vec::bbox(coords), pts.is_empty()) else {
+        return 1.0;
+    };
+    let centre = pts.iter().fold([0.0; 3], |a, p| std::array::from_fn(|k| a[k] + p[k] / pts.len() as f64));
+    let spread =
+        (pts.iter().map(|p| twinmorph_geom::vec::norm2(twinmorph_geom::vec::sub(*p, centre))).sum::<f64>() / pts.len() as f64).sqrt();
+    let extent = twinmorph_geom::vec::dist(lo, hi);
+    if spread > 0.0 {
+        (extent / spread).max(1.0)
+    } else {
+        1.0
+    }
+}
+
+/// Verify a solver's displacements against the load case at `coords`: finite everywhere,
+/// |u·n − d| and |u − v| within tolerance on prescribed nodes, and max |u| bounded by
+/// `growth` × the largest prescribed value × the lever of the model about the prescribed
+/// nodes (a near-singular system solved by SPOOLES shows up as huge displacements, not as an
+/// error; a well-posed one moves a node no farther than its lever carries the BCs).
+pub fn check_physics(load: &LoadCase, coords: &[[f64; 3]], u: &Displacements, tol: &PhysicsTolerance) -> Result<(), SolveError> {
     let maxp = load.max_magnitude();
     let t = tol.abs.max(tol.rel * maxp);
     if let Some(i) = u.u.iter().position(|v| v.iter().any(|c| !c.is_finite())) {
@@ -58,11 +79,12 @@ pub fn check_physics(load: &LoadCase, u: &Displacements, tol: &PhysicsTolerance)
         )));
     }
     let (umax, imax) = u.u.iter().enumerate().map(|(i, v)| (norm(*v), i)).fold((0.0, 0), |a, b| if b.0 > a.0 { b } else { a });
-    let bound = tol.growth * maxp.max(t);
+    let lever = lever(load, coords);
+    let bound = tol.growth * lever * maxp.max(t);
     if umax > bound {
         return Err(SolveError::PhysicsCheck(format!(
-            "max |u| = {umax:.4e} at node index {imax} exceeds {} × max prescribed {maxp:.4e}: \
-             the system is probably (near-)singular",
+            "max |u| = {umax:.4e} at node index {imax} exceeds {} × max prescribed {maxp:.4e} × the model's lever {lever:.2} \
+             about the prescribed nodes: the system is probably (near-)singular",
             tol.growth
         )));
     }
@@ -175,16 +197,28 @@ mod tests {
             prescribed: vec![(0, Prescribed::Normal { normal: [0.0, 0.6, 0.8], value: 1.0 }), (1, Prescribed::Vector([0.5, 0.0, 0.0]))],
         };
         let tol = PhysicsTolerance::default();
+        let coords = [[0.0, 0.0, 0.0], [10.0, 0.0, 0.0], [20.0, 0.0, 0.0]];
         let good = Displacements { u: vec![[3.0, 0.6, 0.8], [0.5, 0.0, 0.0], [1.0, 1.0, 1.0]] };
-        check_physics(&lc, &good, &tol).unwrap();
+        check_physics(&lc, &coords, &good, &tol).unwrap();
         let mut bad = good.clone();
         bad.u[0][2] += 1e-4;
-        assert!(check_physics(&lc, &bad, &tol).unwrap_err().to_string().contains("node index 0"));
+        assert!(check_physics(&lc, &coords, &bad, &tol).unwrap_err().to_string().contains("node index 0"));
         let mut huge = good.clone();
         huge.u[2] = [1e3, 0.0, 0.0];
-        assert!(check_physics(&lc, &huge, &tol).unwrap_err().to_string().contains("singular"));
+        assert!(check_physics(&lc, &coords, &huge, &tol).unwrap_err().to_string().contains("singular"));
         let mut nan = good;
         nan.u[2][1] = f64::NAN;
-        assert!(check_physics(&lc, &nan, &tol).unwrap_err().to_string().contains("non-finite"));
+        assert!(check_physics(&lc, &coords, &nan, &tol).unwrap_err().to_string().contains("non-finite"));
+    }
+
+    #[test]
+    fn a_flange_far_from_the_prescribed_nodes_may_swing_by_its_lever() {
+        // BCs on two nodes 1 mm apart; a node 100 mm away swings by 20 × the BC
+        let lc = LoadCase { prescribed: vec![(0, Prescribed::Vector([0.0, 0.0, 0.1])), (1, Prescribed::Vector([0.0, 0.0, -0.1]))] };
+        let coords = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [100.0, 0.0, 0.0]];
+        let swing = Displacements { u: vec![[0.0, 0.0, 0.1], [0.0, 0.0, -0.1], [0.0, 0.0, -19.9]] };
+        check_physics(&lc, &coords, &swing, &PhysicsTolerance::default()).unwrap();
+        let garbage = Displacements { u: vec![[0.0, 0.0, 0.1], [0.0, 0.0, -0.1], [0.0, 0.0, -1e3]] };
+        assert!(check_physics(&lc, &coords, &garbage, &PhysicsTolerance::default()).is_err());
     }
 }

@@ -115,7 +115,7 @@ pub fn collect(job: &SolveJob<'_>, dir: &Path, fin: &Finished) -> Result<Displac
         }
     }
     let u = displacements_from_dat(job, &text).map_err(|(l, m)| invalid(l, m))?;
-    check_physics(job.load, &u, &PhysicsTolerance::default())?;
+    check_physics(job.load, job.coords, &u, &PhysicsTolerance::default())?;
     Ok(u)
 }
 
