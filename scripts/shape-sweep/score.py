@@ -12,9 +12,9 @@ import numpy as np
 REGION = {0: "interior", 1: "outline", 2: "corner", 3: "beside"}
 
 
-def read_nodes(path):
-    """id -> (x, y, z) from every *NODE block (not *NODE PRINT / FILE / OUTPUT)."""
-    nodes = {}
+def block_lines(path, keyword):
+    """the data lines (split at commas) of every block of the deck opened by *KEYWORD exactly
+    (so *NODE, not *NODE PRINT / FILE / OUTPUT)."""
     on = False
     with open(path) as f:
         for line in f:
@@ -22,53 +22,40 @@ def read_nodes(path):
             if not s or s.startswith("**"):
                 continue
             if s.startswith("*"):
-                kw = s[1:].split(",")[0].strip().upper()
-                on = kw == "NODE"
+                on = s[1:].split(",")[0].strip().upper() == keyword
                 continue
             if on:
-                p = [v for v in s.split(",") if v.strip()]
-                nodes[int(p[0])] = tuple(float(v) for v in p[1:4]) + (0.0,) * (3 - len(p[1:4]))
-    return nodes
+                yield [v for v in s.split(",") if v.strip()]
+
+
+def read_nodes(path):
+    """id -> (x, y, z) from every *NODE block."""
+    return {int(p[0]): tuple(float(v) for v in p[1:4]) + (0.0,) * (3 - len(p[1:4])) for p in block_lines(path, "NODE")}
+
+
+def deck_elements(path):
+    """the node ids of every element line in the deck's *ELEMENT blocks."""
+    return ([int(v) for v in p[1:]] for p in block_lines(path, "ELEMENT"))
 
 
 def boundary_nodes(path):
     """node ids on free edges (edges used by one element) of the deck's *ELEMENT blocks."""
     from collections import Counter
     edges = Counter()
-    on = False
-    with open(path) as f:
-        for line in f:
-            s = line.strip()
-            if not s or s.startswith("**"):
-                continue
-            if s.startswith("*"):
-                on = s[1:].split(",")[0].strip().upper() == "ELEMENT"
-                continue
-            if on:
-                e = [int(v) for v in s.split(",")[1:] if v.strip()]
-                for a, b in zip(e, e[1:] + e[:1]):
-                    edges[(min(a, b), max(a, b))] += 1
+    for e in deck_elements(path):
+        for a, b in zip(e, e[1:] + e[:1]):
+            edges[(min(a, b), max(a, b))] += 1
     return {v for k, c in edges.items() if c == 1 for v in k}
 
 
 def node_normals(path, nodes):
     """area-weighted node normals (id -> unit vector) of the deck's shell elements."""
     acc = {}
-    on = False
-    with open(path) as f:
-        for line in f:
-            s = line.strip()
-            if not s or s.startswith("**"):
-                continue
-            if s.startswith("*"):
-                on = s[1:].split(",")[0].strip().upper() == "ELEMENT"
-                continue
-            if on:
-                e = [int(v) for v in s.split(",")[1:] if v.strip()]
-                P = np.array([nodes[i] for i in e])
-                n = np.cross(P[2] - P[0], P[-1] - P[1]) if len(e) == 4 else np.cross(P[1] - P[0], P[2] - P[0])
-                for i in e:
-                    acc[i] = acc.get(i, 0) + n
+    for e in deck_elements(path):
+        P = np.array([nodes[i] for i in e])
+        n = np.cross(P[2] - P[0], P[-1] - P[1]) if len(e) == 4 else np.cross(P[1] - P[0], P[2] - P[0])
+        for i in e:
+            acc[i] = acc.get(i, 0) + n
     return {i: v / (np.linalg.norm(v) or 1) for i, v in acc.items()}
 
 
