@@ -124,20 +124,19 @@ pub fn build(inp: &BoundaryInputs<'_>, stage: &StageValues) -> Boundary {
             Ok(_) | Err(NodeRole::FilteredRows) => fold_move(inp, i),
             Err(_) => None,
         };
-        let b = match (filtered, fold) {
-            (Ok(b), None) => b,
-            (Err(role), None) => {
-                roles[i] = role;
-                continue;
-            }
-            (_, Some(_)) => 0.0,
-        };
         if let Some(u) = fold {
             let f = stage.weight.weight(twinmorph_geom::vec::norm(u), inp.element_size);
             roles[i] = NodeRole::FoldVector;
             load.prescribed.push((i as u32, Prescribed::Vector(u.map(|c| c * f))));
             continue;
         }
+        let b = match filtered {
+            Ok(b) => b,
+            Err(role) => {
+                roles[i] = role;
+                continue;
+            }
+        };
         let class = if b.abs() <= a_up {
             0
         } else if b.abs() <= b_up {
