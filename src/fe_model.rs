@@ -2,12 +2,14 @@
 //! (flattened: global ids, instance transforms applied; dense index = flat node order).
 
 use crate::deck::flat::FlatModel;
-use crate::deck::model::SectionKind;
+use crate::deck::model::steps::StepItem;
+use crate::deck::model::{CouplingKind, SectionKind};
 use crate::deck::{LoadedDeck, ParseOptions};
 use std::collections::HashMap;
 use std::path::Path;
 use twinmorph_solver_api::{
-    BeamProfile, Element, ElementFamily, FeModel, LinearConstraint, Material, Mpc, Property, Tie, UnsupportedFeature,
+    BeamProfile, Coupling, CouplingKind as FeCouplingKind, Element, ElementFamily, FeModel, LinearConstraint, Material, Mpc, Property, Tie,
+    UnsupportedFeature,
 };
 
 /// Why a deck's model cannot be used; the message names the file and line.
@@ -22,19 +24,12 @@ pub enum ModelError {
 /// Model-definition keywords that change stiffness but are not part of the plain arrays.
 const STIFFNESS_KEYWORDS: &[&str] = &[
     "CONTACTPAIR",
-    "RIGIDBODY",
-    "COUPLING",
-    "KINEMATIC",
-    "DISTRIBUTING",
     "DISTRIBUTINGCOUPLING",
-    "SPRING",
     "DASHPOT",
     "GAP",
     "USERELEMENT",
     "ORIENTATION",
     "PRETENSIONSECTION",
-    "CONNECTORSECTION",
-    "KINEMATICCOUPLING",
     "SURFACEINTERACTION",
     "CONTACT",
 ];
@@ -52,6 +47,10 @@ pub const MORPH_LEAVES_OUT: &[&str] = &[
     "AMPLITUDE",
 ];
 
+/// The model definition's own BCs and loads (outside steps): the morph's load case replaces
+/// them, so an external solver's model deck leaves them out too, with [`MORPH_LEAVES_OUT`].
+pub const MODEL_LOADS: &[&str] = &["BOUNDARY", "CLOAD", "DLOAD", "DSLOAD"];
+
 /// Kept in the model deck (their options nest under them) but inert once no pair uses them.
 const INERT_WITHOUT_CONTACT: &[&str] = &["SURFACEINTERACTION"];
 
@@ -65,6 +64,22 @@ pub fn leave_out_for_morph(deck: &LoadedDeck, fe: &mut FeModel) -> Vec<String> {
         let at = model.unmodelled_sites.get(*k).map(|s| format!("{}: ", deck.deck.location(s.file, s.line))).unwrap_or_default();
         let what = if *k == "STEP" { "the deck's own steps".to_string() } else { format!("*{}", model.keyword_name(k)) };
         said.push(format!("{at}{what} (x{count}) left out of the morph's load case; kept in the written deck"));
+    }
+    let loads: Vec<twinmorph_deck::model::Src> = model
+        .initial
+        .iter()
+        .filter_map(|i| match i {
+            StepItem::Boundary(b) => Some(b.src),
+            StepItem::Cload(c) => Some(c.src),
+            _ => None,
+        })
+        .collect();
+    if let Some(first) = loads.first() {
+        let at = deck.deck.location(first.file, first.line);
+        let n = loads.len();
+        said.push(format!(
+            "{at}: the model definition's *BOUNDARY/*CLOAD (x{n}) left out of the morph's load case; kept in the written deck"
+        ));
     }
     fe.unsupported.retain(|u| !MORPH_LEAVES_OUT.contains(&u.keyword.as_str()) && !INERT_WITHOUT_CONTACT.contains(&u.keyword.as_str()));
     said
@@ -107,7 +122,9 @@ pub fn to_fe_model(d: &LoadedDeck) -> FeModel {
             property: property_of.get(&e.id).copied(),
         })
         .collect();
-    let (equations, mpcs, ties) = constraints(flat, &index);
+    let (mut equations, mpcs, ties) = constraints(flat, &index);
+    let (couplings, rotation_rows, mut unsupported) = couplings(d, &index);
+    equations.extend(rotation_rows);
     let nodal_thickness = (!flat.nodal_thickness.is_empty()).then(|| {
         let mut v = vec![None; flat.nodes.len()];
         for (n, t) in &flat.nodal_thickness {
@@ -117,13 +134,13 @@ pub fn to_fe_model(d: &LoadedDeck) -> FeModel {
         }
         v
     });
-    let unsupported = d
-        .model
-        .unmodelled_sites
-        .iter()
-        .filter(|(k, _)| STIFFNESS_KEYWORDS.contains(&k.as_str()))
-        .map(|(k, src)| UnsupportedFeature { keyword: k.clone(), location: d.deck.location(src.file, src.line).to_string() })
-        .collect();
+    unsupported.extend(
+        d.model
+            .unmodelled_sites
+            .iter()
+            .filter(|(k, _)| STIFFNESS_KEYWORDS.contains(&k.as_str()))
+            .map(|(k, src)| UnsupportedFeature { keyword: k.clone(), location: d.deck.location(src.file, src.line).to_string() }),
+    );
     FeModel {
         node_ids: flat.nodes.iter().map(|n| n.id).collect(),
         coords: flat.nodes.iter().map(|n| n.xyz).collect(),
@@ -133,9 +150,37 @@ pub fn to_fe_model(d: &LoadedDeck) -> FeModel {
         equations,
         mpcs,
         ties,
+        couplings,
         nodal_thickness,
         unsupported,
     }
+}
+
+/// The deck's couplings and rigid bodies on dense indices; a `ROT NODE`'s translations become
+/// equations for its reference node's rotations. One that does not resolve is unsupported.
+fn couplings(d: &LoadedDeck, index: &HashMap<i64, u32>) -> (Vec<Coupling>, Vec<LinearConstraint>, Vec<UnsupportedFeature>) {
+    let (mut out, mut rows, mut refused) = (Vec::new(), Vec::new(), Vec::new());
+    let dense = |ids: &[i64]| -> Vec<u32> { ids.iter().filter_map(|n| index.get(n).copied()).collect() };
+    for c in &d.flat.couplings {
+        let location = d.deck.location(c.src.file, c.src.line).to_string();
+        let what = if c.kind == CouplingKind::RigidBody { "RIGID BODY" } else { "COUPLING" };
+        if let Some(why) = c.unresolved.first() {
+            refused.push(UnsupportedFeature { keyword: format!("{what} whose {why}"), location });
+            continue;
+        }
+        let mut nodes = dense(&c.nodes);
+        let reference = match c.reference.and_then(|r| index.get(&r).copied()) {
+            Some(r) => r,
+            None if !nodes.is_empty() => nodes.remove(0),
+            None => continue,
+        };
+        if let Some(rot) = c.rotation_node.and_then(|r| index.get(&r).copied()) {
+            rows.extend((0..3u8).map(|k| LinearConstraint { terms: vec![(reference, 4 + k, 1.0), (rot, 1 + k, -1.0)] }));
+        }
+        let kind = if c.kind == CouplingKind::Distributing { FeCouplingKind::Distributing } else { FeCouplingKind::Kinematic };
+        out.push(Coupling { kind, reference, nodes, pinned: dense(&c.pinned), dofs: c.dofs.clone(), location });
+    }
+    (out, rows, refused)
 }
 
 fn materials(flat: &FlatModel) -> Vec<Material> {
@@ -176,6 +221,10 @@ fn properties(flat: &FlatModel, materials: &[Material]) -> Vec<Property> {
                 };
                 Property::Beam { profile, material: material_of(&s.material), orientation: *direction, elset: s.elset.clone() }
             }
+            SectionKind::Spring { dofs, stiffness } => {
+                Property::Spring { dofs: dofs.clone(), stiffness: *stiffness, elset: s.elset.clone() }
+            }
+            SectionKind::Connector { types } => Property::Connector { types: types.clone(), elset: s.elset.clone() },
             SectionKind::Other(k) => Property::Other { keyword: k.clone(), elset: s.elset.clone() },
         })
         .collect()
@@ -196,6 +245,7 @@ fn constraints(flat: &FlatModel, index: &HashMap<i64, u32>) -> (Vec<LinearConstr
             let n = dense(nodes);
             match (kind.as_str(), n.as_slice()) {
                 ("BEAM", [a, b]) => Mpc::Beam { nodes: [*a, *b] },
+                ("PIN", [a, b]) => Mpc::Pin { nodes: [*a, *b] },
                 ("TIE", _) => Mpc::Tie { nodes: n },
                 _ => Mpc::Other { kind: kind.clone(), nodes: n },
             }
@@ -255,6 +305,63 @@ pub fn check_builtin_solvable(deck: &LoadedDeck, fe: &FeModel) -> Result<(), Mod
         BuiltinError::Element { id, message, .. } => located(id, &message),
         other => ModelError::Refused(format!("{}: {other}", root.display())),
     })
+}
+
+/// Constraint keywords that the flat deck of a `*Part` deck does not regenerate, so an
+/// external solver would not see them.
+const NOT_REGENERATED_IN_PARTS: &[&str] = &["TIE", "DISTRIBUTING", "SPRING", "CONNECTORSECTION"];
+
+/// What ccx 2.20 cannot run, found before a morph starts and named at its line; the built-in
+/// solver models each of these.
+pub fn check_calculix_solvable(deck: &LoadedDeck, fe: &FeModel) -> Result<(), ModelError> {
+    const BUILTIN: &str = "--solver builtin models it";
+    let at = |src: twinmorph_deck::model::Src| deck.deck.location(src.file, src.line).to_string();
+    for c in &deck.flat.couplings {
+        let why = match c.kind {
+            CouplingKind::Kinematic if c.dofs.iter().any(|&d| d > 3) => {
+                Some("*KINEMATIC couples rotations (DOFs 4 to 6); ccx 2.20 reads DOFs 1 to 3 only")
+            }
+            CouplingKind::Distributing if c.node_surface => {
+                Some("*DISTRIBUTING on a node-based surface; ccx 2.20 needs an element-face surface")
+            }
+            CouplingKind::RigidBody if !c.pinned.is_empty() || c.nodes.is_empty() => {
+                Some("*RIGID BODY with PIN NSET or an analytical surface; ccx 2.20 reads NSET or ELSET only")
+            }
+            _ => None,
+        };
+        if let Some(why) = why {
+            return Err(ModelError::Refused(format!("{}: {why}; {BUILTIN}", at(c.src))));
+        }
+    }
+    for el in &fe.elements {
+        if matches!(el.family, ElementFamily::Connector | ElementFamily::Rigid) {
+            let src = deck.flat.elements.iter().find(|e| e.id == el.id).map(|e| e.src);
+            let place = src.map(at).unwrap_or_default();
+            return Err(ModelError::Refused(format!(
+                "{place}: element {} is a {}, which ccx 2.20 has no element for; {BUILTIN}",
+                el.id, el.type_name
+            )));
+        }
+    }
+    if deck.has_parts() {
+        let mut depth = 0usize;
+        for st in deck.deck.statements() {
+            let b = deck.deck.block(st);
+            match b.keyword.name.as_str() {
+                "PART" | "ASSEMBLY" => depth += 1,
+                "ENDPART" | "ENDASSEMBLY" => depth = depth.saturating_sub(1),
+                name if depth > 0 && NOT_REGENERATED_IN_PARTS.contains(&name) => {
+                    return Err(ModelError::Refused(format!(
+                        "{}: *{} inside a *Part or *Assembly: the flat deck twinmorph writes for ccx does not carry it yet; {BUILTIN}",
+                        deck.deck.location(st.file, b.line),
+                        b.keyword.display_name()
+                    )));
+                }
+                _ => {}
+            }
+        }
+    }
+    Ok(())
 }
 
 /// A node far outside its elements' scale (a typo such as `1e15`): found by the element edge

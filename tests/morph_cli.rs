@@ -296,6 +296,44 @@ fn contact_pairs_and_amplitudes_are_left_out_of_the_load_case_with_one_warning_e
     assert!(!job.contains("CONTACT PAIR") && !job.contains("*AMPLITUDE") && job.contains("*SURFACE INTERACTION"));
 }
 
+/// The bead panel with a kinematic coupling, a ccx-style rigid body, a distributing coupling,
+/// a spring between the two reference nodes and a `*MPC` PIN: none of them stops a morph.
+fn deck_with_couplings(dir: &Path) -> PathBuf {
+    let nominal = std::fs::read_to_string(sample("model.inp")).unwrap();
+    let extra = "*NODE\n900001, -29.4, -10.6, 10.\n900002, -25.4, -3.6, 10.\n900003, -25.4, -3.6, 10.\n\
+*ELEMENT, TYPE=SPRINGA, ELSET=SPR\n900001, 900001, 900002\n*SPRING, ELSET=SPR\n\n100.\n\
+*NSET, NSET=GRIP\n1, 2, 3\n*NSET, NSET=HOLD\n10, 11\n*SURFACE, NAME=GRIPS, TYPE=NODE\nGRIP\n\
+*COUPLING, CONSTRAINT NAME=C1, REF NODE=900001, SURFACE=GRIPS\n*KINEMATIC\n1, 6\n\
+*RIGID BODY, NSET=HOLD, REF NODE=900002\n*MPC\nPIN, 900002, 900003\n";
+    let p = dir.join("couplings.inp");
+    std::fs::write(&p, nominal.replacen("*MATERIAL", &format!("{extra}*MATERIAL"), 1)).unwrap();
+    p
+}
+
+#[test]
+fn couplings_rigid_bodies_springs_and_pins_morph_and_ccx_refuses_what_it_cannot_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = deck_with_couplings(dir.path());
+    let out = dir.path().join("out");
+    let (code, err) = morph_exit(&["--solver", "builtin"], &model, &sample("scan.stl"), &out);
+    assert_eq!(code, Some(0), "{err}");
+    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    let its = report["iterations"].as_array().unwrap();
+    let last = &its[its.len() - 1]["after"];
+    assert!(last["max"].as_f64().unwrap() < 0.01, "{last}");
+    let morphed = std::fs::read_to_string(out.join("morphed.inp")).unwrap();
+    assert!(morphed.contains("*COUPLING, CONSTRAINT NAME=C1") && morphed.contains("*RIGID BODY, NSET=HOLD"));
+    if !ccx_available() {
+        return;
+    }
+    // ccx 2.20 reads *KINEMATIC DOFs 1 to 3 only: refused at the line before iteration 1
+    let outc = dir.path().join("outc");
+    let (code, err) = morph_exit(&["--solver", "calculix"], &model, &sample("scan.stl"), &outc);
+    assert_eq!(code, Some(3), "{err}");
+    assert!(err.contains("couplings.inp:") && err.contains("*KINEMATIC couples rotations") && err.contains("--solver builtin"), "{err}");
+    assert!(!outc.join("iterations").exists());
+}
+
 #[test]
 fn second_order_shells_are_named_as_such() {
     let dir = tempfile::tempdir().unwrap();

@@ -57,9 +57,15 @@ pub fn summary(d: &LoadedDeck) -> serde_json::Value {
             SectionKind::Shell { .. } => "SHELL SECTION".to_string(),
             SectionKind::Beam { general: true, .. } => "BEAM GENERAL SECTION".to_string(),
             SectionKind::Beam { .. } => "BEAM SECTION".to_string(),
+            SectionKind::Spring { .. } => "SPRING".to_string(),
+            SectionKind::Connector { .. } => "CONNECTOR SECTION".to_string(),
             SectionKind::Other(k) => d.model.keyword_name(k),
         };
         *sections.entry(k).or_default() += 1;
+    }
+    let mut couplings: BTreeMap<String, usize> = BTreeMap::new();
+    for c in &d.flat.couplings {
+        *couplings.entry(format!("{:?}", c.kind).to_ascii_lowercase()).or_default() += 1;
     }
     let includes: Vec<String> = d.deck.files.iter().skip(1).map(|f| f.path.display().to_string()).collect();
     serde_json::json!({
@@ -73,6 +79,7 @@ pub fn summary(d: &LoadedDeck) -> serde_json::Value {
         "node_sets": d.flat.nsets.len(),
         "element_sets": d.flat.elsets.len(),
         "sections": sections,
+        "couplings": couplings,
         "materials": d.flat.materials.iter().map(|m| m.name.clone()).collect::<Vec<_>>(),
         "parts": d.model.parts.iter().map(|p| p.name.clone()).collect::<Vec<_>>(),
         "instances": d.model.instances.iter().map(|i| serde_json::json!({"name": i.name, "part": i.part})).collect::<Vec<_>>(),

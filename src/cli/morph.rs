@@ -302,6 +302,7 @@ fn can_model(kind: SolverKind, student_edition: bool, l: &LoadedModel) -> Result
     use twinmorph_abaqus::licence::STUDENT_NODE_LIMIT;
     match kind {
         SolverKind::Builtin => crate::fe_model::check_builtin_solvable(&l.deck, &l.model).map_err(|e| e.to_string()),
+        SolverKind::Calculix => crate::fe_model::check_calculix_solvable(&l.deck, &l.model).map_err(|e| e.to_string()),
         SolverKind::Abaqus if student_edition && l.model.coords.len() > STUDENT_NODE_LIMIT => {
             Err(format!("the Abaqus Student Edition takes at most {STUDENT_NODE_LIMIT} nodes, the model has {}", l.model.coords.len()))
         }
@@ -515,9 +516,10 @@ fn deck_precision(c: [f64; 3]) -> [f64; 3] {
 fn external_jobs(args: &MorphArgs, deck: &twinmorph_deck::LoadedDeck, model: &twinmorph_solver_api::FeModel) -> ExternalJobs {
     let deck = std::sync::Arc::new(deck.clone());
     let ids = model.node_ids.clone();
+    let leave_out: Vec<&str> = crate::fe_model::MORPH_LEAVES_OUT.iter().chain(crate::fe_model::MODEL_LOADS).copied().collect();
     let model_deck = move |coords: &[[f64; 3]]| {
         let pairs: Vec<(i64, [f64; 3])> = ids.iter().copied().zip(coords.iter().map(|&c| deck_precision(c))).collect();
-        deck.flat_model_deck_with(&pairs, crate::fe_model::MORPH_LEAVES_OUT).map(|d| d.0).map_err(|e| e.to_string())
+        deck.flat_model_deck_with(&pairs, &leave_out).map(|d| d.0).map_err(|e| e.to_string())
     };
     ExternalJobs { dir: args.output.join("solver"), model_deck: std::sync::Arc::new(model_deck) }
 }

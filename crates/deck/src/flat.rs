@@ -8,7 +8,9 @@
 //! exports) are read as instanced once at identity: their labels are the global ids.
 
 use crate::error::{DeckError, ErrorKind, Warning};
-use crate::model::{elements, MaterialDef, Mesh, Model, NodeRef, SectionKind, SetDef, SetItem, Src};
+use crate::model::{
+    elements, CouplingDef, CouplingKind, CouplingMembers, MaterialDef, Mesh, Model, NodeRef, SectionKind, SetDef, SetItem, Src,
+};
 use crate::transform::Transform;
 use crate::Deck;
 use std::collections::{BTreeMap, HashMap};
@@ -58,6 +60,27 @@ pub struct FlatTie {
     pub src: Src,
 }
 
+/// A coupling or rigid body on global ids (see [`crate::model::CouplingDef`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FlatCoupling {
+    pub kind: CouplingKind,
+    pub name: String,
+    /// `None`: the deck names none (a ccx `*RIGID BODY` without `REF NODE`).
+    pub reference: Option<i64>,
+    pub rotation_node: Option<i64>,
+    /// Members that follow in all coupled DOFs, sorted.
+    pub nodes: Vec<i64>,
+    /// Members that follow in translation only (`PIN NSET`), sorted.
+    pub pinned: Vec<i64>,
+    /// Coupled DOFs 1..=6.
+    pub dofs: Vec<u8>,
+    /// Whether its members come from a `TYPE=NODE` surface.
+    pub node_surface: bool,
+    /// What could not be resolved (an undefined set or surface), for the refusal.
+    pub unresolved: Vec<String>,
+    pub src: Src,
+}
+
 /// The flattened model. Node and element ids are global.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct FlatModel {
@@ -74,6 +97,7 @@ pub struct FlatModel {
     pub equations: Vec<Vec<(i64, u8, f64)>>,
     pub mpcs: Vec<(String, Vec<i64>)>,
     pub ties: Vec<FlatTie>,
+    pub couplings: Vec<FlatCoupling>,
     pub nodal_thickness: Vec<(i64, f64)>,
     /// (node offset, element offset) per instance.
     pub instance_offsets: Vec<(i64, i64)>,
@@ -292,6 +316,10 @@ pub fn flatten(deck: &Deck, model: &Model) -> Result<FlatModel, DeckError> {
                 None => flat.warnings.push(unresolved(deck, eq.src, "*EQUATION")),
             }
         }
+        for c in &sc.mesh.couplings {
+            let fc = flat_coupling(&flat, sc, c, &surfaces, &elem_index);
+            flat.couplings.push(fc);
+        }
         for m in &sc.mesh.mpcs {
             match m.nodes.iter().map(|n| global_node(&flat, sc, n, &inst_offsets)).collect::<Option<Vec<_>>>() {
                 Some(nodes) => flat.mpcs.push((m.kind.clone(), nodes)),
@@ -343,10 +371,84 @@ fn unresolved(deck: &Deck, src: Src, what: &str) -> Warning {
 fn global_node(flat: &FlatModel, sc: &Scope<'_>, n: &NodeRef, inst: &HashMap<String, (i64, i64)>) -> Option<i64> {
     let g = match &n.instance {
         None => n.id + sc.node_off,
-        Some(i) if i.starts_with('@') => return None,
+        Some(i) if i.starts_with('@') => return one_node(flat, sc, &i[1..]),
         Some(i) => n.id + inst.get(i)?.0,
     };
     flat.node_index.contains_key(&g).then_some(g)
+}
+
+/// The node of a set that holds exactly one (a reference point, an `*MPC` set name).
+fn one_node(flat: &FlatModel, sc: &Scope<'_>, nset: &str) -> Option<i64> {
+    match lookup(&flat.nsets, &sc.prefix, nset).map(Vec::as_slice) {
+        Some(&[n]) => Some(n),
+        _ => None,
+    }
+}
+
+fn flat_coupling(
+    flat: &FlatModel,
+    sc: &Scope<'_>,
+    c: &CouplingDef,
+    surfaces: &HashMap<String, (bool, Vec<Vec<i64>>)>,
+    elem_index: &HashMap<i64, usize>,
+) -> FlatCoupling {
+    let mut unresolved = Vec::new();
+    let node = |item: &Option<SetItem>, what: &str, unresolved: &mut Vec<String>| match item {
+        None => None,
+        Some(SetItem::Id(i)) => Some(i + sc.node_off).filter(|g| flat.node_index.contains_key(g)).or_else(|| {
+            unresolved.push(format!("{what} {i} is not a defined node"));
+            None
+        }),
+        Some(SetItem::Name(n)) => one_node(flat, sc, n).or_else(|| {
+            unresolved.push(format!("{what} {n} is not a node set of one node"));
+            None
+        }),
+    };
+    let reference = node(&c.reference, "REF NODE", &mut unresolved);
+    let rotation_node = node(&c.rotation_node, "ROT NODE", &mut unresolved);
+    let (mut nodes, mut pinned, mut node_surface) = (Vec::new(), Vec::new(), false);
+    for m in &c.members {
+        match m {
+            CouplingMembers::Surface(s) => match surfaces.get(&qualify(&sc.prefix, s)).or_else(|| surfaces.get(s)) {
+                Some((nodal, faces)) => {
+                    node_surface |= *nodal;
+                    nodes.extend(faces.iter().flatten().copied())
+                }
+                None => unresolved.push(format!("surface {s} is not defined")),
+            },
+            CouplingMembers::Nodes { nset, pinned: pin } => {
+                let ids = match lookup(&flat.nsets, &sc.prefix, nset) {
+                    Some(v) => v.clone(),
+                    None => match crate::lex::parse_int(nset) {
+                        Ok(i) if flat.node_index.contains_key(&(i + sc.node_off)) => vec![i + sc.node_off],
+                        _ => {
+                            unresolved.push(format!("node set {nset} is not defined"));
+                            continue;
+                        }
+                    },
+                };
+                if *pin {
+                    pinned.extend(ids)
+                } else {
+                    nodes.extend(ids)
+                }
+            }
+            CouplingMembers::Elements(e) => match lookup(&flat.elsets, &sc.prefix, e) {
+                Some(ids) => {
+                    nodes.extend(ids.iter().filter_map(|i| elem_index.get(i)).flat_map(|&k| flat.elements[k].nodes.iter().copied()))
+                }
+                None => unresolved.push(format!("element set {e} is not defined")),
+            },
+            CouplingMembers::Analytical(_) => {}
+        }
+    }
+    for v in [&mut nodes, &mut pinned] {
+        v.sort_unstable();
+        v.dedup();
+        v.retain(|n| Some(*n) != reference && Some(*n) != rotation_node);
+    }
+    let dofs = if c.dofs.is_empty() { (1..=6).collect() } else { c.dofs.clone() };
+    FlatCoupling { kind: c.kind, name: c.name.clone(), reference, rotation_node, nodes, pinned, dofs, node_surface, unresolved, src: c.src }
 }
 
 fn qualify(prefix: &str, name: &str) -> String {

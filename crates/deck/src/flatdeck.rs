@@ -19,6 +19,52 @@ fn block_range(f: &SourceFile, bi: usize) -> std::ops::Range<usize> {
     f.blocks[bi].line..end
 }
 
+/// Kinematic couplings and rigid bodies written inside parts or the assembly, on global ids in
+/// the forms ccx reads (node sets, node surfaces, `*KINEMATIC` ranges). Distributing couplings
+/// are not written: a solver that needs them refuses the deck before it gets here.
+fn write_couplings(deck: &Deck, flat: &FlatModel, out: &mut String) {
+    use crate::model::CouplingKind;
+    let mut inside = std::collections::HashSet::new();
+    let mut depth = 0usize;
+    for st in deck.statements() {
+        let b = deck.block(st);
+        match b.keyword.name.as_str() {
+            "PART" | "ASSEMBLY" => depth += 1,
+            "ENDPART" | "ENDASSEMBLY" => depth = depth.saturating_sub(1),
+            _ if depth > 0 => {
+                inside.insert((st.file, b.line));
+            }
+            _ => {}
+        }
+    }
+    let written = flat.couplings.iter().filter(|c| c.kind != CouplingKind::Distributing && c.pinned.is_empty() && !c.nodes.is_empty());
+    for (k, c) in written.enumerate() {
+        // the keyword line of its block (a *KINEMATIC COUPLING's src is a data line)
+        let keyword_line = deck.files[c.src.file].blocks.iter().rev().find(|b| b.line <= c.src.line).map_or(c.src.line, |b| b.line);
+        if !inside.contains(&(c.src.file, keyword_line)) {
+            continue;
+        }
+        let _ = writeln!(out, "*NSET, NSET=TWINMORPH_COUPLED_{k}");
+        write_ids(out, c.nodes.iter().copied());
+        let refs = c.reference.map(|r| format!(", REF NODE={r}")).unwrap_or_default();
+        if c.kind == CouplingKind::RigidBody {
+            let rot = c.rotation_node.map(|r| format!(", ROT NODE={r}")).unwrap_or_default();
+            let _ = writeln!(out, "*RIGID BODY, NSET=TWINMORPH_COUPLED_{k}{refs}{rot}");
+            continue;
+        }
+        let _ = writeln!(out, "*SURFACE, NAME=TWINMORPH_COUPLED_{k}, TYPE=NODE\nTWINMORPH_COUPLED_{k}");
+        let _ = writeln!(out, "*COUPLING, CONSTRAINT NAME=TWINMORPH_C{k}{refs}, SURFACE=TWINMORPH_COUPLED_{k}\n*KINEMATIC");
+        let mut dofs = c.dofs.iter().copied().peekable();
+        while let Some(first) = dofs.next() {
+            let mut last = first;
+            while dofs.peek() == Some(&(last + 1)) {
+                last = dofs.next().unwrap_or(last);
+            }
+            let _ = writeln!(out, "{first}, {last}");
+        }
+    }
+}
+
 /// Flat deck of a deck without parts: every line outside `*STEP … *END STEP`, the files of
 /// `*INCLUDE`s inserted in place of the include line. Coordinates are whatever the deck's
 /// node lines hold now (see [`crate::edit::set_coordinates`]).
@@ -187,6 +233,7 @@ pub fn generate_flat(deck: &Deck, flat: &FlatModel, leave_out: &[&str]) -> (Stri
         let _ = write!(out, "*MPC\n{kind}, ");
         write_ids(&mut out, nodes.iter().copied());
     }
+    write_couplings(deck, flat, &mut out);
     if !flat.normals.is_empty() {
         out.push_str("*NORMAL\n");
         for (e, n, v) in &flat.normals {
@@ -202,6 +249,10 @@ pub fn generate_flat(deck: &Deck, flat: &FlatModel, leave_out: &[&str]) -> (Stri
         "EQUATION",
         "MPC",
         "NORMAL",
+        "RIGIDBODY",
+        "COUPLING",
+        "KINEMATIC",
+        "KINEMATICCOUPLING",
         "PART",
         "ENDPART",
         "INSTANCE",

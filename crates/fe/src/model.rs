@@ -12,6 +12,12 @@ pub enum ElementFamily {
     Membrane,
     /// 2-node beam: B31.
     Beam2,
+    /// Linear spring: SPRING1 (node to ground), SPRING2 (DOF to DOF), SPRINGA (axial).
+    Spring,
+    /// Connector element (CONN3D2): its `*CONNECTOR SECTION` says what it ties.
+    Connector,
+    /// Rigid element (R3D3, R3D4, RB3D2): no stiffness; a `*RIGID BODY` moves its nodes.
+    Rigid,
     /// Anything else; kept so that a solver can refuse it with a clear message.
     Other,
 }
@@ -24,6 +30,9 @@ impl ElementFamily {
             "S4" | "S4R" | "S4R5" => ElementFamily::Shell4,
             "M3D3" | "M3D4" | "M3D4R" => ElementFamily::Membrane,
             "B31" => ElementFamily::Beam2,
+            "SPRING1" | "SPRING2" | "SPRINGA" => ElementFamily::Spring,
+            "CONN3D2" => ElementFamily::Connector,
+            "R3D3" | "R3D4" | "RB3D2" => ElementFamily::Rigid,
             _ => ElementFamily::Other,
         }
     }
@@ -87,6 +96,10 @@ pub enum Property {
         orientation: Option<[f64; 3]>,
         elset: String,
     },
+    /// `*SPRING`: the DOFs it couples as written (none for SPRINGA) and its stiffness.
+    Spring { dofs: Vec<u8>, stiffness: f64, elset: String },
+    /// `*CONNECTOR SECTION`: its connection types (`BEAM`, `JOIN` …).
+    Connector { types: Vec<String>, elset: String },
     /// A section type the solvers do not model (`*SOLID SECTION` on shells …).
     Other { keyword: String, elset: String },
 }
@@ -105,6 +118,10 @@ pub enum Mpc {
     Beam {
         nodes: [u32; 2],
     },
+    /// PIN: the second node's translations equal the first's; rotations stay free.
+    Pin {
+        nodes: [u32; 2],
+    },
     /// TIE: all DOFs of the listed nodes equal to the first.
     Tie {
         nodes: Vec<u32>,
@@ -113,6 +130,30 @@ pub enum Mpc {
         kind: String,
         nodes: Vec<u32>,
     },
+}
+
+/// How a [`Coupling`]'s members and its reference node move together.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CouplingKind {
+    /// Members follow the reference node rigidly (`*KINEMATIC`, `*RIGID BODY`).
+    Kinematic,
+    /// The reference node follows the members' least-squares rigid motion (`*DISTRIBUTING`).
+    Distributing,
+}
+
+/// `*COUPLING` or `*RIGID BODY` on dense node indices.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Coupling {
+    pub kind: CouplingKind,
+    pub reference: u32,
+    /// Members coupled in [`Self::dofs`].
+    pub nodes: Vec<u32>,
+    /// Members that follow in translation only (`PIN NSET`).
+    pub pinned: Vec<u32>,
+    /// Coupled DOFs 1..=6.
+    pub dofs: Vec<u8>,
+    /// `file:line` of the keyword, for messages.
+    pub location: String,
 }
 
 /// `*TIE` node-to-surface: slave nodes tied to master faces.
@@ -149,6 +190,7 @@ pub struct FeModel {
     pub equations: Vec<LinearConstraint>,
     pub mpcs: Vec<Mpc>,
     pub ties: Vec<Tie>,
+    pub couplings: Vec<Coupling>,
     /// Per-node thickness from `*NODAL THICKNESS` (dense index → t), if present.
     pub nodal_thickness: Option<Vec<Option<f64>>>,
     pub unsupported: Vec<UnsupportedFeature>,
@@ -158,7 +200,8 @@ impl FeModel {
     /// Do two models agree in everything but their coordinates (the same mesh, sections,
     /// materials and constraints)? A solver that keeps a model across solves checks this.
     pub fn same_except_coords(&self, other: &FeModel) -> bool {
-        let FeModel { node_ids, coords, elements, properties, materials, equations, mpcs, ties, nodal_thickness, unsupported } = self;
+        let FeModel { node_ids, coords, elements, properties, materials, equations, mpcs, ties, couplings, nodal_thickness, unsupported } =
+            self;
         coords.len() == other.coords.len()
             && *node_ids == other.node_ids
             && *elements == other.elements
@@ -167,8 +210,47 @@ impl FeModel {
             && *equations == other.equations
             && *mpcs == other.mpcs
             && *ties == other.ties
+            && *couplings == other.couplings
             && *nodal_thickness == other.nodal_thickness
             && *unsupported == other.unsupported
+    }
+
+    /// Nodes whose translations a constraint makes follow other nodes (the first term of an
+    /// `*EQUATION`, the second node of an `*MPC`, `*TIE` slaves, coupled members, a
+    /// distributing coupling's reference, a rigid connector's second node): a solver cannot
+    /// also prescribe them, so the morph gives them no BC of their own.
+    pub fn follower_nodes(&self) -> Vec<bool> {
+        let mut f = vec![false; self.coords.len()];
+        let mut mark = |n: u32| {
+            if let Some(v) = f.get_mut(n as usize) {
+                *v = true;
+            }
+        };
+        for eq in &self.equations {
+            if let Some(&(n, d, _)) = eq.terms.iter().find(|t| t.2 != 0.0) {
+                if d <= 3 {
+                    mark(n);
+                }
+            }
+        }
+        for m in &self.mpcs {
+            match m {
+                Mpc::Beam { nodes } | Mpc::Pin { nodes } => mark(nodes[1]),
+                Mpc::Tie { nodes } | Mpc::Other { nodes, .. } => nodes.iter().skip(1).for_each(|&n| mark(n)),
+            }
+        }
+        self.ties.iter().flat_map(|t| &t.slave_nodes).for_each(|&n| mark(n));
+        for c in &self.couplings {
+            match c.kind {
+                CouplingKind::Kinematic if c.dofs.iter().any(|&d| d <= 3) => c.nodes.iter().chain(&c.pinned).for_each(|&n| mark(n)),
+                CouplingKind::Kinematic => {}
+                CouplingKind::Distributing => mark(c.reference),
+            }
+        }
+        for e in self.elements.iter().filter(|e| e.family == ElementFamily::Connector) {
+            e.nodes.iter().skip(1).for_each(|&n| mark(n));
+        }
+        f
     }
 
     pub fn node_count(&self) -> usize {
@@ -216,8 +298,13 @@ impl FeModel {
         }
         for m in &self.mpcs {
             match m {
-                Mpc::Beam { nodes } => join_all(&mut parent, nodes),
+                Mpc::Beam { nodes } | Mpc::Pin { nodes } => join_all(&mut parent, nodes),
                 Mpc::Tie { nodes } | Mpc::Other { nodes, .. } => join_all(&mut parent, nodes),
+            }
+        }
+        for c in &self.couplings {
+            for &m in c.nodes.iter().chain(&c.pinned) {
+                join_all(&mut parent, &[c.reference, m]);
             }
         }
         for t in &self.ties {

@@ -1,7 +1,8 @@
 //! Keeps every mesh component held against rigid-body motion. Normal-only BCs leave the
 //! in-plane rigid modes of a flat part free (a mechanism); when a component has no three
 //! vector-BC nodes, three well-spread normal-BC nodes become full vectors (value·n, zero
-//! tangential part), which fixes those modes without restraining in-plane deformation.
+//! tangential part), which fixes those modes without restraining in-plane deformation. A
+//! component held by nothing but a coupling's reference node keeps that node in place.
 
 use twinmorph_fe::{FeModel, LoadCase, Prescribed};
 use twinmorph_geom::vec::{dot, sub};
@@ -23,6 +24,15 @@ pub fn ensure_restrained(model: &FeModel, coords: &[[f64; 3]], load: &mut LoadCa
             .copied()
             .filter(|i| slot.get(i).is_some_and(|&k| matches!(load.prescribed[k].1, Prescribed::Normal { .. })))
             .collect();
+        if normals.is_empty() && vectors == 0 {
+            // a rigid body whose nodes all follow its reference node: held where it is
+            if let Some(c) = model.couplings.iter().find(|c| comp.binary_search(&c.reference).is_ok()) {
+                load.prescribed.push((c.reference, Prescribed::Vector([0.0; 3])));
+                slot.insert(c.reference, load.prescribed.len() - 1);
+                converted += 1;
+            }
+            continue;
+        }
         for i in spread_three(&normals, coords) {
             let k = slot[&i];
             if let Prescribed::Normal { normal, value } = load.prescribed[k].1 {

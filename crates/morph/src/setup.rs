@@ -15,11 +15,15 @@ pub fn problem<'a>(model: &'a FeModel, measured_elements: &[bool], scan: &'a Bvh
     let s = surface(model, measured_elements, mesh.vertices.len(), &mesh.faces);
     let measured_faces = s.measured_faces(measured_elements);
     let element_size = mesh_info::median_edge(&model.coords, &s.faces);
-    let reg = crate::perimeters::register(&model.coords, &measured_faces, &mesh.vertices, &mesh.faces, element_size, perimeters);
+    let mut reg = crate::perimeters::register(&model.coords, &measured_faces, &mesh.vertices, &mesh.faces, element_size, perimeters);
+    // a node a constraint moves follows the solution: it takes no BC of its own
+    let followers = model.follower_nodes();
+    let measured: Vec<bool> = s.measured.iter().zip(&followers).map(|(m, f)| *m && !f).collect();
+    reg.targets.retain(|&(i, _)| !followers[i as usize]);
     Problem {
         model,
         faces: s.faces,
-        measured: s.measured,
+        measured,
         fe_perimeter: s.fe_perimeter,
         scan,
         scan_outline: s.scan_outline,

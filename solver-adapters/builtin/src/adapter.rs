@@ -22,11 +22,12 @@ impl BuiltinSolver {
     }
 
     /// Whether this solver can model `model`, found before any solve: its sections,
-    /// materials and element types, and every element's stiffness (a degenerate element is
-    /// named by its id).
+    /// materials and element types, its constraints, and every element's stiffness (a
+    /// degenerate element is named by its id).
     pub fn check(model: &FeModel) -> Result<(), BuiltinError> {
         use rayon::prelude::*;
         let prep = crate::prepare::prepare(model)?;
+        crate::constraints::build(model)?;
         let bad = prep
             .elements
             .par_iter()

@@ -3,7 +3,7 @@
 //! prescribed DOFs are eliminated in place (row/column zeroed, values moved to the RHS).
 
 use crate::constraints::Dependencies;
-use crate::elements::{beam, quad, tri, ElementError};
+use crate::elements::{beam, quad, spring, tri, ElementError};
 use crate::error::BuiltinError;
 use crate::layout::Layout;
 use crate::prepare::ElemKind;
@@ -50,6 +50,7 @@ pub fn element_matrix(kind: &ElemKind, x: &[[f64; 3]]) -> Result<DMatrix<f64>, E
         ElemKind::Quad { nodes, sec } => quad::stiffness(&nodes.map(|n| x[n as usize]), sec),
         ElemKind::Tri { nodes, sec } => tri::stiffness(&nodes.map(|n| x[n as usize]), sec),
         ElemKind::Beam { nodes, sec, orientation } => beam::stiffness(&x[nodes[0] as usize], &x[nodes[1] as usize], *orientation, sec),
+        ElemKind::Spring { nodes, law } => spring::stiffness(&nodes.iter().map(|&n| x[n as usize]).collect::<Vec<_>>(), *law),
     }
 }
 
@@ -61,6 +62,7 @@ pub fn checked_element_matrix(id: i64, kind: &ElemKind, x: &[[f64; 3]]) -> Resul
             ElemKind::Quad { .. } => "S4".into(),
             ElemKind::Tri { .. } => "S3".into(),
             ElemKind::Beam { .. } => "B31".into(),
+            ElemKind::Spring { .. } => "SPRING".into(),
         },
         message: e.to_string(),
     })

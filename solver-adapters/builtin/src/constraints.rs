@@ -1,6 +1,7 @@
 //! Linear multi-point constraints as exact eliminations: `*EQUATION`, `*MPC` BEAM/TIE and
 //! `*TIE` node-to-surface become "dependent DOF = Σ c·independent DOF" rows, cascades resolved.
 
+use crate::couplings;
 use crate::error::BuiltinError;
 use std::collections::{BTreeMap, HashMap};
 use twinmorph_solver_api::{FeModel, Mpc, Tie};
@@ -22,12 +23,10 @@ impl Dependencies {
     }
 }
 
-fn add_row(
-    raw: &mut BTreeMap<Dof, Vec<(Dof, f64)>>,
-    dep: Dof,
-    terms: Vec<(Dof, f64)>,
-    what: &dyn Fn() -> String,
-) -> Result<(), BuiltinError> {
+/// Dependent DOF → its expression, before cascades are resolved.
+pub(crate) type RawRows = BTreeMap<Dof, Vec<(Dof, f64)>>;
+
+pub(crate) fn add_row(raw: &mut RawRows, dep: Dof, terms: Vec<(Dof, f64)>, what: &dyn Fn() -> String) -> Result<(), BuiltinError> {
     if raw.contains_key(&dep) {
         return Err(BuiltinError::Constraint {
             what: what(),
@@ -208,23 +207,14 @@ pub fn build(model: &FeModel) -> Result<Dependencies, BuiltinError> {
     for (k, m) in model.mpcs.iter().enumerate() {
         let what = || format!("*MPC #{}", k + 1);
         match m {
-            Mpc::Beam { nodes: [a, b] } => {
+            Mpc::Beam { nodes: [a, b] } | Mpc::Pin { nodes: [a, b] } => {
                 if *a >= n || *b >= n {
                     return Err(BuiltinError::Constraint { what: what(), message: "node index out of range".into() });
                 }
-                let (xa, xb) = (model.coords[*a as usize], model.coords[*b as usize]);
-                let d = [xb[0] - xa[0], xb[1] - xa[1], xb[2] - xa[2]];
-                // u_b = u_a + θ_a × d, θ_b = θ_a
-                let rows: [Vec<(Dof, f64)>; 3] = [
-                    vec![((*a, 0), 1.0), ((*a, 4), d[2]), ((*a, 5), -d[1])],
-                    vec![((*a, 1), 1.0), ((*a, 5), d[0]), ((*a, 3), -d[2])],
-                    vec![((*a, 2), 1.0), ((*a, 3), d[1]), ((*a, 4), -d[0])],
-                ];
-                for (k, r) in rows.into_iter().enumerate() {
-                    add_row(&mut raw, (*b, k as u8), r.into_iter().filter(|t| t.1 != 0.0).collect(), &what)?;
-                }
-                for k in 3..6u8 {
-                    add_row(&mut raw, (*b, k), vec![((*a, k), 1.0)], &what)?;
+                if matches!(m, Mpc::Pin { .. }) {
+                    couplings::equal_rows(&mut raw, *a, *b, &[0, 1, 2], &what)?;
+                } else {
+                    couplings::rigid_rows(model, &mut raw, *a, *b, &[0, 1, 2, 3, 4, 5], &what)?;
                 }
             }
             Mpc::Tie { nodes } => {
@@ -244,6 +234,11 @@ pub fn build(model: &FeModel) -> Result<Dependencies, BuiltinError> {
             }
         }
     }
+    for c in &model.couplings {
+        couplings::coupling_rows(model, c, &mut raw)?;
+    }
+    couplings::connector_rows(model, &mut raw)?;
+    couplings::check_rigid_elements(model, &raw)?;
     let mut untied = Vec::new();
     for t in &model.ties {
         tie_rows(model, t, &mut raw, &mut untied)?;

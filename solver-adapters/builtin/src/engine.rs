@@ -165,6 +165,7 @@ impl Engine {
             None => run()?,
         }
         let mut rhs = load_vector(layout, &deps, &frames, &case.forces);
+        steady_references(model, case, layout, values);
         // DOFs without any stiffness (e.g. dummy nodes of *EQUATIONs) do not interact: pin them
         for c in 0..ndof {
             if fixed[c].is_none() && values[layout.col_ptr[c] as usize] == 0.0 {
@@ -245,6 +246,19 @@ impl Engine {
         stats.two_domain = factor.is_split();
         stats.bytes = layout.bytes() + 8 * values.capacity() + factor.bytes() + 8 * 4 * ndof;
         Ok(Solution { u, stats })
+    }
+}
+
+/// A coupling's unloaded reference node can keep a motion its members do not see (a turn
+/// about the line of collinear members coupled in translation only): a stiffness of 10⁻⁶ of
+/// its own diagonal holds it still without moving anything else measurably.
+fn steady_references(model: &FeModel, case: &StaticCase, layout: &Layout, values: &mut [f64]) {
+    let loaded: std::collections::HashSet<u32> = case.forces.iter().map(|f| f.0).collect();
+    for c in model.couplings.iter().filter(|c| !loaded.contains(&c.reference)) {
+        let r = c.reference as usize;
+        for dof in layout.node_start[r]..layout.node_start[r + 1] {
+            values[layout.col_ptr[dof as usize] as usize] *= 1.0 + 1e-6;
+        }
     }
 }
 

@@ -16,6 +16,7 @@ pub mod adapter;
 pub(crate) mod assemble;
 pub mod case;
 pub(crate) mod constraints;
+pub(crate) mod couplings;
 pub mod dat;
 pub(crate) mod elements;
 pub mod engine;

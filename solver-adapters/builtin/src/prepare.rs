@@ -2,6 +2,7 @@
 //! formulations, sections and materials looked up, everything unmodelled refused up front.
 
 use crate::elements::beam::BeamSection;
+use crate::elements::spring::SpringLaw;
 use crate::elements::ShellSection;
 use crate::error::BuiltinError;
 use twinmorph_solver_api::{BeamProfile, Element, ElementFamily, FeModel, Material, Property};
@@ -11,6 +12,7 @@ pub enum ElemKind {
     Quad { nodes: [u32; 4], sec: ShellSection },
     Tri { nodes: [u32; 3], sec: ShellSection },
     Beam { nodes: [u32; 2], sec: BeamSection, orientation: Option<[f64; 3]> },
+    Spring { nodes: Vec<u32>, law: SpringLaw },
 }
 
 impl ElemKind {
@@ -19,6 +21,7 @@ impl ElemKind {
             ElemKind::Quad { nodes, .. } => nodes,
             ElemKind::Tri { nodes, .. } => nodes,
             ElemKind::Beam { nodes, .. } => nodes,
+            ElemKind::Spring { nodes, .. } => nodes,
         }
     }
 }
@@ -109,7 +112,10 @@ pub fn prepare(model: &FeModel) -> Result<Prepared, BuiltinError> {
                     _ => return Err(fail(format!("{} nodes given", el.nodes.len()))),
                 }
             }
-            (ElementFamily::Shell3 | ElementFamily::Shell4 | ElementFamily::Beam2, other) => {
+            (ElementFamily::Spring, Property::Spring { dofs, stiffness, .. }) => spring(el, dofs, *stiffness)?,
+            // connectors are constraints, rigid elements move with their rigid body
+            (ElementFamily::Connector | ElementFamily::Rigid, _) => continue,
+            (ElementFamily::Shell3 | ElementFamily::Shell4 | ElementFamily::Beam2 | ElementFamily::Spring, other) => {
                 let kw = match other {
                     Property::Other { keyword, .. } => keyword.clone(),
                     _ => "a mismatched section".into(),
@@ -123,4 +129,22 @@ pub fn prepare(model: &FeModel) -> Result<Prepared, BuiltinError> {
         out.push((el.id, kind));
     }
     Ok(Prepared { elements: out, ignored_behaviours: ignored })
+}
+
+/// A spring element: SPRINGA takes no DOFs, SPRING1 one, SPRING2 two (1..=6 in the deck).
+fn spring(el: &Element, dofs: &[u8], k: f64) -> Result<ElemKind, BuiltinError> {
+    let fail = |message: String| BuiltinError::Element { id: el.id, type_name: el.type_name.clone(), message };
+    if !k.is_finite() {
+        return Err(fail(format!("spring stiffness {k} is not finite")));
+    }
+    let d = |i: usize| dofs.get(i).map(|d| d - 1).filter(|d| *d < 6);
+    let law = match (el.type_name.as_str(), el.nodes.len()) {
+        ("SPRINGA", 2) => SpringLaw::Axial { k },
+        ("SPRING2", 2) => {
+            SpringLaw::Dofs { a: d(0).ok_or_else(|| fail("*SPRING names no DOFs".into()))?, b: d(1).or(d(0)).unwrap_or(0), k }
+        }
+        ("SPRING1", 1) => SpringLaw::Ground { a: d(0).ok_or_else(|| fail("*SPRING names no DOF".into()))?, k },
+        (_, n) => return Err(fail(format!("{n} nodes given"))),
+    };
+    Ok(ElemKind::Spring { nodes: el.nodes.clone(), law })
 }

@@ -78,6 +78,13 @@ const MODELLED: &[&str] = &[
     "BOUNDARY",
     "CLOAD",
     "NODEPRINT",
+    "COUPLING",
+    "KINEMATIC",
+    "DISTRIBUTING",
+    "KINEMATICCOUPLING",
+    "RIGIDBODY",
+    "SPRING",
+    "CONNECTORSECTION",
     "TRANSFORM",
 ];
 
@@ -98,6 +105,8 @@ struct Builder<'d> {
     user_elements: HashMap<String, usize>,
     /// The `*SYSTEM` block in effect for following `*NODE` data.
     system: Option<Src>,
+    /// The `*COUPLING` just read, which its `*KINEMATIC`/`*DISTRIBUTING` option completes.
+    coupling: Option<usize>,
 }
 
 fn scope_key(s: Scope) -> usize {
@@ -121,6 +130,7 @@ pub fn build_model(deck: &Deck) -> Result<Model, DeckError> {
         warnings: Vec::new(),
         user_elements: HashMap::new(),
         system: None,
+        coupling: None,
     };
     let order = deck.read_order();
     if let Some(d) = order.outside.iter().find(|d| d.file != 0) {
@@ -186,6 +196,7 @@ impl<'d> Builder<'d> {
         if !MATERIAL_OPTIONS.contains(&name) {
             self.material = None;
         }
+        let coupling = self.coupling.take();
         if matches!(name, "NODE" | "ELEMENT" | "NSET" | "ELSET" | "EQUATION") && kw.has("INPUT") {
             return Err(err(deck, src, ErrorKind::InputParamUnsupported { keyword: kw.raw_name.trim().to_string() }));
         }
@@ -237,6 +248,38 @@ impl<'d> Builder<'d> {
                 }
             }
             "SHELLSECTION" | "BEAMSECTION" | "BEAMGENERALSECTION" => self.section(kw, name, recs(), src)?,
+            "SPRING" => {
+                let def = couplings::spring(deck, kw, &recs(), src)?;
+                self.mesh().sections.push(def);
+            }
+            "CONNECTORSECTION" => {
+                let def = couplings::connector_section(kw, &recs(), src);
+                self.mesh().sections.push(def);
+            }
+            "COUPLING" => {
+                let def = couplings::coupling(kw, src);
+                self.mesh().couplings.push(def);
+                self.coupling = Some(self.mesh().couplings.len() - 1);
+            }
+            "KINEMATIC" | "DISTRIBUTING" => {
+                let Some(c) = coupling else {
+                    return Err(err(deck, src, ErrorKind::Invalid(format!("*{} must follow a *COUPLING", kw.raw_name.trim()))));
+                };
+                let dofs = couplings::coupling_dofs(deck, &recs())?;
+                let def = &mut self.mesh().couplings[c];
+                def.dofs = dofs;
+                if name == "DISTRIBUTING" {
+                    def.kind = CouplingKind::Distributing;
+                }
+            }
+            "RIGIDBODY" => {
+                let def = couplings::rigid_body(kw, src);
+                self.mesh().couplings.push(def);
+            }
+            "KINEMATICCOUPLING" => {
+                let defs = couplings::kinematic_coupling(deck, kw, &recs())?;
+                self.mesh().couplings.extend(defs);
+            }
             n if n.ends_with("SECTION") && kw.has("ELSET") => {
                 let elset = kw.value("ELSET").unwrap_or("").to_ascii_uppercase();
                 let material = kw.value("MATERIAL").map(str::to_string);

@@ -4,9 +4,9 @@
 /// Node count of a known element type (upper-case name), `None` for unknown types.
 pub fn expected_nodes(type_name: &str) -> Option<usize> {
     Some(match type_name {
-        "S3" | "S3R" | "STRI3" | "M3D3" | "CPS3" | "CPE3" | "CAX3" | "B32" | "B32R" | "T3D3" | "D" => 3,
-        "S4" | "S4R" | "S4R5" | "M3D4" | "M3D4R" | "CPS4" | "CPS4R" | "CPE4" | "CPE4R" | "CAX4" | "CAX4R" | "C3D4" | "F3D4" => 4,
-        "B31" | "B31R" | "B21" | "T3D2" | "T2D2" | "SPRINGA" | "SPRING2" | "DASHPOTA" | "DASHPOT2" | "GAPUNI" => 2,
+        "R3D3" | "S3" | "S3R" | "STRI3" | "M3D3" | "CPS3" | "CPE3" | "CAX3" | "B32" | "B32R" | "T3D3" | "D" => 3,
+        "R3D4" | "S4" | "S4R" | "S4R5" | "M3D4" | "M3D4R" | "CPS4" | "CPS4R" | "CPE4" | "CPE4R" | "CAX4" | "CAX4R" | "C3D4" | "F3D4" => 4,
+        "RB3D2" | "B31" | "B31R" | "B21" | "T3D2" | "T2D2" | "SPRINGA" | "SPRING2" | "DASHPOTA" | "DASHPOT2" | "GAPUNI" => 2,
         "S6" | "M3D6" | "CPS6" | "CPE6" | "CAX6" | "C3D6" | "F3D6" => 6,
         "S8" | "S8R" | "S8R5" | "M3D8" | "M3D8R" | "CPS8" | "CPS8R" | "CPE8" | "CPE8R" | "CAX8" | "CAX8R" | "C3D8" | "C3D8R" | "C3D8I"
         | "F3D8" | "F3D8R" | "F3D8I" => 8,

@@ -2,6 +2,7 @@
 //! `*Assembly`), with ids local to their scope. [`crate::flat`] turns it into global ids.
 
 mod build;
+mod couplings;
 pub mod elements;
 mod records;
 pub mod steps;
@@ -66,6 +67,15 @@ pub enum SectionKind {
         dims: Vec<f64>,
         direction: Option<[f64; 3]>,
         general: bool,
+    },
+    /// `*SPRING`: the coupled DOFs as written (none for `SPRINGA`) and the linear stiffness.
+    Spring {
+        dofs: Vec<u8>,
+        stiffness: f64,
+    },
+    /// `*CONNECTOR SECTION`: its connection types (`BEAM`, `JOIN` …), upper-cased.
+    Connector {
+        types: Vec<String>,
     },
     /// `*SOLID SECTION`, `*MEMBRANE SECTION` …: the keyword name.
     Other(String),
@@ -141,6 +151,46 @@ pub struct TieDef {
     pub src: Src,
 }
 
+/// How a [`CouplingDef`] ties its members to the reference node.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CouplingKind {
+    /// `*COUPLING` + `*KINEMATIC`: the members follow the reference node rigidly.
+    Kinematic,
+    /// `*COUPLING` + `*DISTRIBUTING`: the reference node follows the members' weighted mean.
+    Distributing,
+    /// `*RIGID BODY`: like kinematic, over an element or node set.
+    RigidBody,
+}
+
+/// What a coupling or rigid body ties to its reference node.
+#[derive(Debug, Clone, PartialEq)]
+pub enum CouplingMembers {
+    Surface(String),
+    /// A node set; `pinned` members (`PIN NSET=`) follow in translation only.
+    Nodes {
+        nset: String,
+        pinned: bool,
+    },
+    Elements(String),
+    /// `ANALYTICAL SURFACE=`: no nodes.
+    Analytical(String),
+}
+
+/// `*COUPLING` (with its `*KINEMATIC`/`*DISTRIBUTING` option) or `*RIGID BODY`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CouplingDef {
+    pub kind: CouplingKind,
+    pub name: String,
+    /// `REF NODE=`: a node id or the name of a one-node set (`None`: ccx makes one).
+    pub reference: Option<SetItem>,
+    /// `ROT NODE=` of a CalculiX `*RIGID BODY`: its translations are the body's rotations.
+    pub rotation_node: Option<SetItem>,
+    pub members: Vec<CouplingMembers>,
+    /// Coupled DOFs 1..=6 from the option's data lines (empty: all six).
+    pub dofs: Vec<u8>,
+    pub src: Src,
+}
+
 #[derive(Debug, Clone, PartialEq)]
 pub struct NodalThicknessDef {
     pub item: SetItem,
@@ -161,6 +211,7 @@ pub struct Mesh {
     pub equations: Vec<EquationDef>,
     pub mpcs: Vec<MpcDef>,
     pub ties: Vec<TieDef>,
+    pub couplings: Vec<CouplingDef>,
     pub nodal_thickness: Vec<NodalThicknessDef>,
 }
 

@@ -9,6 +9,7 @@
 pub mod beam;
 pub mod dkt;
 pub mod quad;
+pub mod spring;
 pub mod tri;
 
 use nalgebra::{Matrix3, Vector3};
