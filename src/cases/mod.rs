@@ -5,6 +5,7 @@
 pub mod damage;
 pub mod deck_out;
 pub mod field;
+pub mod from_deck;
 pub mod run;
 pub mod shapes;
 

@@ -32,8 +32,16 @@ impl From<CaseArg> for CaseKind {
 #[derive(Debug, clap::Args)]
 pub struct GenerateArgs {
     /// Which part.
-    #[arg(value_enum)]
-    pub case: CaseArg,
+    #[arg(value_enum, required_unless_present = "from_deck")]
+    pub case: Option<CaseArg>,
+    /// Make the scan of this deck's shells instead of a generated part: moved by a known
+    /// smooth field of --amplitude mm, split to half their size. Writes scan.stl and
+    /// floor.json (the deck itself is the model). The damage options apply.
+    #[arg(long, value_name = "DECK", conflicts_with = "case")]
+    pub from_deck: Option<PathBuf>,
+    /// Largest displacement scale of the --from-deck field, mm (default: 1 % of the shells' diagonal).
+    #[arg(long, value_name = "MM", requires = "from_deck")]
+    pub amplitude: Option<f64>,
     /// Output directory (model.inp, scan.stl).
     #[arg(short, long)]
     pub output: PathBuf,
@@ -128,7 +136,18 @@ pub fn run(args: GenerateArgs) -> Result<Outcome, CliError> {
     if args.shift_x.is_nan() || args.shift_x.abs() > 1e4 {
         return Err(CliError::Usage(anyhow::anyhow!("--shift-x must be a number of at most 10000 mm in size, got {}", args.shift_x)));
     }
-    let cells = crate::cases::estimated_cells(args.case.into(), args.element_size);
+    let damage = crate::cases::Damage {
+        crop_all: args.crop_all,
+        hole_count: args.hole_count,
+        hole_radius: args.hole_radius,
+        outlier_fraction: args.outliers,
+        outlier_size: args.outlier_size,
+        debris: args.debris,
+    };
+    let Some(kind) = args.case else {
+        return from_deck(&args, damage);
+    };
+    let cells = crate::cases::estimated_cells(kind.into(), args.element_size);
     if cells > MAX_CELLS {
         return Err(CliError::Usage(anyhow::anyhow!(
             "--element-size {} would make about {:.1e} elements and scan triangles (at most {MAX_CELLS:.0e}); give a larger size",
@@ -142,18 +161,11 @@ pub fn run(args: GenerateArgs) -> Result<Outcome, CliError> {
         crop: args.crop,
         shift_x: args.shift_x,
         dent: args.dent,
-        damage: crate::cases::Damage {
-            crop_all: args.crop_all,
-            hole_count: args.hole_count,
-            hole_radius: args.hole_radius,
-            outlier_fraction: args.outliers,
-            outlier_size: args.outlier_size,
-            debris: args.debris,
-        },
+        damage,
         seed: args.seed,
     };
     let frame = scan_frame(&args.scan_frame)?;
-    let mut case = generate(args.case.into(), args.element_size, variant);
+    let mut case = generate(kind.into(), args.element_size, variant);
     if case.scan_tris.is_empty() {
         return Err(CliError::Usage(anyhow::anyhow!("the crop and holes asked for remove the whole scan")));
     }
@@ -175,11 +187,48 @@ pub fn run(args: GenerateArgs) -> Result<Outcome, CliError> {
     let elems: usize = case.parts.iter().map(|p| p.mesh.faces.len()).sum();
     super::exit::print_stdout(&format!(
         "{:?}: {} nodes, {} shell elements, {} welds, scan {} triangles -> {}\n",
-        args.case,
+        kind,
         nodes,
         elems,
         case.welds.len(),
         case.scan_tris.len(),
+        args.output.display()
+    ))?;
+    Ok(Outcome::Ok)
+}
+
+/// `generate --from-deck`: the scan and floor of a deck's own shells.
+fn from_deck(args: &GenerateArgs, damage: crate::cases::Damage) -> Result<Outcome, CliError> {
+    let deck = args.from_deck.as_deref().unwrap_or(std::path::Path::new(""));
+    if args.amplitude.is_some_and(|a| !(a.is_finite() && a.abs() <= 1e4)) {
+        return Err(CliError::Usage(anyhow::anyhow!("--amplitude must be a number of at most 10000 mm in size")));
+    }
+    let opts = twinmorph_deck::ParseOptions::default();
+    let (_, model) = crate::fe_model::load_deck_and_model(deck, &opts).map_err(|e| CliError::Input(e.into()))?;
+    let Some(mut scan) = crate::cases::from_deck::scan_of(&model, args.amplitude) else {
+        return Err(CliError::Input(anyhow::anyhow!("{}: the model has no shell elements to make a scan of", deck.display())));
+    };
+    if !damage.is_none() {
+        crate::cases::damage::apply(&scan.nominal, &mut scan.coords, &mut scan.tris, &damage, args.seed);
+    }
+    std::fs::create_dir_all(&args.output).with_context(|| format!("cannot create {}", args.output.display())).map_err(CliError::Output)?;
+    let write = |name: &str, bytes: &[u8]| {
+        let p = args.output.join(name);
+        crate::atomic::write_atomic(&p, bytes).with_context(|| format!("cannot write {}", p.display())).map_err(CliError::Output)
+    };
+    let floor = serde_json::json!({
+        "what": "scan-to-model of the deck's nodes moved by the known field (the truth mesh): the floor a morph can reach",
+        "amplitude": scan.amplitude,
+        "scan_to_model": scan.floor,
+    });
+    write("floor.json", &serde_json::to_vec_pretty(&floor).unwrap_or_default())?;
+    write("scan.stl", &crate::cases::deck_out::stl_binary(&scan.coords, &scan.tris))?;
+    super::exit::print_stdout(&format!(
+        "{}: {} nodes, field {:.3} mm, scan {} triangles -> {}\n",
+        deck.display(),
+        model.coords.len(),
+        scan.amplitude,
+        scan.tris.len(),
         args.output.display()
     ))?;
     Ok(Outcome::Ok)
