@@ -183,6 +183,9 @@ fn read_steps(deck: &LoadedDeck) -> anyhow::Result<Steps> {
             out.frames.insert(n, frame);
         }
     }
+    // a loading block without data lines (`*DLOAD, OP=NEW` to clear loads) changes nothing
+    let with_data: std::collections::HashSet<(usize, usize)> =
+        deck.deck.read_order().blocks.iter().filter(|b| !b.data.is_empty()).map(|b| (b.stmt.file, deck.deck.block(b.stmt).line)).collect();
     let mut base = StepData::default();
     for item in model.initial.iter().filter(|i| !matches!(i, StepItem::NodePrint(_))) {
         apply(&r, item, &mut base)?;
@@ -196,7 +199,7 @@ fn read_steps(deck: &LoadedDeck) -> anyhow::Result<Steps> {
         s.ignored.clear();
         for (name, &src) in step.keywords.iter().zip(&step.keyword_sites) {
             let raw = deck.model.keyword_name(name);
-            if REFUSED_STEP_KEYWORDS.contains(&name.as_str()) {
+            if REFUSED_STEP_KEYWORDS.contains(&name.as_str()) && with_data.contains(&(src.file, src.line)) {
                 bail!(
                     "{}: *{raw} is not supported by the built-in solver (linear static, *BOUNDARY and *CLOAD only); use --solver calculix or --solver abaqus",
                     r.at(src)
