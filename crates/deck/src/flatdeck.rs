@@ -20,7 +20,7 @@ fn block_range(f: &SourceFile, bi: usize) -> std::ops::Range<usize> {
 }
 
 /// Kinematic couplings and rigid bodies written inside parts or the assembly, on global ids in
-/// the forms ccx reads (node sets, node surfaces, `*KINEMATIC` ranges). Distributing couplings
+/// the forms the deck's dialect reads (node sets, node surfaces, `*KINEMATIC` ranges). Distributing couplings
 /// are not written: a solver that needs them refuses the deck before it gets here.
 fn write_couplings(deck: &Deck, flat: &FlatModel, out: &mut String) {
     use crate::model::CouplingKind;
@@ -49,7 +49,9 @@ fn write_couplings(deck: &Deck, flat: &FlatModel, out: &mut String) {
         let refs = c.reference.map(|r| format!(", REF NODE={r}")).unwrap_or_default();
         if c.kind == CouplingKind::RigidBody {
             let rot = c.rotation_node.map(|r| format!(", ROT NODE={r}")).unwrap_or_default();
-            let _ = writeln!(out, "*RIGID BODY, NSET=TWINMORPH_COUPLED_{k}{refs}{rot}");
+            // the node set is `NSET=` to ccx, `TIE NSET=` to Abaqus
+            let nset = if deck.options.dialect == crate::Dialect::Abaqus { "TIE NSET" } else { "NSET" };
+            let _ = writeln!(out, "*RIGID BODY, {nset}=TWINMORPH_COUPLED_{k}{refs}{rot}");
             continue;
         }
         let _ = writeln!(out, "*SURFACE, NAME=TWINMORPH_COUPLED_{k}, TYPE=NODE\nTWINMORPH_COUPLED_{k}");

@@ -77,4 +77,8 @@ fn the_flat_deck_of_a_part_deck_carries_its_rigid_bodies_and_couplings() {
         "{text}"
     );
     assert!(text.contains("*NSET, NSET=TWINMORPH_COUPLED_1\n2, 3\n"), "{text}");
+    // read for Abaqus, the rigid body's node set is a TIE NSET
+    let abaqus = ParseOptions { dialect: twinmorph_deck::Dialect::Abaqus, ..ParseOptions::default() };
+    let d = LoadedDeck::from_bytes(Path::new("p.inp"), deck.as_bytes(), &abaqus).unwrap();
+    assert!(d.flat_model_deck().0.contains(&format!("*RIGID BODY, TIE NSET=TWINMORPH_COUPLED_0, REF NODE={reference}\n")));
 }
