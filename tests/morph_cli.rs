@@ -334,16 +334,55 @@ fn couplings_rigid_bodies_springs_and_pins_morph_and_ccx_refuses_what_it_cannot_
     assert!(!outc.join("iterations").exists());
 }
 
+/// A flat 160 × 80 mm plate of 16 × 8 S8R elements (mid-side nodes, no centre nodes).
+fn s8r_plate(dir: &Path) -> PathBuf {
+    let (nx, ny) = (16usize, 8usize);
+    let (cols, rows) = (2 * nx + 1, 2 * ny + 1);
+    let id = |i: usize, j: usize| 1 + i + j * cols;
+    let mut deck = String::from("*NODE, NSET=NALL\n");
+    for j in 0..rows {
+        for i in (0..cols).filter(|i| i % 2 == 0 || j % 2 == 0) {
+            deck += &format!("{}, {}, {}, 0.\n", id(i, j), 5.0 * i as f64, 5.0 * j as f64);
+        }
+    }
+    deck += "*ELEMENT, TYPE=S8R, ELSET=PLATE\n";
+    for (e, (ii, jj)) in (0..ny).flat_map(|jj| (0..nx).map(move |ii| (ii, jj))).enumerate() {
+        let (i, j) = (2 * ii, 2 * jj);
+        let n = [id(i, j), id(i + 2, j), id(i + 2, j + 2), id(i, j + 2), id(i + 1, j), id(i + 2, j + 1), id(i + 1, j + 2), id(i, j + 1)];
+        deck += &format!("{}, {}\n", e + 1, n.map(|k| k.to_string()).join(", "));
+    }
+    deck += "*MATERIAL, NAME=STEEL\n*ELASTIC\n210000., 0.3\n*SHELL SECTION, ELSET=PLATE, MATERIAL=STEEL\n1.5\n";
+    let p = dir.join("s8r.inp");
+    std::fs::write(&p, deck).unwrap();
+    p
+}
+
 #[test]
-fn second_order_shells_are_named_as_such() {
+fn second_order_shells_morph_with_ccx_mid_side_nodes_measured_and_the_builtin_solver_says_so() {
     let dir = tempfile::tempdir().unwrap();
-    let deck = dir.path().join("s8r.inp");
-    let nodes: String =
-        (0..8).map(|i| format!("{}, {}., {}., 0.\n", i + 1, [0, 2, 2, 0, 1, 2, 1, 0][i], [0, 0, 2, 2, 0, 1, 2, 1][i])).collect();
-    std::fs::write(&deck, format!("*NODE\n{nodes}*ELEMENT, TYPE=S8R, ELSET=P\n1, 1, 2, 3, 4, 5, 6, 7, 8\n")).unwrap();
-    let (code, err) = morph_exit(&[], &deck, &sample("scan.stl"), &dir.path().join("out"));
+    let deck = s8r_plate(dir.path());
+    let scan = dir.path().join("scan");
+    let g = bin().args(["generate", "--from-deck"]).arg(&deck).arg("-o").arg(&scan).output().unwrap();
+    assert!(g.status.success(), "{}", String::from_utf8_lossy(&g.stderr));
+    let (code, err) = morph_exit(&["--solver", "builtin"], &deck, &scan.join("scan.stl"), &dir.path().join("outb"));
     assert_eq!(code, Some(3), "{err}");
-    assert!(err.contains("second-order (S8R, element 1)"), "{err}");
+    assert!(err.contains("second-order shell S8R (element 1)") && err.contains("--solver calculix"), "{err}");
+    if !ccx_available() {
+        return;
+    }
+    let out = dir.path().join("outc");
+    let (code, err) = morph_exit(&["--solver", "calculix"], &deck, &scan.join("scan.stl"), &out);
+    assert_eq!(code, Some(0), "{err}");
+    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    assert_eq!(
+        (report["nodes"].as_u64(), report["measured_nodes"].as_u64(), report["shell_elements"].as_u64()),
+        (Some(433), Some(433), Some(128))
+    );
+    let its = report["iterations"].as_array().unwrap();
+    assert!(its.len() <= 6 && its[its.len() - 1]["after"]["max"].as_f64().unwrap() < 0.01, "{report}");
+    let floor: serde_json::Value = serde_json::from_slice(&std::fs::read(scan.join("floor.json")).unwrap()).unwrap();
+    let floor = floor["scan_to_model"]["over_model"]["max"].as_f64().unwrap();
+    assert!(report["scan_to_model"]["max"].as_f64().unwrap() <= floor + 0.02, "{report}");
 }
 
 /// `--scan-vtu`: the scan with its scan-to-model field against the written model, whose

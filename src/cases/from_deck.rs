@@ -22,10 +22,12 @@ fn shell_triangles(model: &FeModel) -> Vec<[u32; 3]> {
     let followers = model.follower_nodes();
     let mut tris = Vec::new();
     for e in model.elements.iter().filter(|e| e.family.is_shell() && !e.nodes.iter().all(|&n| followers[n as usize])) {
-        match *e.nodes.as_slice() {
-            [a, b, c] => tris.push([a, b, c]),
-            [a, b, c, d] => tris.extend([[a, b, c], [a, c, d]]),
-            _ => {}
+        for f in e.shell_faces() {
+            match *f.as_slice() {
+                [a, b, c] => tris.push([a, b, c]),
+                [a, b, c, d] => tris.extend([[a, b, c], [a, c, d]]),
+                _ => {}
+            }
         }
     }
     tris
@@ -66,7 +68,7 @@ pub fn scan_of(model: &FeModel, amplitude: Option<f64>) -> Option<DeckScan> {
     let tris = split_once(&mut nominal, &faces);
     let coords: Vec<[f64; 3]> = nominal.iter().map(|&p| field.apply(p)).collect();
     let truth: Vec<[f64; 3]> = model.coords.iter().map(|&p| field.apply(p)).collect();
-    let shells: Vec<Vec<u32>> = model.elements.iter().filter(|e| e.family.is_shell()).map(|e| e.nodes.clone()).collect();
+    let shells: Vec<Vec<u32>> = model.elements.iter().flat_map(|e| e.shell_faces()).collect();
     let h = crate::morph::mesh_info::median_edge(&truth, &shells);
     let scan = twinmorph_geom::TriMesh { vertices: coords.clone(), faces: tris.clone() };
     let points: Vec<[f64; 3]> = scan.vertices.iter().zip(scan.used_vertices()).filter(|(_, u)| *u).map(|(p, _)| *p).collect();

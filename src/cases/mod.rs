@@ -85,7 +85,7 @@ impl Case {
         use crate::morph::scan_to_model::{node_regions, scan_to_model};
         let model = self.fe_model();
         let truth: Vec<[f64; 3]> = (0..self.parts.len()).flat_map(|p| self.target_coords(p)).collect();
-        let faces: Vec<Vec<u32>> = model.elements.iter().filter(|e| e.family.is_shell()).map(|e| e.nodes.clone()).collect();
+        let faces: Vec<Vec<u32>> = model.elements.iter().flat_map(|e| e.shell_faces()).collect();
         let h = crate::morph::mesh_info::median_edge(&truth, &faces);
         let scan = twinmorph_geom::TriMesh { vertices: self.scan_coords.clone(), faces: self.scan_tris.clone() };
         let points: Vec<[f64; 3]> = scan.vertices.iter().zip(scan.used_vertices()).filter(|(_, u)| *u).map(|(p, _)| *p).collect();

@@ -325,7 +325,7 @@ fn series_statistics(parts: &[Part], outcomes: &[PartOutcome], out: &Path) -> Re
     }
     let (opts, _) = super::dialect::options_noted(super::dialect::DialectArg::Auto, &parts[0].model, None, false);
     let (_, nominal) = crate::fe_model::load_deck_and_model(&parts[0].model, &opts).map_err(|e| e.to_string())?;
-    let faces: Vec<Vec<u32>> = nominal.elements.iter().filter(|e| e.family.is_shell()).map(|e| e.nodes.clone()).collect();
+    let faces: Vec<Vec<u32>> = nominal.elements.iter().flat_map(|e| e.shell_faces()).collect();
     let normals = twinmorph_geom::normals::vertex_normals(&nominal.coords, &faces);
     let index: std::collections::HashMap<i64, usize> = nominal.node_ids.iter().enumerate().map(|(i, &id)| (id, i)).collect();
     let (mut along, mut moved) = (Vec::new(), vec![[0.0; 3]; nominal.coords.len()]);

@@ -135,7 +135,9 @@ pub fn text(r: &CompareReport) -> String {
         t.over_model.max, t.over_model.rms, t.over_model.p99, t.peak, t.interior_max, t.outline_max, t.corner_max, t.beyond_outline
     );
     let q = &r.quality;
-    s += &format!("element quality (Table 4): {} of {} fail", q.failing, q.checked);
+    // a second-order shell is checked as the facets its mid-side nodes split it into
+    let what = if q.checked == r.shell_elements { "" } else { " facets" };
+    s += &format!("element quality (Table 4): {} of {}{what} fail", q.failing, q.checked);
     let per: Vec<String> = q.per_criterion.iter().filter(|(_, &c)| c > 0).map(|(n, c)| format!("{n} {c}")).collect();
     if !per.is_empty() {
         s += &format!(" ({})", per.join(", "));

@@ -322,17 +322,10 @@ fn load_model(args: &MorphArgs, reader: Option<Dialect>) -> Result<LoadedModel, 
     notes.extend(deck.warnings().iter().map(|w| format!("warning: {w}")));
     notes.extend(crate::fe_model::leave_out_for_morph(&deck, &mut model).iter().map(|w| format!("warning: {w}")));
     if !model.elements.iter().any(|e| e.family.is_shell()) {
-        const SECOND_ORDER_SHELLS: &[&str] = &["S6", "S8", "S8R", "S8R5", "S9R5", "STRI65"];
-        let second = deck.flat.elements.iter().find(|e| SECOND_ORDER_SHELLS.contains(&e.type_name.to_ascii_uppercase().as_str()));
-        return Err(CliError::Input(match second {
-            Some(e) => anyhow!(
-                "{}: its shells are second-order ({}, element {}); twinmorph morphs first-order shells (S3, S3R, S4, S4R, STRI3) so far",
-                args.model.display(),
-                e.type_name,
-                e.id
-            ),
-            None => anyhow!("{}: the model has no shell elements (S3, S3R, S4, S4R, STRI3) to morph", args.model.display()),
-        }));
+        return Err(CliError::Input(anyhow!(
+            "{}: the model has no shell elements (S3, S3R, S4, S4R, STRI3, S6, S8, S8R) to morph",
+            args.model.display()
+        )));
     }
     crate::fe_model::check_node_placement(&deck, &model).map_err(|e| CliError::Input(e.into()))?;
     Ok(LoadedModel { reader, deck, model, notes })

@@ -8,6 +8,10 @@ pub enum ElementFamily {
     Shell3,
     /// 4-node shell: S4, S4R (and S4R5-like reduced variants).
     Shell4,
+    /// 6-node (second-order) shell: S6, STRI65.
+    Shell6,
+    /// 8-node (second-order) shell: S8, S8R, S8R5.
+    Shell8,
     /// 3- or 4-node membrane: M3D3, M3D4 (in-plane stiffness only).
     Membrane,
     /// 2-node beam: B31.
@@ -28,6 +32,8 @@ impl ElementFamily {
         match type_name.to_ascii_uppercase().as_str() {
             "S3" | "S3R" | "STRI3" => ElementFamily::Shell3,
             "S4" | "S4R" | "S4R5" => ElementFamily::Shell4,
+            "S6" | "STRI65" => ElementFamily::Shell6,
+            "S8" | "S8R" | "S8R5" => ElementFamily::Shell8,
             "M3D3" | "M3D4" | "M3D4R" => ElementFamily::Membrane,
             "B31" => ElementFamily::Beam2,
             "SPRING1" | "SPRING2" | "SPRINGA" => ElementFamily::Spring,
@@ -38,7 +44,15 @@ impl ElementFamily {
     }
 
     pub fn is_shell(self) -> bool {
-        matches!(self, ElementFamily::Shell3 | ElementFamily::Shell4)
+        matches!(self, ElementFamily::Shell3 | ElementFamily::Shell4 | ElementFamily::Shell6 | ElementFamily::Shell8)
+    }
+
+    /// Corner nodes of a shell (its first 3 or 4 nodes; mid-side nodes follow).
+    pub fn corners(self) -> usize {
+        match self {
+            ElementFamily::Shell3 | ElementFamily::Shell6 => 3,
+            _ => 4,
+        }
     }
 }
 
@@ -53,6 +67,29 @@ pub struct Element {
     pub nodes: Vec<u32>,
     /// Index into [`FeModel::properties`]; `None` when no section covers the element.
     pub property: Option<u32>,
+}
+
+impl Element {
+    /// The facets of a shell over all its nodes: the element itself for S3/S4; a second-order
+    /// shell split at its mid-side nodes (S6 into 4 triangles; S8 into 4 corner triangles and
+    /// the quad of its mid-side nodes), all turned like the element. Empty for other elements.
+    pub fn shell_faces(&self) -> Vec<Vec<u32>> {
+        let n = &self.nodes;
+        match (self.family, n.len()) {
+            (ElementFamily::Shell3 | ElementFamily::Shell4, _) => vec![n.clone()],
+            (ElementFamily::Shell6, 6) => {
+                vec![vec![n[0], n[3], n[5]], vec![n[3], n[1], n[4]], vec![n[5], n[4], n[2]], vec![n[3], n[4], n[5]]]
+            }
+            (ElementFamily::Shell8, 8) => vec![
+                vec![n[0], n[4], n[7]],
+                vec![n[4], n[1], n[5]],
+                vec![n[5], n[2], n[6]],
+                vec![n[7], n[6], n[3]],
+                vec![n[4], n[5], n[6], n[7]],
+            ],
+            _ => vec![],
+        }
+    }
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -338,6 +375,13 @@ mod tests {
     #[test]
     fn families() {
         assert_eq!(ElementFamily::of("s4r"), ElementFamily::Shell4);
+        assert!(ElementFamily::of("S8R").is_shell() && ElementFamily::of("S6").corners() == 3);
+        let s8 = Element { id: 1, type_name: "S8R".into(), family: ElementFamily::Shell8, nodes: (0..8).collect(), property: None };
+        let faces = s8.shell_faces();
+        assert_eq!(faces.len(), 5);
+        // every node is on a facet, every edge of the element is split at its mid-side node
+        assert!((0..8).all(|k| faces.iter().any(|f| f.contains(&k))));
+        assert_eq!(faces[4], vec![4, 5, 6, 7]);
         assert_eq!(ElementFamily::of("STRI3"), ElementFamily::Shell3);
         assert_eq!(ElementFamily::of("C3D8"), ElementFamily::Other);
         assert!(ElementFamily::Shell3.is_shell());

@@ -109,13 +109,12 @@ pub fn compare(model: &FeModel, scan: &Scan, coverage_distance: f64) -> Result<(
     }
     let faces = shells
         .iter()
-        .map(|&i| {
+        .flat_map(|&i| {
             let e = &model.elements[i];
-            Face::from_nodes_collapsed(&e.nodes).ok_or_else(|| CompareError::BadShell {
-                id: e.id,
-                type_name: e.type_name.clone(),
-                nodes: e.nodes.len(),
-            })
+            let bad = || CompareError::BadShell { id: e.id, type_name: e.type_name.clone(), nodes: e.nodes.len() };
+            let sub = e.shell_faces();
+            let whole = if sub.is_empty() { vec![Err(bad())] } else { vec![] };
+            sub.into_iter().map(move |f| Face::from_nodes_collapsed(&f).ok_or_else(bad)).chain(whole)
         })
         .collect::<Result<Vec<Face>, CompareError>>()?;
     let mut surface = FeSurface::new(model.coords.clone(), faces).map_err(|e| CompareError::Surface(e.to_string()))?;

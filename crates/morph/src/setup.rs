@@ -110,16 +110,24 @@ pub fn surface(model: &FeModel, measured_elements: &[bool], scan_vertices: usize
         if !el.family.is_shell() {
             continue;
         }
-        let face = Face::from_nodes_collapsed(&el.nodes).filter(|f| {
-            let v = f.nodes();
-            (0..v.len()).all(|k| !v[..k].contains(&v[k]))
-        });
-        let Some(face) = face else {
+        let sub: Option<Vec<Face>> = el
+            .shell_faces()
+            .iter()
+            .map(|f| {
+                Face::from_nodes_collapsed(f).filter(|f| {
+                    let v = f.nodes();
+                    (0..v.len()).all(|k| !v[..k].contains(&v[k]))
+                })
+            })
+            .collect();
+        let Some(sub) = sub.filter(|s| !s.is_empty()) else {
             degenerate.push(el.id);
             continue;
         };
-        faces.push(face);
-        s.face_elements.push(e as u32);
+        for face in sub {
+            faces.push(face);
+            s.face_elements.push(e as u32);
+        }
         if measured_elements.get(e).copied().unwrap_or(false) {
             for &v in &el.nodes {
                 s.measured[v as usize] = true;

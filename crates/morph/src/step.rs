@@ -459,7 +459,6 @@ impl<'p, 'a> Morph<'p, 'a> {
     /// The report of a stopped morph (`total_seconds` zero; the caller measures it).
     pub fn report(&self, state: &MorphState, solver: &str) -> MorphReport {
         let problem = self.problem;
-        let faces = &problem.faces;
         let initial = self.nominal.stats;
         let regions = self.scan_to_model(&state.best.coords, 1);
         let scan_to_model = regions.over_model;
@@ -493,7 +492,7 @@ impl<'p, 'a> Morph<'p, 'a> {
         MorphReport {
             solver: solver.to_string(),
             nodes: problem.model.coords.len(),
-            shell_elements: faces.len(),
+            shell_elements: problem.model.elements.iter().filter(|e| e.family.is_shell()).count(),
             measured_nodes: problem.measured.iter().filter(|m| **m).count(),
             element_size: self.element_size,
             initial,

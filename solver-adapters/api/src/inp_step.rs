@@ -1,7 +1,7 @@
 //! The morph step as `.inp` text that ccx and Abaqus both read: normal BCs as `*EQUATION`s on one
 //! dummy node, vector BCs as `*BOUNDARY` DOFs 1–3, `*NORMAL` against knots, `*NODE PRINT`.
 
-use crate::{ElementFamily, FeModel, Prescribed, SolveError, SolveJob};
+use crate::{FeModel, Prescribed, SolveError, SolveJob};
 use std::collections::HashSet;
 use std::fmt::Write as _;
 use twinmorph_geom::vec::{cross, norm, sub};
@@ -192,7 +192,8 @@ pub fn morph_step(job: &SolveJob<'_>, extra_output: &str) -> Result<String, Solv
 fn write_normals(w: &mut String, model: &FeModel, coords: &[[f64; 3]], normals: &[[f64; 3]]) -> Result<(), SolveError> {
     let mut any = false;
     for e in model.elements.iter().filter(|e| e.family.is_shell()) {
-        let corners = e.nodes.len().min(if e.family == ElementFamily::Shell3 { 3 } else { 4 });
+        // mid-side nodes get ccx's own normal, which follows the corners'
+        let corners = e.nodes.len().min(e.family.corners());
         for k in 0..corners {
             let node = e.nodes[k];
             let Some(&n) = normals.get(node as usize) else {

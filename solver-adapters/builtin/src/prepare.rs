@@ -122,6 +122,10 @@ pub fn prepare(model: &FeModel) -> Result<Prepared, BuiltinError> {
                 };
                 return Err(BuiltinError::Unsupported { what: format!("element {} ({}) with {kw}", el.id, el.type_name) });
             }
+            (ElementFamily::Shell6 | ElementFamily::Shell8, _) => {
+                let what = format!("the second-order shell {} (element {}): it has first-order shells only", el.type_name, el.id);
+                return Err(BuiltinError::Unsupported { what });
+            }
             (ElementFamily::Membrane | ElementFamily::Other, _) => {
                 return Err(BuiltinError::Unsupported { what: format!("element type {} (element {})", el.type_name, el.id) })
             }

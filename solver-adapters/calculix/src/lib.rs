@@ -115,7 +115,7 @@ pub fn collect(job: &SolveJob<'_>, dir: &Path, fin: &Finished) -> Result<Displac
         }
     }
     let u = displacements_from_dat(job, &text).map_err(|(l, m)| invalid(l, m))?;
-    check_physics(job.load, job.coords, &u, &PhysicsTolerance::default())?;
+    check_physics(job.load, job.coords, &u, &tolerance(job.model))?;
     Ok(u)
 }
 
@@ -260,5 +260,19 @@ impl Solver for CalculixSolver {
         let this = self.clone();
         let job = *job;
         async move { this.run_job(&job).await }
+    }
+}
+
+/// ccx expands a second-order shell into a solid, and the shell-node displacement it prints
+/// meets a prescribed value only to about 10⁻⁴ of it (measured on an S8R plate: 9.3e-5 mm of
+/// 1.16 mm). First-order shells meet it to the printed digits. The morph needs 10⁻² mm.
+fn tolerance(model: &twinmorph_solver_api::FeModel) -> PhysicsTolerance {
+    use twinmorph_solver_api::ElementFamily;
+    let second_order = model.elements.iter().any(|e| matches!(e.family, ElementFamily::Shell6 | ElementFamily::Shell8));
+    let exact = PhysicsTolerance::default();
+    if second_order {
+        PhysicsTolerance { abs: 1e-4, rel: 2e-4, ..exact }
+    } else {
+        exact
     }
 }
