@@ -34,9 +34,11 @@ const STIFFNESS_KEYWORDS: &[&str] = &[
     "CONTACT",
 ];
 
-/// Contact and load-history keywords: the morph's load case needs none of them, so they are
-/// left out of the solver's model deck (they stay in the written deck).
+/// Contact and load-history keywords, and Abaqus' print control (ccx cannot read
+/// `*PREPRINT`): the morph's load case needs none of them, so they are left out of the
+/// solver's model deck (they stay in the written deck).
 pub const MORPH_LEAVES_OUT: &[&str] = &[
+    "PREPRINT",
     "CONTACTPAIR",
     "CONTACT",
     "CONTACTINCLUSIONS",

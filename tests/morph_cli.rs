@@ -264,7 +264,7 @@ fn included_node_file_is_written_beside_the_morphed_deck() {
 /// The bead panel with a contact pair of its two faces, a friction interaction and an amplitude.
 fn deck_with_contact(dir: &Path) -> PathBuf {
     let nominal = std::fs::read_to_string(sample("model.inp")).unwrap();
-    let contact = "*SURFACE, NAME=SA, TYPE=ELEMENT\nPART, SPOS\n*SURFACE, NAME=SB, TYPE=ELEMENT\nPART, SNEG\n\
+    let contact = "*PREPRINT, ECHO=NO, MODEL=NO, HISTORY=NO, CONTACT=NO\n*SURFACE, NAME=SA, TYPE=ELEMENT\nPART, SPOS\n*SURFACE, NAME=SB, TYPE=ELEMENT\nPART, SNEG\n\
 *SURFACE INTERACTION, NAME=SI\n*SURFACE BEHAVIOR, PRESSURE-OVERCLOSURE=HARD\n*FRICTION\n0.2\n\
 *CONTACT PAIR, INTERACTION=SI, TYPE=SURFACE TO SURFACE\nSA, SB\n*AMPLITUDE, NAME=A1\n0., 0., 1., 1.\n";
     let p = dir.join("contact.inp");
@@ -280,7 +280,7 @@ fn contact_pairs_and_amplitudes_are_left_out_of_the_load_case_with_one_warning_e
     let (code, err) = morph_exit(&[], &model, &sample("scan.stl"), &out);
     assert_eq!(code, Some(0), "{err}");
     assert_eq!(err.matches("*CONTACT PAIR (x1) left out of the morph's load case").count(), 1, "{err}");
-    assert!(err.contains("contact.inp:2635: *CONTACT PAIR") && err.contains("contact.inp:2637: *AMPLITUDE"), "{err}");
+    assert!(err.contains("contact.inp:2636: *CONTACT PAIR") && err.contains("contact.inp:2638: *AMPLITUDE"), "{err}");
     let morphed = std::fs::read_to_string(out.join("morphed.inp")).unwrap();
     assert!(morphed.contains("*CONTACT PAIR, INTERACTION=SI") && morphed.contains("*AMPLITUDE, NAME=A1"));
     let report: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
@@ -294,6 +294,8 @@ fn contact_pairs_and_amplitudes_are_left_out_of_the_load_case_with_one_warning_e
     assert!(matches!(code, Some(0 | 1)), "{err}");
     let job = std::fs::read_to_string(outc.join("solver/iter_001/iter_001.inp")).unwrap();
     assert!(!job.contains("CONTACT PAIR") && !job.contains("*AMPLITUDE") && job.contains("*SURFACE INTERACTION"));
+    // Abaqus' print control, which every CAE export has, would make ccx warn that it cannot read it
+    assert!(!job.contains("*PREPRINT") && err.contains("*PREPRINT (x1) left out"), "{err}");
 }
 
 /// The bead panel with a kinematic coupling, a ccx-style rigid body, a distributing coupling,
