@@ -4,7 +4,7 @@
 use crate::deck::flat::FlatModel;
 use crate::deck::model::steps::StepItem;
 use crate::deck::model::{CouplingKind, SectionKind};
-use crate::deck::{LoadedDeck, ParseOptions};
+use crate::deck::{LoadedDeck, ParseOptions, Scope};
 use std::collections::HashMap;
 use std::path::Path;
 use twinmorph_solver_api::{
@@ -346,20 +346,14 @@ pub fn check_calculix_solvable(deck: &LoadedDeck, fe: &FeModel) -> Result<(), Mo
         }
     }
     if deck.has_parts() {
-        let mut depth = 0usize;
-        for st in deck.deck.statements() {
+        for (st, scope) in deck.deck.scoped_statements() {
             let b = deck.deck.block(st);
-            match b.keyword.name.as_str() {
-                "PART" | "ASSEMBLY" => depth += 1,
-                "ENDPART" | "ENDASSEMBLY" => depth = depth.saturating_sub(1),
-                name if depth > 0 && NOT_REGENERATED_IN_PARTS.contains(&name) => {
-                    return Err(ModelError::Refused(format!(
-                        "{}: *{} inside a *Part or *Assembly: the flat deck twinmorph writes for ccx does not carry it yet; {BUILTIN}",
-                        deck.deck.location(st.file, b.line),
-                        b.keyword.display_name()
-                    )));
-                }
-                _ => {}
+            if scope == Scope::InPart && NOT_REGENERATED_IN_PARTS.contains(&b.keyword.name.as_str()) {
+                return Err(ModelError::Refused(format!(
+                    "{}: *{} inside a *Part or *Assembly: the flat deck twinmorph writes for ccx does not carry it yet; {BUILTIN}",
+                    deck.deck.location(st.file, b.line),
+                    b.keyword.display_name()
+                )));
             }
         }
     }

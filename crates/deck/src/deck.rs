@@ -25,6 +25,17 @@ pub struct Stmt {
     pub block: usize,
 }
 
+/// Where a statement stands in the deck's structure.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Scope {
+    /// The model definition outside parts, the assembly and steps.
+    TopLevel,
+    /// Inside a `*Part` or the `*Assembly`, their bracket keywords included.
+    InPart,
+    /// Inside `*STEP … *END STEP`, both keywords included.
+    InStep,
+}
+
 /// One data line: file index in [`Deck::files`] and 0-based line index in that file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct DataLine {
@@ -159,6 +170,36 @@ impl Deck {
         let map: HashMap<(usize, usize), usize> = self.includes.iter().map(|i| ((i.from, i.block), i.to)).collect();
         let mut out = Vec::new();
         self.walk(0, &map, &mut out, 0);
+        out
+    }
+
+    /// [`Deck::statements`], each with where it stands. The `*Part`/`*Assembly` bracket
+    /// keywords count as inside; a part's scope wins over a step's.
+    pub fn scoped_statements(&self) -> Vec<(Stmt, Scope)> {
+        let (mut depth, mut in_step) = (0usize, false);
+        let mut out = Vec::new();
+        for st in self.statements() {
+            let name = self.block(st).keyword.name.as_str();
+            let bracket = matches!(name, "PART" | "ASSEMBLY" | "ENDPART" | "ENDASSEMBLY");
+            match name {
+                "PART" | "ASSEMBLY" => depth += 1,
+                "STEP" => in_step = true,
+                _ => {}
+            }
+            let scope = if depth > 0 || bracket {
+                Scope::InPart
+            } else if in_step {
+                Scope::InStep
+            } else {
+                Scope::TopLevel
+            };
+            match name {
+                "ENDPART" | "ENDASSEMBLY" => depth = depth.saturating_sub(1),
+                "ENDSTEP" => in_step = false,
+                _ => {}
+            }
+            out.push((st, scope));
+        }
         out
     }
 

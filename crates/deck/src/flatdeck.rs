@@ -4,7 +4,7 @@
 use crate::edit::format_like;
 use crate::flat::FlatModel;
 use crate::syntax::{Block, SourceFile};
-use crate::{DataLine, Deck};
+use crate::{DataLine, Deck, Scope};
 use std::collections::HashMap;
 use std::fmt::Write as _;
 
@@ -24,19 +24,12 @@ fn block_range(f: &SourceFile, bi: usize) -> std::ops::Range<usize> {
 /// are not written: a solver that needs them refuses the deck before it gets here.
 fn write_couplings(deck: &Deck, flat: &FlatModel, out: &mut String) {
     use crate::model::CouplingKind;
-    let mut inside = std::collections::HashSet::new();
-    let mut depth = 0usize;
-    for st in deck.statements() {
-        let b = deck.block(st);
-        match b.keyword.name.as_str() {
-            "PART" | "ASSEMBLY" => depth += 1,
-            "ENDPART" | "ENDASSEMBLY" => depth = depth.saturating_sub(1),
-            _ if depth > 0 => {
-                inside.insert((st.file, b.line));
-            }
-            _ => {}
-        }
-    }
+    let inside: std::collections::HashSet<(usize, usize)> = deck
+        .scoped_statements()
+        .into_iter()
+        .filter(|&(_, scope)| scope == Scope::InPart)
+        .map(|(st, _)| (st.file, deck.block(st).line))
+        .collect();
     let written = flat.couplings.iter().filter(|c| c.kind != CouplingKind::Distributing && c.pinned.is_empty() && !c.nodes.is_empty());
     for (k, c) in written.enumerate() {
         // the keyword line of its block (a *KINEMATIC COUPLING's src is a data line)
@@ -262,18 +255,13 @@ pub fn generate_flat(deck: &Deck, flat: &FlatModel, leave_out: &[&str]) -> (Stri
         "ASSEMBLY",
         "ENDASSEMBLY",
     ];
-    let mut depth = 0usize;
+    let scoped = deck.scoped_statements();
     let mut left_out: std::collections::BTreeMap<String, (usize, String)> = Default::default();
-    for s in deck.statements() {
+    for &(s, scope) in &scoped {
         let b = deck.block(s);
         let name = b.keyword.name.as_str();
-        match name {
-            "PART" | "ASSEMBLY" => depth += 1,
-            "ENDPART" | "ENDASSEMBLY" => depth = depth.saturating_sub(1),
-            _ => {}
-        }
         let is_section = name.ends_with("SECTION") && b.keyword.has("ELSET");
-        if depth > 0 && !REGENERATED.contains(&name) && !is_section {
+        if scope == Scope::InPart && !REGENERATED.contains(&name) && !is_section {
             let e = left_out.entry(name.to_string()).or_insert((0, deck.location(s.file, b.line).to_string()));
             e.0 += 1;
         }
@@ -282,24 +270,9 @@ pub fn generate_flat(deck: &Deck, flat: &FlatModel, leave_out: &[&str]) -> (Stri
         omitted.push(format!("*{kw} x{count} (first at {first})"));
     }
     // Top-level blocks outside parts, the assembly and steps (materials, ...).
-    let mut scope_depth = 0usize;
-    let mut in_step = false;
-    for s in deck.statements() {
+    for &(s, scope) in &scoped {
         let b = deck.block(s);
-        match b.keyword.name.as_str() {
-            "PART" | "ASSEMBLY" => scope_depth += 1,
-            "ENDPART" | "ENDASSEMBLY" => {
-                scope_depth = scope_depth.saturating_sub(1);
-                continue;
-            }
-            "STEP" => in_step = true,
-            "ENDSTEP" => {
-                in_step = false;
-                continue;
-            }
-            _ => {}
-        }
-        if scope_depth == 0 && !in_step && b.keyword.name != "HEADING" && !leave_out.contains(&b.keyword.name.as_str()) {
+        if scope == Scope::TopLevel && b.keyword.name != "HEADING" && !leave_out.contains(&b.keyword.name.as_str()) {
             for l in &deck.files[s.file].lines[block_range(&deck.files[s.file], s.block)] {
                 push_line(&mut out, &l.text);
             }

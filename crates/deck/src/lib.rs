@@ -60,7 +60,7 @@ pub mod parse;
 pub mod syntax;
 pub mod transform;
 
-pub use deck::{DataLine, Deck, Include, LogicalBlock, ReadOrder, Stmt};
+pub use deck::{DataLine, Deck, Include, LogicalBlock, ReadOrder, Scope, Stmt};
 pub use error::{DeckError, ErrorKind, Location, Warning};
 pub use loaded::LoadedDeck;
 pub use parse::{Dialect, DialectGuess, ParseOptions};

@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 use twinmorph_deck::syntax::LineKind;
-use twinmorph_deck::{Deck, ErrorKind, LoadedDeck, ParseOptions};
+use twinmorph_deck::{Deck, ErrorKind, LoadedDeck, ParseOptions, Scope};
 
 fn parse(text: &str) -> Deck {
     Deck::parse_bytes(Path::new("t.inp"), text.as_bytes(), &ParseOptions::default()).unwrap()
@@ -23,6 +23,33 @@ fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
 }
 
 const TRI: &str = "*NODE\n1, 0., 0., 0.\n2, 1., 0., 0.\n3, 1., 1., 0.\n*ELEMENT, TYPE=S3, ELSET=E\n1, 1, 2, 3\n";
+
+#[test]
+fn every_statement_knows_whether_it_stands_in_a_part_a_step_or_the_model() {
+    let text = "*HEADING\n*PART, NAME=P\n*NODE\n1, 0., 0., 0.\n*END PART\n*MATERIAL, NAME=M\n*ASSEMBLY, NAME=A\n\
+                *INSTANCE, NAME=I, PART=P\n*END INSTANCE\n*TIE, NAME=T\n*END ASSEMBLY\n*STEP\n*STATIC\n*END STEP\n*ELASTIC\n";
+    let deck = parse(text);
+    let scopes: Vec<(String, Scope)> =
+        deck.scoped_statements().into_iter().map(|(st, scope)| (deck.block(st).keyword.name.clone(), scope)).collect();
+    let (top, part, step) = (Scope::TopLevel, Scope::InPart, Scope::InStep);
+    let want = [
+        ("HEADING", top),
+        ("PART", part),
+        ("NODE", part),
+        ("ENDPART", part),
+        ("MATERIAL", top),
+        ("ASSEMBLY", part),
+        ("INSTANCE", part),
+        ("ENDINSTANCE", part),
+        ("TIE", part),
+        ("ENDASSEMBLY", part),
+        ("STEP", step),
+        ("STATIC", step),
+        ("ENDSTEP", step),
+        ("ELASTIC", top),
+    ];
+    assert_eq!(scopes, want.map(|(n, s)| (n.to_string(), s)));
+}
 
 #[test]
 fn keyword_lines_indented_with_blanks_or_tabs_are_keywords() {
