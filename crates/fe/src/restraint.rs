@@ -33,6 +33,7 @@ pub fn check_restrained(model: &FeModel, coords: &[[f64; 3]], load: &LoadCase) -
             }
         }
     }
+    let held_rotations = held_rotations(model, &prescribed);
     let comps = model.components();
     let total = comps.len();
     let mut problems = Vec::new();
@@ -40,7 +41,7 @@ pub fn check_restrained(model: &FeModel, coords: &[[f64; 3]], load: &LoadCase) -
         if !comp.iter().any(|&k| in_element[k as usize]) {
             continue;
         }
-        let free = free_rigid_modes(coords, comp, &prescribed);
+        let free = free_rigid_modes(coords, comp, &prescribed, &held_rotations);
         if !free.is_empty() {
             let ids: Vec<String> = comp.iter().take(5).map(|&k| model.node_ids[k as usize].to_string()).collect();
             problems.push(format!(
@@ -63,7 +64,7 @@ pub fn check_restrained(model: &FeModel, coords: &[[f64; 3]], load: &LoadCase) -
 }
 
 /// Descriptions of the free rigid modes of one component (empty when held).
-fn free_rigid_modes(coords: &[[f64; 3]], comp: &[u32], prescribed: &[Option<&Prescribed>]) -> Vec<String> {
+fn free_rigid_modes(coords: &[[f64; 3]], comp: &[u32], prescribed: &[Option<&Prescribed>], held_rotations: &[(u32, usize)]) -> Vec<String> {
     let m = comp.len() as f64;
     let mut c = [0.0; 3];
     for &k in comp {
@@ -103,6 +104,12 @@ fn free_rigid_modes(coords: &[[f64; 3]], comp: &[u32], prescribed: &[Option<&Pre
             }
         }
     }
+    for &(k, axis) in held_rotations {
+        if comp.binary_search(&k).is_ok() {
+            // a held rotation holds ω·eₐ of the whole rigid motion
+            g[(3 + axis, 3 + axis)] += 1.0;
+        }
+    }
     let eig = SymmetricEigen::new(g);
     let lmax = eig.eigenvalues.iter().cloned().fold(0.0, f64::max);
     let mut out = Vec::new();
@@ -127,4 +134,27 @@ fn free_rigid_modes(coords: &[[f64; 3]], comp: &[u32], prescribed: &[Option<&Pre
         }
     }
     out
+}
+
+/// Rotation DOFs carried by another node's translations (a `ROT NODE`: equations
+/// θₐ(reference) = u_b(rotation node)), as (reference, axis 0..3, rotation node).
+pub fn rotation_links(model: &FeModel) -> Vec<(u32, usize, u32)> {
+    model
+        .equations
+        .iter()
+        .filter_map(|eq| {
+            let [(p, dp, _), (q, dq, _)] = eq.terms.as_slice() else { return None };
+            let ((a, da), (b, db)) = if *dp >= 4 { ((*p, *dp), (*q, *dq)) } else { ((*q, *dq), (*p, *dp)) };
+            (matches!(da, 4..=6) && da - 3 == db).then_some((a, (da - 4) as usize, b))
+        })
+        .collect()
+}
+
+/// Rotations held because the node carrying them is prescribed in full.
+fn held_rotations(model: &FeModel, prescribed: &[Option<&Prescribed>]) -> Vec<(u32, usize)> {
+    rotation_links(model)
+        .into_iter()
+        .filter(|&(_, _, b)| matches!(prescribed.get(b as usize), Some(Some(Prescribed::Vector(_)))))
+        .map(|(a, axis, _)| (a, axis))
+        .collect()
 }

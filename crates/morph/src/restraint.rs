@@ -2,7 +2,8 @@
 //! in-plane rigid modes of a flat part free (a mechanism); when a component has no three
 //! vector-BC nodes, three well-spread normal-BC nodes become full vectors (value·n, zero
 //! tangential part), which fixes those modes without restraining in-plane deformation. A
-//! component held by nothing but a coupling's reference node keeps that node in place.
+//! component held by nothing but a coupling's reference node keeps that node (and the node
+//! carrying its rotations) in place.
 
 use twinmorph_fe::{FeModel, LoadCase, Prescribed};
 use twinmorph_geom::vec::{dot, sub};
@@ -14,6 +15,7 @@ pub fn ensure_restrained(model: &FeModel, coords: &[[f64; 3]], load: &mut LoadCa
     }
     let mut slot: std::collections::HashMap<u32, usize> = load.prescribed.iter().enumerate().map(|(k, (i, _))| (*i, k)).collect();
     let mut converted = 0;
+    let links = twinmorph_fe::restraint::rotation_links(model);
     for comp in model.components() {
         let vectors = comp.iter().filter(|i| slot.get(i).is_some_and(|&k| matches!(load.prescribed[k].1, Prescribed::Vector(_)))).count();
         if vectors >= 3 {
@@ -27,9 +29,17 @@ pub fn ensure_restrained(model: &FeModel, coords: &[[f64; 3]], load: &mut LoadCa
         if normals.is_empty() && vectors == 0 {
             // a rigid body whose nodes all follow its reference node: held where it is
             if let Some(c) = model.couplings.iter().find(|c| comp.binary_search(&c.reference).is_ok()) {
-                load.prescribed.push((c.reference, Prescribed::Vector([0.0; 3])));
-                slot.insert(c.reference, load.prescribed.len() - 1);
-                converted += 1;
+                let mut held = vec![c.reference];
+                // a `ROT NODE` carries the body's rotations: hold it too
+                held.extend(links.iter().filter(|l| l.0 == c.reference).map(|l| l.2));
+                held.dedup();
+                for k in held {
+                    if let std::collections::hash_map::Entry::Vacant(e) = slot.entry(k) {
+                        load.prescribed.push((k, Prescribed::Vector([0.0; 3])));
+                        e.insert(load.prescribed.len() - 1);
+                        converted += 1;
+                    }
+                }
             }
             continue;
         }
