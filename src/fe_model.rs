@@ -34,11 +34,15 @@ const STIFFNESS_KEYWORDS: &[&str] = &[
     "CONTACT",
 ];
 
-/// Contact and load-history keywords, and Abaqus' print control (ccx cannot read
-/// `*PREPRINT`): the morph's load case needs none of them, so they are left out of the
-/// solver's model deck (they stay in the written deck).
+/// Contact and load-history keywords, plasticity and creep (the morph step is linear elastic;
+/// ccx would go incremental), and Abaqus' print control (ccx cannot read `*PREPRINT`): the
+/// morph needs none of them, so they are left out of the solver's model deck (they stay in
+/// the written deck).
 pub const MORPH_LEAVES_OUT: &[&str] = &[
     "PREPRINT",
+    "PLASTIC",
+    "CYCLICHARDENING",
+    "CREEP",
     "CONTACTPAIR",
     "CONTACT",
     "CONTACTINCLUSIONS",

@@ -336,6 +336,66 @@ fn couplings_rigid_bodies_springs_and_pins_morph_and_ccx_refuses_what_it_cannot_
     assert!(!outc.join("iterations").exists());
 }
 
+/// The bead panel with a plastic material and a rigid grip above it, as CAE exports grips: a
+/// box corner of three 4 × 4 mm faces of 0.5 mm S4 elements, 1 mm thick with `OFFSET=0.5`, on a
+/// `*RIGID BODY` whose rotations live on a `ROT NODE`.
+fn deck_with_rigid_grip(dir: &Path) -> PathBuf {
+    let n = 8i64;
+    let mut ids = std::collections::BTreeMap::new();
+    let id = |p: [i64; 3], ids: &mut std::collections::BTreeMap<[i64; 3], i64>| {
+        let next = 2001 + ids.len() as i64;
+        *ids.entry(p).or_insert(next)
+    };
+    let mut quads = Vec::new();
+    for a in 0..n {
+        for b in 0..n {
+            // outward normals -z, -y, -x of the cube [0, n]³ at its corner
+            quads.push([[a, b, 0], [a, b + 1, 0], [a + 1, b + 1, 0], [a + 1, b, 0]]);
+            quads.push([[a, 0, b], [a + 1, 0, b], [a + 1, 0, b + 1], [a, 0, b + 1]]);
+            quads.push([[0, a, b], [0, a, b + 1], [0, a + 1, b + 1], [0, a + 1, b]]);
+        }
+    }
+    let elements: Vec<String> =
+        quads.iter().enumerate().map(|(k, q)| format!("{}, {}", 3001 + k, q.map(|p| id(p, &mut ids).to_string()).join(", "))).collect();
+    let nodes: Vec<String> = ids
+        .iter()
+        .map(|(p, i)| format!("{i}, {}, {}, {}", 0.5 * p[0] as f64 - 20.0, 0.5 * p[1] as f64 - 10.0, 0.5 * p[2] as f64 + 80.0))
+        .collect();
+    let grip = format!(
+        "*NODE, NSET=GRIPN\n{}\n*NODE\n2901, -18., -8., 82.\n2902, -18., -8., 82.\n*ELEMENT, TYPE=S4, ELSET=GRIP\n{}\n\
+*RIGID BODY, NSET=GRIPN, REF NODE=2901, ROT NODE=2902\n*SHELL SECTION, ELSET=GRIP, MATERIAL=STEEL, OFFSET=0.5\n1.\n",
+        nodes.join("\n"),
+        elements.join("\n")
+    );
+    let nominal = std::fs::read_to_string(sample("model.inp")).unwrap();
+    let deck =
+        nominal.replacen("*MATERIAL", &format!("{grip}*MATERIAL"), 1).replacen("*DENSITY", "*PLASTIC\n250., 0.\n300., 0.1\n*DENSITY", 1);
+    let p = dir.join("grip.inp");
+    std::fs::write(&p, deck).unwrap();
+    p
+}
+
+#[test]
+fn a_plastic_deck_with_a_rigid_box_grip_morphs_with_ccx() {
+    if !ccx_available() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let model = deck_with_rigid_grip(dir.path());
+    let out = dir.path().join("out");
+    let (code, err) = morph_exit(&["--solver", "calculix"], &model, &sample("scan.stl"), &out);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(err.contains("*PLASTIC (x1) left out"), "{err}");
+    let job = std::fs::read_to_string(out.join("solver/iter_001/iter_001.inp")).unwrap();
+    assert!(!job.contains("*PLASTIC") && job.contains("ROT NODE=2902"));
+    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    let its = report["iterations"].as_array().unwrap();
+    assert!(its.len() <= 6 && its[its.len() - 1]["after"]["max"].as_f64().unwrap() < 0.01, "{report}");
+    // the grip stays where it was: held at its reference and rotation nodes
+    let morphed = std::fs::read_to_string(out.join("morphed.inp")).unwrap();
+    assert!(morphed.contains("\n2001, -20, -10, 80\n") && morphed.contains("*PLASTIC"), "{}", &morphed[..400]);
+}
+
 /// A flat 160 × 80 mm plate of 16 × 8 S8R elements (mid-side nodes, no centre nodes).
 fn s8r_plate(dir: &Path) -> PathBuf {
     let (nx, ny) = (16usize, 8usize);

@@ -302,7 +302,12 @@ fn can_model(kind: SolverKind, student_edition: bool, l: &LoadedModel) -> Result
     use twinmorph_abaqus::licence::STUDENT_NODE_LIMIT;
     match kind {
         SolverKind::Builtin => crate::fe_model::check_builtin_solvable(&l.deck, &l.model).map_err(|e| e.to_string()),
-        SolverKind::Calculix => crate::fe_model::check_calculix_solvable(&l.deck, &l.model).map_err(|e| e.to_string()),
+        SolverKind::Calculix => {
+            crate::fe_model::check_calculix_solvable(&l.deck, &l.model).map_err(|e| e.to_string())?;
+            let faces: Vec<Vec<u32>> = l.model.elements.iter().flat_map(|e| e.shell_faces()).collect();
+            let normals = twinmorph_morph::mesh_info::node_normals(&l.model.coords, &faces);
+            twinmorph_calculix::check_expansion(&l.model, &l.model.coords, &normals).map_err(|e| e.to_string())
+        }
         SolverKind::Abaqus if student_edition && l.model.coords.len() > STUDENT_NODE_LIMIT => {
             Err(format!("the Abaqus Student Edition takes at most {STUDENT_NODE_LIMIT} nodes, the model has {}", l.model.coords.len()))
         }

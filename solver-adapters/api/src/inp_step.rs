@@ -187,8 +187,13 @@ pub fn morph_step(job: &SolveJob<'_>, extra_output: &str) -> Result<String, Solv
     Ok(s)
 }
 
+/// The expanded solid's faces may shift sideways by at most this share of the corner's
+/// shortest edge; past it the element keeps its own normal there and ccx makes a knot.
+const MAX_EXPANSION_SHIFT: f64 = 0.25;
+
 /// `*NORMAL` for every (shell element, node) pair, each oriented like the element itself so
-/// that the expanded solid is never inverted; ccx then sees one normal per node and makes no knot.
+/// that the expanded solid is never inverted; ccx then sees one normal per node and makes no
+/// knot, except where the averaged normal would tilt a thick element's solid over (box corners).
 fn write_normals(w: &mut String, model: &FeModel, coords: &[[f64; 3]], normals: &[[f64; 3]]) -> Result<(), SolveError> {
     let mut any = false;
     for e in model.elements.iter().filter(|e| e.family.is_shell()) {
@@ -199,17 +204,118 @@ fn write_normals(w: &mut String, model: &FeModel, coords: &[[f64; 3]], normals: 
             let Some(&n) = normals.get(node as usize) else {
                 return Err(SolveError::ModelRefused(format!("element {} names node index {node} outside the model", e.id)));
             };
-            let g = corner_normal(coords, &e.nodes[..corners], k);
-            let sign = if g[0] * n[0] + g[1] * n[1] + g[2] * n[2] < 0.0 { -1.0 } else { 1.0 };
-            let l = sign / norm(n);
+            let written = written_normal(model, e, coords, k, n);
             if !any {
                 let _ = writeln!(w, "*NORMAL");
                 any = true;
             }
-            let _ = writeln!(w, "{}, {}, {}, {}, {}", e.id, model.node_ids[node as usize], num(n[0] * l), num(n[1] * l), num(n[2] * l));
+            let _ =
+                writeln!(w, "{}, {}, {}, {}, {}", e.id, model.node_ids[node as usize], num(written[0]), num(written[1]), num(written[2]));
         }
     }
     Ok(())
+}
+
+/// The normal written for an element's `k`-th corner: the node's averaged normal `n`
+/// oriented like the element, or the element's own where `n` would tilt its solid over.
+fn written_normal(model: &FeModel, e: &crate::Element, coords: &[[f64; 3]], k: usize, n: [f64; 3]) -> [f64; 3] {
+    let g = corner_normal(coords, &e.nodes[..e.nodes.len().min(e.family.corners())], k);
+    let sign = if g[0] * n[0] + g[1] * n[1] + g[2] * n[2] < 0.0 { -1.0 } else { 1.0 };
+    let l = sign / norm(n);
+    let averaged = n.map(|c| c * l);
+    if tilts_the_solid_over(model, e, coords, k, averaged, g) {
+        g.map(|c| c / norm(g))
+    } else {
+        averaged
+    }
+}
+
+/// First-order shell elements (by id) whose solid, expanded along the written normals, is
+/// inverted at an integration point: ccx stops on these with "nonpositive jacobian".
+pub fn inverted_expansions(model: &FeModel, coords: &[[f64; 3]], normals: &[[f64; 3]]) -> Vec<i64> {
+    let mut out = Vec::new();
+    for e in model.elements.iter().filter(|e| e.family.is_shell() && e.nodes.len() == e.family.corners()) {
+        let Some(crate::Property::Shell { thickness, offset, .. }) = e.property.and_then(|p| model.properties.get(p as usize)) else {
+            continue;
+        };
+        if e.nodes.iter().any(|&v| normals.get(v as usize).is_none_or(|&n| norm(n) == 0.0)) {
+            continue;
+        }
+        let layers: Vec<([f64; 3], f64, [f64; 3])> = (0..e.nodes.len())
+            .map(|k| {
+                let v = e.nodes[k] as usize;
+                let t = model.nodal_thickness.as_ref().and_then(|w| w.get(v).copied().flatten()).unwrap_or(*thickness);
+                (coords[v], t, written_normal(model, e, coords, k, normals[v]))
+            })
+            .collect();
+        // OFFSET o puts the reference surface o·t above the mid-surface, as ccx reads it
+        if !expansion_positive(&layers, -(0.5 + offset), 0.5 - offset) {
+            out.push(e.id);
+        }
+    }
+    out
+}
+
+/// Is the solid x + s·t·n, s ∈ [lo, hi], over a triangle or quad positive at its 2-point
+/// (through the thickness) integration points?
+fn expansion_positive(corners: &[([f64; 3], f64, [f64; 3])], lo: f64, hi: f64) -> bool {
+    let g = 1.0 / 3f64.sqrt();
+    let plane: Vec<[f64; 2]> = if corners.len() == 4 {
+        vec![[-g, -g], [g, -g], [g, g], [-g, g]]
+    } else {
+        vec![[1.0 / 6.0, 1.0 / 6.0], [2.0 / 3.0, 1.0 / 6.0], [1.0 / 6.0, 2.0 / 3.0]]
+    };
+    plane.iter().all(|&[xi, eta]| {
+        let (w, dxi, deta) = shape(corners.len(), xi, eta);
+        [-g, g].iter().all(|&zeta| {
+            let s = lo + 0.5 * (zeta + 1.0) * (hi - lo);
+            let (mut a, mut b, mut c) = ([0.0; 3], [0.0; 3], [0.0; 3]);
+            for (k, &(x, t, n)) in corners.iter().enumerate() {
+                for d in 0..3 {
+                    let p = x[d] + s * t * n[d];
+                    a[d] += dxi[k] * p;
+                    b[d] += deta[k] * p;
+                    c[d] += w[k] * 0.5 * (hi - lo) * t * n[d];
+                }
+            }
+            let ab = cross(a, b);
+            ab[0] * c[0] + ab[1] * c[1] + ab[2] * c[2] > 0.0
+        })
+    })
+}
+
+/// Shape functions of a linear triangle or quad and their ξ, η derivatives at (ξ, η).
+fn shape(corners: usize, xi: f64, eta: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    if corners == 3 {
+        return (vec![1.0 - xi - eta, xi, eta], vec![-1.0, 1.0, 0.0], vec![-1.0, 0.0, 1.0]);
+    }
+    let sign = [[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]];
+    let w = sign.iter().map(|[a, b]| 0.25 * (1.0 + a * xi) * (1.0 + b * eta)).collect();
+    let dxi = sign.iter().map(|[a, b]| 0.25 * a * (1.0 + b * eta)).collect();
+    let deta = sign.iter().map(|[a, b]| 0.25 * b * (1.0 + a * xi)).collect();
+    (w, dxi, deta)
+}
+
+/// Would expanding the element's `k`-th corner along the unit normal `n` (instead of the
+/// element's own normal `g`) shift its solid faces by more than [`MAX_EXPANSION_SHIFT`]?
+fn tilts_the_solid_over(model: &FeModel, e: &crate::Element, coords: &[[f64; 3]], k: usize, n: [f64; 3], g: [f64; 3]) -> bool {
+    let Some(crate::Property::Shell { thickness, offset, .. }) = e.property.and_then(|p| model.properties.get(p as usize)) else {
+        return false;
+    };
+    let gl = norm(g);
+    if gl == 0.0 {
+        return false;
+    }
+    let c = (n[0] * g[0] + n[1] * g[1] + n[2] * g[2]) / gl;
+    if c <= 0.0 {
+        return true;
+    }
+    let node = e.nodes[k] as usize;
+    let t = model.nodal_thickness.as_ref().and_then(|v| v.get(node).copied().flatten()).unwrap_or(*thickness);
+    let corners = e.nodes.len().min(e.family.corners());
+    let x = |i: usize| coords[e.nodes[i % corners] as usize];
+    let edge = norm(sub(x(k + 1), x(k))).min(norm(sub(x(k + corners - 1), x(k))));
+    (0.5 + offset.abs()) * t * (1.0 - c * c).max(0.0).sqrt() / c > MAX_EXPANSION_SHIFT * edge
 }
 
 /// Refuse a model definition that ccx would misread, naming the line: a `*STEP` (the morph
@@ -259,6 +365,58 @@ pub fn check_model_deck(model_deck: &str, max_field: Option<usize>) -> Result<()
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Two 1 × 1 quads folded 90° along x = 0 (nodes 2 and 5 on the fold), shell thickness `t`
+    /// with the reference surface on one face (`OFFSET=0.5`).
+    fn fold(t: f64) -> (FeModel, Vec<[f64; 3]>) {
+        let mut m = FeModel::default();
+        m.node_ids = (1..=6).collect();
+        m.coords = vec![[-1.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 1.0], [-1.0, 1.0, 0.0], [0.0, 1.0, 0.0], [0.0, 1.0, 1.0]];
+        m.properties.push(crate::Property::Shell { thickness: t, material: None, offset: 0.5, opaque: false, elset: "E".into() });
+        for (id, nodes) in [(1, vec![0, 1, 4, 3]), (2, vec![1, 2, 5, 4])] {
+            m.elements.push(crate::Element { id, type_name: "S4".into(), family: crate::ElementFamily::Shell4, nodes, property: Some(0) });
+        }
+        let s = std::f64::consts::FRAC_1_SQRT_2;
+        let normals = vec![[0.0, 0.0, -1.0], [s, 0.0, -s], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [s, 0.0, -s], [1.0, 0.0, 0.0]];
+        (m, normals)
+    }
+
+    fn fold_normals(t: f64) -> Vec<String> {
+        let (m, normals) = fold(t);
+        let mut w = String::new();
+        write_normals(&mut w, &m, &m.coords.clone(), &normals).unwrap();
+        w.lines().filter(|l| l.split(", ").nth(1) == Some("2")).map(String::from).collect()
+    }
+
+    #[test]
+    fn a_thin_fold_gets_the_averaged_normal_and_a_thick_one_its_elements_own() {
+        // 0.1 thick: the 45° tilt shifts the solid's faces by 0.1, under a quarter of the edge
+        let s = num(std::f64::consts::FRAC_1_SQRT_2);
+        assert_eq!(fold_normals(0.1), vec![format!("1, 2, -{s}, 0., {s}"), format!("2, 2, -{s}, 0., {s}")]);
+        // 1.0 thick: it would shift them by a whole edge; each element keeps its own normal
+        assert_eq!(fold_normals(1.0), vec![format!("1, 2, 0., 0., {}", num(1.0)), format!("2, 2, {}, 0., 0.", num(-1.0))]);
+    }
+
+    #[test]
+    fn a_warped_quad_expands_inverted_only_when_thick() {
+        let warped = |t: f64| {
+            let mut m = FeModel::default();
+            m.node_ids = (1..=4).collect();
+            m.coords = vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.4], [1.0, 1.0, 0.0], [0.0, 1.0, 0.4]];
+            m.properties.push(crate::Property::Shell { thickness: t, material: None, offset: 0.5, opaque: false, elset: "E".into() });
+            m.elements.push(crate::Element {
+                id: 9,
+                type_name: "S4".into(),
+                family: crate::ElementFamily::Shell4,
+                nodes: vec![0, 1, 2, 3],
+                property: Some(0),
+            });
+            let normals: Vec<[f64; 3]> = (0..4).map(|k| corner_normal(&m.coords, &m.elements[0].nodes, k)).collect();
+            inverted_expansions(&m, &m.coords, &normals)
+        };
+        assert_eq!(warped(0.05), Vec::<i64>::new());
+        assert_eq!(warped(3.0), vec![9]);
+    }
 
     #[test]
     fn largest_component_first_and_d_on_the_dummy() {

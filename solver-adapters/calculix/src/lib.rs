@@ -186,6 +186,9 @@ impl CalculixSolver {
     /// The whole solve; see the crate docs for the steps.
     pub async fn run_job(&self, job: &SolveJob<'_>) -> Result<Displacements, SolveError> {
         check_restrained(job.model, job.coords, job.load)?;
+        if let Some(normals) = job.normals {
+            check_expansion(job.model, job.coords, normals)?;
+        }
         let jobs = self.jobs.as_ref().ok_or_else(|| SolveError::ModelRefused("the CalculiX adapter has no job directory".into()))?;
         let launcher = self.launcher()?;
         let (dir, model_deck) = jobs.prepare(job)?;
@@ -275,4 +278,19 @@ fn tolerance(model: &twinmorph_solver_api::FeModel) -> PhysicsTolerance {
     } else {
         exact
     }
+}
+
+/// Refuse shells that ccx would expand into inverted solids (it stops with "nonpositive
+/// jacobian" after reading the whole deck), naming them and what helps.
+pub fn check_expansion(model: &twinmorph_solver_api::FeModel, coords: &[[f64; 3]], normals: &[[f64; 3]]) -> Result<(), SolveError> {
+    let bad = twinmorph_solver_api::inp_step::inverted_expansions(model, coords, normals);
+    if bad.is_empty() {
+        return Ok(());
+    }
+    let shown: Vec<String> = bad.iter().take(8).map(|id| id.to_string()).collect();
+    let more = if bad.len() > 8 { format!(" and {} more", bad.len() - 8) } else { String::new() };
+    Err(SolveError::ModelRefused(format!(
+        "ccx expands each shell into a solid, and that solid would be inverted in element(s) {}{more}: the shell is thick for its element size, or warped, there; --solver builtin does not expand shells",
+        shown.join(", ")
+    )))
 }

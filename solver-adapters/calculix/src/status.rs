@@ -65,6 +65,21 @@ pub fn sta_has_increment(sta: &str) -> bool {
     false
 }
 
+/// ccx's "nonpositive jacobian" on a shell deck: the solid it expanded a shell into is
+/// inverted, which no rerun mends. Names the elements and what helps.
+fn inverted_expansion(stdout: &str) -> Option<String> {
+    if !stdout.contains("nonpositive jacobian") {
+        return None;
+    }
+    let mut elements: Vec<&str> = stdout.lines().filter_map(|l| l.trim().strip_prefix("determinant in element")).map(str::trim).collect();
+    elements.dedup();
+    let shown = elements.iter().take(8).copied().collect::<Vec<_>>().join(", ");
+    let more = if elements.len() > 8 { format!(" and {} more", elements.len() - 8) } else { String::new() };
+    Some(format!(
+        "ccx expands each shell into a solid, and that solid is inverted (nonpositive jacobian) in element(s) {shown}{more}: the shell is thick for its element size, or warped, there; --solver builtin does not expand shells"
+    ))
+}
+
 /// Apply rules 1–5 of the success rule (rule 6, the `.dat` contents, is checked by the reader).
 pub fn check_run(fin: &Finished, logs: &RunLogs, timeout: Duration) -> Result<(), SolveError> {
     let mut tail_lines = tail(&logs.stdout, 15);
@@ -77,7 +92,8 @@ pub fn check_run(fin: &Finished, logs: &RunLogs, timeout: Duration) -> Result<()
     }
     let errors = matching_with_context(&logs.stdout, |l| l.contains("*ERROR"), 20);
     if let Some(first) = errors.first() {
-        return Err(SolveError::Reported { message: first.trim().to_string(), log: excerpt(logs, errors) });
+        let message = inverted_expansion(&logs.stdout).unwrap_or_else(|| first.trim().to_string());
+        return Err(SolveError::Reported { message, log: excerpt(logs, errors) });
     }
     let fatal = |l: &str| {
         let low: String = l.to_ascii_lowercase().chars().filter(|c| !c.is_whitespace()).collect();
@@ -128,6 +144,13 @@ mod tests {
 
     fn logs(stdout: &str, sta: Option<&str>) -> RunLogs {
         RunLogs { stdout: stdout.into(), sta: sta.map(String::from), ..Default::default() }
+    }
+
+    #[test]
+    fn an_inverted_expansion_names_its_elements_and_the_way_out() {
+        let out = format!("{STDOUT_OK}\n *ERROR in e_c3d: nonpositive jacobian\n        determinant in element       18715\n *ERROR in e_c3d: nonpositive jacobian\n        determinant in element       18715\n *ERROR in e_c3d: nonpositive jacobian\n        determinant in element       29676\n");
+        let e = check_run(&fin(Some(0)), &logs(&out, Some(STA_OK)), Duration::ZERO).unwrap_err().to_string();
+        assert!(e.contains("inverted (nonpositive jacobian) in element(s) 18715, 29676:") && e.contains("--solver builtin"), "{e}");
     }
 
     #[test]
