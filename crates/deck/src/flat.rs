@@ -318,6 +318,12 @@ pub fn flatten(deck: &Deck, model: &Model) -> Result<FlatModel, DeckError> {
         }
         for c in &sc.mesh.couplings {
             let fc = flat_coupling(&flat, sc, c, &surfaces, &elem_index);
+            if fc.unresolved.is_empty() && fc.reference.is_none() && fc.nodes.is_empty() && fc.pinned.is_empty() {
+                let what = if c.kind == CouplingKind::RigidBody { "*RIGID BODY" } else { "*COUPLING" };
+                let message = format!("{what} names no node (no reference node, no members); it constrains nothing and is left out");
+                flat.warnings.push(Warning { location: Some(deck.location(c.src.file, c.src.line)), message });
+                continue;
+            }
             flat.couplings.push(fc);
         }
         for m in &sc.mesh.mpcs {

@@ -82,3 +82,12 @@ fn the_flat_deck_of_a_part_deck_carries_its_rigid_bodies_and_couplings() {
     let d = LoadedDeck::from_bytes(Path::new("p.inp"), deck.as_bytes(), &abaqus).unwrap();
     assert!(d.flat_model_deck().0.contains(&format!("*RIGID BODY, TIE NSET=TWINMORPH_COUPLED_0, REF NODE={reference}\n")));
 }
+
+#[test]
+fn a_rigid_body_that_names_no_node_is_left_out_with_a_warning() {
+    let deck = DECK.replace("*MATERIAL, NAME=M", "*NSET, NSET=NOTHING\n*RIGID BODY, NSET=NOTHING\n*MATERIAL, NAME=M");
+    let d = LoadedDeck::from_bytes(Path::new("c.inp"), deck.as_bytes(), &ParseOptions::default()).unwrap();
+    assert_eq!(d.flat.couplings.len(), 5);
+    let w: Vec<String> = d.warnings().iter().map(|w| w.to_string()).collect();
+    assert!(w.iter().any(|w| w.contains("c.inp:36: *RIGID BODY names no node")), "{w:?}");
+}
