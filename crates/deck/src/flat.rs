@@ -391,6 +391,21 @@ fn one_node(flat: &FlatModel, sc: &Scope<'_>, nset: &str) -> Option<i64> {
     }
 }
 
+/// Members of a node-based surface that carry weights of their own (the second field):
+/// the morph weights every member alike.
+fn uneven_node_weights(mesh: &Mesh, members: &[CouplingMembers]) -> Option<String> {
+    members.iter().find_map(|m| {
+        let CouplingMembers::Surface(name) = m else { return None };
+        let def = mesh.surfaces.iter().find(|d| d.node_based && d.name == *name)?;
+        let weights: Vec<f64> =
+            def.items.iter().map(|(_, w)| if w.is_empty() { 1.0 } else { crate::lex::parse_real(w).unwrap_or(1.0) }).collect();
+        let uneven = weights.windows(2).any(|p| p[0] != p[1]) || weights.first().is_some_and(|&w| w <= 0.0);
+        uneven.then(|| {
+            format!("surface {name} gives its members weights of their own, which are not modelled (members are weighted uniformly)")
+        })
+    })
+}
+
 fn flat_coupling(
     flat: &FlatModel,
     sc: &Scope<'_>,
@@ -410,6 +425,12 @@ fn flat_coupling(
             None
         }),
     };
+    if let Some(w) = &c.weighting {
+        unresolved.push(format!("WEIGHTING METHOD={w} is not modelled (members are weighted uniformly)"));
+    }
+    if c.kind == CouplingKind::Distributing {
+        unresolved.extend(uneven_node_weights(sc.mesh, &c.members));
+    }
     let reference = node(&c.reference, "REF NODE", &mut unresolved);
     let rotation_node = node(&c.rotation_node, "ROT NODE", &mut unresolved);
     let (mut nodes, mut pinned, mut node_surface) = (Vec::new(), Vec::new(), false);

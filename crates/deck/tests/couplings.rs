@@ -91,3 +91,22 @@ fn a_rigid_body_that_names_no_node_is_left_out_with_a_warning() {
     let w: Vec<String> = d.warnings().iter().map(|w| w.to_string()).collect();
     assert!(w.iter().any(|w| w.contains("c.inp:36: *RIGID BODY names no node")), "{w:?}");
 }
+
+#[test]
+fn distributing_weights_the_morph_does_not_model_are_named() {
+    let d = |deck: &str| LoadedDeck::from_bytes(Path::new("c.inp"), deck.as_bytes(), &ParseOptions::default()).unwrap();
+    let cubic = d(&DECK.replace("*DISTRIBUTING\n", "*DISTRIBUTING, WEIGHTING METHOD=CUBIC\n"));
+    assert_eq!(
+        cubic.flat.couplings[1].unresolved,
+        vec!["WEIGHTING METHOD=CUBIC is not modelled (members are weighted uniformly)".to_string()]
+    );
+    assert!(d(&DECK.replace("*DISTRIBUTING\n", "*DISTRIBUTING, WEIGHTING METHOD=UNIFORM\n")).flat.couplings[1].unresolved.is_empty());
+    let weighted = d(&DECK.replace("*SURFACE, NAME=S, TYPE=NODE\nEDGE\n", "*SURFACE, NAME=S, TYPE=NODE\n2, 1.\n3, 3.\n"));
+    assert!(
+        weighted.flat.couplings[1].unresolved[0].contains("surface S gives its members weights of their own"),
+        "{:?}",
+        weighted.flat.couplings[1]
+    );
+    // the kinematic coupling on the same surface does not care
+    assert!(weighted.flat.couplings[0].unresolved.is_empty());
+}

@@ -270,6 +270,10 @@ impl<'d> Builder<'d> {
                 def.dofs = dofs;
                 if name == "DISTRIBUTING" {
                     def.kind = CouplingKind::Distributing;
+                    def.weighting = kw
+                        .value("WEIGHTINGMETHOD")
+                        .filter(|w| !w.trim().eq_ignore_ascii_case("UNIFORM"))
+                        .map(|w| w.trim().to_ascii_uppercase());
                 }
             }
             "RIGIDBODY" => {

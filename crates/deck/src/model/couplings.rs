@@ -28,6 +28,7 @@ pub fn coupling(kw: &Keyword, src: Src) -> CouplingDef {
         rotation_node: None,
         members: upper(kw, "SURFACE").map(CouplingMembers::Surface).into_iter().collect(),
         dofs: vec![],
+        weighting: None,
         src,
     }
 }
@@ -53,6 +54,7 @@ pub fn rigid_body(kw: &Keyword, src: Src) -> CouplingDef {
         rotation_node: kw.value("ROTNODE").map(set_item),
         members,
         dofs: vec![],
+        weighting: None,
         src,
     }
 }
@@ -125,6 +127,7 @@ pub fn kinematic_coupling(deck: &Deck, kw: &Keyword, recs: &[Rec<'_>]) -> Result
             rotation_node: None,
             members: vec![CouplingMembers::Nodes { nset, pinned: false }],
             dofs,
+            weighting: None,
             src: r.src,
         });
     }

@@ -188,6 +188,8 @@ pub struct CouplingDef {
     pub members: Vec<CouplingMembers>,
     /// Coupled DOFs 1..=6 from the option's data lines (empty: all six).
     pub dofs: Vec<u8>,
+    /// `*DISTRIBUTING, WEIGHTING METHOD=` other than `UNIFORM`, as written.
+    pub weighting: Option<String>,
     pub src: Src,
 }
 
