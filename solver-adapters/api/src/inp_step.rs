@@ -369,9 +369,8 @@ mod tests {
     /// Two 1 × 1 quads folded 90° along x = 0 (nodes 2 and 5 on the fold), shell thickness `t`
     /// with the reference surface on one face (`OFFSET=0.5`).
     fn fold(t: f64) -> (FeModel, Vec<[f64; 3]>) {
-        let mut m = FeModel::default();
-        m.node_ids = (1..=6).collect();
-        m.coords = vec![[-1.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 1.0], [-1.0, 1.0, 0.0], [0.0, 1.0, 0.0], [0.0, 1.0, 1.0]];
+        let coords = vec![[-1.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 1.0], [-1.0, 1.0, 0.0], [0.0, 1.0, 0.0], [0.0, 1.0, 1.0]];
+        let mut m = FeModel { node_ids: (1..=6).collect(), coords, ..Default::default() };
         m.properties.push(crate::Property::Shell { thickness: t, material: None, offset: 0.5, opaque: false, elset: "E".into() });
         for (id, nodes) in [(1, vec![0, 1, 4, 3]), (2, vec![1, 2, 5, 4])] {
             m.elements.push(crate::Element { id, type_name: "S4".into(), family: crate::ElementFamily::Shell4, nodes, property: Some(0) });
@@ -400,9 +399,8 @@ mod tests {
     #[test]
     fn a_warped_quad_expands_inverted_only_when_thick() {
         let warped = |t: f64| {
-            let mut m = FeModel::default();
-            m.node_ids = (1..=4).collect();
-            m.coords = vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.4], [1.0, 1.0, 0.0], [0.0, 1.0, 0.4]];
+            let coords = vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.4], [1.0, 1.0, 0.0], [0.0, 1.0, 0.4]];
+            let mut m = FeModel { node_ids: (1..=4).collect(), coords, ..Default::default() };
             m.properties.push(crate::Property::Shell { thickness: t, material: None, offset: 0.5, opaque: false, elset: "E".into() });
             m.elements.push(crate::Element {
                 id: 9,
