@@ -99,17 +99,21 @@ impl Engine {
             return Err(BuiltinError::LoadCase(format!("force on node index {bad} out of range")));
         }
         let prep = prepare(model)?;
-        for b in &prep.ignored_behaviours {
-            tracing::warn!("material behaviour {b} ignored by the linear morph step");
-        }
         let deps = constraints::build(model)?;
-        if !deps.untied.is_empty() {
-            tracing::warn!("{} *TIE slave nodes found no master face within the position tolerance and are not tied", deps.untied.len());
-        }
         let key = topology_key(n, &prep, &deps);
         let mut stats = Stats::default();
         let reuse = self.cache.as_ref().is_some_and(|c| c.key == key);
         if !reuse {
+            // said once per model, not once per morph iteration
+            for b in &prep.ignored_behaviours {
+                tracing::warn!("material behaviour {b} ignored by the linear morph step");
+            }
+            if !deps.untied.is_empty() {
+                tracing::warn!(
+                    "{} *TIE slave nodes found no master face within the position tolerance and are not tied",
+                    deps.untied.len()
+                );
+            }
             let t0 = Instant::now();
             let refs: Vec<&[u32]> = prep.elements.iter().map(|(_, e)| e.nodes()).collect();
             let layout = Layout::build(n, &refs, &deps)?;
