@@ -273,6 +273,7 @@ fn constraints(flat: &FlatModel, index: &HashMap<i64, u32>) -> (Vec<LinearConstr
             master_faces: t.master_faces.iter().map(|f| dense(f)).collect(),
             position_tolerance: t.position_tolerance,
             adjust: t.adjust,
+            no_rotation: t.no_rotation,
         })
         .collect();
     (equations, mpcs, ties)
@@ -356,6 +357,14 @@ pub fn check_calculix_solvable(deck: &LoadedDeck, fe: &FeModel) -> Result<(), Mo
             )));
         }
     }
+    if let Some(k) = hinged_seam(fe) {
+        let t = &deck.flat.ties[k];
+        return Err(ModelError::Refused(format!(
+            "{}: *TIE {} joins shell edges to shell faces; ccx 2.20 ties shells in translation only, which makes that seam a hinge (add NO ROTATION if a hinge is meant); --solver builtin ties the rotations too, as Abaqus does",
+            at(t.src),
+            t.name
+        )));
+    }
     if deck.has_parts() {
         for (st, scope) in deck.deck.scoped_statements() {
             let b = deck.deck.block(st);
@@ -369,6 +378,25 @@ pub fn check_calculix_solvable(deck: &LoadedDeck, fe: &FeModel) -> Result<(), Mo
         }
     }
     Ok(())
+}
+
+/// The first tie (index) that joins shell edges to shell faces with rotations tied: every
+/// slave on a shell lies on the shells' outline, and every master face is a shell's.
+fn hinged_seam(fe: &FeModel) -> Option<usize> {
+    let faces: Vec<Vec<u32>> = fe.elements.iter().filter(|e| e.family.is_shell()).flat_map(|e| e.shell_faces()).collect();
+    let n = fe.coords.len();
+    let outline = twinmorph_morph::mesh_info::boundary_nodes(n, &faces);
+    let mut on_shell = vec![false; n];
+    faces.iter().flatten().for_each(|&v| on_shell[v as usize] = true);
+    let shell_face = |f: &Vec<u32>| f.iter().all(|&v| on_shell.get(v as usize).copied().unwrap_or(false));
+    fe.ties.iter().position(|t| {
+        let slaves: Vec<u32> = t.slave_nodes.iter().copied().filter(|&v| on_shell.get(v as usize).copied().unwrap_or(false)).collect();
+        !t.no_rotation
+            && !slaves.is_empty()
+            && slaves.iter().all(|&v| outline[v as usize])
+            && !t.master_faces.is_empty()
+            && t.master_faces.iter().all(shell_face)
+    })
 }
 
 /// A node far outside its elements' scale (a typo such as `1e15`): found by the element edge
@@ -421,6 +449,45 @@ mod tests {
 *SHELL SECTION, ELSET=PLATE, MATERIAL=STEEL, OFFSET=SPOS\n1.5\n\
 *BEAM SECTION, ELSET=BAR, MATERIAL=STEEL, SECTION=RECT\n2., 3.\n0., 0., 1.\n\
 *EQUATION\n2\n5, 3, 1., 4, 3, -1.\n*MPC\nBEAM, 3, 5\n*STEP\n*STATIC\n*END STEP\n";
+
+    /// Two 2 × 2 S4 plates side by side; the right one's left edge tied to the left one's faces.
+    fn tied_pair(tie_options: &str) -> String {
+        let mut d = String::from("*NODE\n");
+        for (k, x0) in [(0, 0), (100, 10)] {
+            for j in 0..3 {
+                for i in 0..3 {
+                    d += &format!("{}, {}., {}., 0.\n", k + 1 + i + 3 * j, x0 + 5 * i, 5 * j);
+                }
+            }
+        }
+        d += "*ELEMENT, TYPE=S4, ELSET=ALL\n";
+        for (k, e0) in [(0, 1), (100, 5)] {
+            for j in 0..2 {
+                for i in 0..2 {
+                    let a = k + 1 + i + 3 * j;
+                    d += &format!("{}, {a}, {}, {}, {}\n", e0 + i + 2 * j, a + 1, a + 4, a + 3);
+                }
+            }
+        }
+        d + &format!(
+            "*NSET, NSET=EDGE\n101, 104, 107\n*SURFACE, NAME=S, TYPE=NODE\nEDGE\n*ELSET, ELSET=A\n1, 2, 3, 4\n\
+*SURFACE, NAME=M, TYPE=ELEMENT\nA, SPOS\n*TIE, NAME=SEAM{tie_options}\nS, M\n\
+*MATERIAL, NAME=STEEL\n*ELASTIC\n210000., 0.3\n*SHELL SECTION, ELSET=ALL, MATERIAL=STEEL\n1.\n"
+        )
+    }
+
+    #[test]
+    fn ccx_is_refused_for_a_shell_edge_tied_to_faces_unless_a_hinge_is_meant() {
+        let check = |deck: &str| {
+            let d = LoadedDeck::from_bytes(Path::new("t.inp"), deck.as_bytes(), &ParseOptions::default()).unwrap();
+            check_calculix_solvable(&d, &to_fe_model(&d)).map_err(|e| e.to_string())
+        };
+        let e = check(&tied_pair("")).unwrap_err();
+        assert!(e.starts_with("t.inp:37: *TIE SEAM joins shell edges to shell faces") && e.contains("hinge"), "{e}");
+        check(&tied_pair(", NO ROTATION")).unwrap();
+        // the same plates tied over an inner row of the right plate: not a seam
+        check(&tied_pair("").replace("101, 104, 107", "102, 105, 108")).unwrap();
+    }
 
     #[test]
     fn plain_arrays_from_a_small_deck() {

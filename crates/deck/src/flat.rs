@@ -57,6 +57,7 @@ pub struct FlatTie {
     pub master_faces: Vec<Vec<i64>>,
     pub position_tolerance: Option<f64>,
     pub adjust: bool,
+    pub no_rotation: bool,
     pub src: Src,
 }
 
@@ -288,6 +289,7 @@ pub fn flatten(deck: &Deck, model: &Model) -> Result<FlatModel, DeckError> {
                 master_faces: vec![],
                 position_tolerance: t.position_tolerance,
                 adjust: t.adjust,
+                no_rotation: t.no_rotation,
                 src: t.src,
             };
             for (slave, master) in &t.pairs {

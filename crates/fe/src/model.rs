@@ -203,6 +203,8 @@ pub struct Tie {
     pub position_tolerance: Option<f64>,
     /// `ADJUST=YES` moves slaves onto the master; the morph step ignores it.
     pub adjust: bool,
+    /// `NO ROTATION`: only translations are tied.
+    pub no_rotation: bool,
 }
 
 /// Keywords in the model definition that change stiffness and are not part of the plain

@@ -164,7 +164,8 @@ fn tie_rows(model: &FeModel, tie: &Tie, raw: &mut BTreeMap<Dof, Vec<(Dof, f64)>>
         match best {
             None => untied.push(s),
             Some((fi, w, _)) => {
-                for dof in 0..6u8 {
+                let dofs = if tie.no_rotation { 3u8 } else { 6 };
+                for dof in 0..dofs {
                     let terms = faces[fi].iter().zip(&w).filter(|(_, &c)| c != 0.0).map(|(&m, &c)| ((m, dof), c)).collect();
                     add_row(raw, (s, dof), terms, &what)?;
                 }

@@ -81,6 +81,7 @@ fn joined_plates_equal_one_plate() {
                     master_faces: faces,
                     position_tolerance: None,
                     adjust: false,
+                    no_rotation: false,
                 });
             }),
         ),
@@ -91,6 +92,13 @@ fn joined_plates_equal_one_plate() {
         eprintln!("{name}: tip w {w:.6e} vs single plate {w_ref:.6e}");
         assert!((w - w_ref).abs() < 1e-9 * w_ref, "{name}: {w} vs {w_ref}");
     }
+    // a *TIE with NO ROTATION joins the edge as a hinge: the second plate turns about it
+    let hinged = two_plates(|m: &mut FeModel, s: &GridSpec, off| {
+        let faces = m.elements.iter().filter(|e| e.id < 100).map(|e| e.nodes.clone()).collect();
+        let slave_nodes = (0..=2).map(|j| off + node(s, 0, j)).collect();
+        m.ties.push(Tie { name: "T".into(), slave_nodes, master_faces: faces, position_tolerance: None, adjust: false, no_rotation: true });
+    });
+    assert!(matches!(hinged, Err(BuiltinError::Mechanism { .. })), "{:?}", hinged.map(|_| ()));
     // without a joint the second plate floats: reported as a mechanism naming its nodes
     match two_plates(|_, _, _| {}) {
         Err(BuiltinError::Mechanism { nodes, .. }) => assert!(nodes.iter().all(|&id| id > 15)),
@@ -303,6 +311,7 @@ fn tie_with_non_matching_nodes_transmits_rigid_motion() {
         master_faces: faces,
         position_tolerance: Some(0.01),
         adjust: false,
+        no_rotation: false,
     });
     let (a, w) = ([0.3, -0.2, 0.5], [0.002, -0.003, 0.004]);
     let rigid = |x: [f64; 3]| [a[0] + w[1] * x[2] - w[2] * x[1], a[1] + w[2] * x[0] - w[0] * x[2], a[2] + w[0] * x[1] - w[1] * x[0]];

@@ -333,7 +333,8 @@ impl<'d> Builder<'d> {
                     .filter(|r| r.fields.len() >= 2)
                     .map(|r| (lex::squeeze(r.fields[0]).to_ascii_uppercase(), lex::squeeze(r.fields[1]).to_ascii_uppercase()))
                     .collect();
-                self.mesh().ties.push(TieDef { name: tname, pairs, position_tolerance, adjust, src });
+                let no_rotation = kw.has("NOROTATION");
+                self.mesh().ties.push(TieDef { name: tname, pairs, position_tolerance, adjust, no_rotation, src });
             }
             "EQUATION" => self.equations(recs())?,
             "MPC" => {

@@ -148,6 +148,8 @@ pub struct TieDef {
     pub pairs: Vec<(String, String)>,
     pub position_tolerance: Option<f64>,
     pub adjust: bool,
+    /// `NO ROTATION`: the slaves' rotations stay free (Abaqus ties them by default).
+    pub no_rotation: bool,
     pub src: Src,
 }
 
