@@ -67,13 +67,11 @@ pub fn leave_out_for_morph(deck: &LoadedDeck, fe: &mut FeModel) -> Vec<String> {
     let mut said = Vec::new();
     for k in MORPH_LEAVES_OUT.iter().chain(&["STEP"]) {
         let Some(&count) = model.keyword_counts.get(*k).filter(|&&n| n > 0) else { continue };
-        let first = deck
-            .deck
-            .statements()
-            .into_iter()
-            .find(|st| deck.deck.block(*st).keyword.name == *k)
-            .map(|st| (st.file, deck.deck.block(st).line));
-        let site = model.unmodelled_sites.get(*k).map(|s| (s.file, s.line)).or(first);
+        let first = || {
+            let st = deck.deck.statements().into_iter().find(|st| deck.deck.block(*st).keyword.name == *k)?;
+            Some((st.file, deck.deck.block(st).line))
+        };
+        let site = model.unmodelled_sites.get(*k).map(|s| (s.file, s.line)).or_else(first);
         let at = site.map(|(file, line)| format!("{}: ", deck.deck.location(file, line))).unwrap_or_default();
         let what = if *k == "STEP" { "the deck's own steps".to_string() } else { format!("*{}", model.keyword_name(k)) };
         said.push(format!("{at}{what} (x{count}) left out of the morph's load case; kept in the written deck"));

@@ -235,17 +235,15 @@ fn written_normal(model: &FeModel, e: &crate::Element, coords: &[[f64; 3]], k: u
 pub fn inverted_expansions(model: &FeModel, coords: &[[f64; 3]], normals: &[[f64; 3]]) -> Vec<i64> {
     let mut out = Vec::new();
     for e in model.elements.iter().filter(|e| e.family.is_shell() && e.nodes.len() == e.family.corners()) {
-        let Some(crate::Property::Shell { thickness, offset, .. }) = e.property.and_then(|p| model.properties.get(p as usize)) else {
-            continue;
-        };
+        let Some(offset) = shell_section(model, e, e.nodes[0]).map(|s| s.1) else { continue };
         if e.nodes.iter().any(|&v| normals.get(v as usize).is_none_or(|&n| norm(n) == 0.0)) {
             continue;
         }
         let layers: Vec<([f64; 3], f64, [f64; 3])> = (0..e.nodes.len())
             .map(|k| {
-                let v = e.nodes[k] as usize;
-                let t = model.nodal_thickness.as_ref().and_then(|w| w.get(v).copied().flatten()).unwrap_or(*thickness);
-                (coords[v], t, written_normal(model, e, coords, k, normals[v]))
+                let v = e.nodes[k];
+                let t = shell_section(model, e, v).map_or(0.0, |s| s.0);
+                (coords[v as usize], t, written_normal(model, e, coords, k, normals[v as usize]))
             })
             .collect();
         // OFFSET o puts the reference surface o·t above the mid-surface, as ccx reads it
@@ -296,12 +294,19 @@ fn shape(corners: usize, xi: f64, eta: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
     (w, dxi, deta)
 }
 
+/// A shell element's thickness at `node` (its `*NODAL THICKNESS` if given) and its offset.
+fn shell_section(model: &FeModel, e: &crate::Element, node: u32) -> Option<(f64, f64)> {
+    let Some(crate::Property::Shell { thickness, offset, .. }) = e.property.and_then(|p| model.properties.get(p as usize)) else {
+        return None;
+    };
+    let nodal = model.nodal_thickness.as_ref().and_then(|v| v.get(node as usize).copied().flatten());
+    Some((nodal.unwrap_or(*thickness), *offset))
+}
+
 /// Would expanding the element's `k`-th corner along the unit normal `n` (instead of the
 /// element's own normal `g`) shift its solid faces by more than [`MAX_EXPANSION_SHIFT`]?
 fn tilts_the_solid_over(model: &FeModel, e: &crate::Element, coords: &[[f64; 3]], k: usize, n: [f64; 3], g: [f64; 3]) -> bool {
-    let Some(crate::Property::Shell { thickness, offset, .. }) = e.property.and_then(|p| model.properties.get(p as usize)) else {
-        return false;
-    };
+    let Some((t, offset)) = shell_section(model, e, e.nodes[k]) else { return false };
     let gl = norm(g);
     if gl == 0.0 {
         return false;
@@ -310,8 +315,6 @@ fn tilts_the_solid_over(model: &FeModel, e: &crate::Element, coords: &[[f64; 3]]
     if c <= 0.0 {
         return true;
     }
-    let node = e.nodes[k] as usize;
-    let t = model.nodal_thickness.as_ref().and_then(|v| v.get(node).copied().flatten()).unwrap_or(*thickness);
     let corners = e.nodes.len().min(e.family.corners());
     let x = |i: usize| coords[e.nodes[i % corners] as usize];
     let edge = norm(sub(x(k + 1), x(k))).min(norm(sub(x(k + corners - 1), x(k))));

@@ -287,10 +287,6 @@ pub fn check_expansion(model: &twinmorph_solver_api::FeModel, coords: &[[f64; 3]
     if bad.is_empty() {
         return Ok(());
     }
-    let shown: Vec<String> = bad.iter().take(8).map(|id| id.to_string()).collect();
-    let more = if bad.len() > 8 { format!(" and {} more", bad.len() - 8) } else { String::new() };
-    Err(SolveError::ModelRefused(format!(
-        "ccx expands each shell into a solid, and that solid would be inverted in element(s) {}{more}: the shell is thick for its element size, or warped, there; --solver builtin does not expand shells",
-        shown.join(", ")
-    )))
+    let ids: Vec<String> = bad.iter().map(|id| id.to_string()).collect();
+    Err(SolveError::ModelRefused(status::inverted_solids(&ids, "would be inverted")))
 }

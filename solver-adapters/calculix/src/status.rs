@@ -71,13 +71,19 @@ fn inverted_expansion(stdout: &str) -> Option<String> {
     if !stdout.contains("nonpositive jacobian") {
         return None;
     }
-    let mut elements: Vec<&str> = stdout.lines().filter_map(|l| l.trim().strip_prefix("determinant in element")).map(str::trim).collect();
+    let mut elements: Vec<String> =
+        stdout.lines().filter_map(|l| l.trim().strip_prefix("determinant in element")).map(|e| e.trim().to_string()).collect();
     elements.dedup();
-    let shown = elements.iter().take(8).copied().collect::<Vec<_>>().join(", ");
+    Some(inverted_solids(&elements, "is inverted (nonpositive jacobian)"))
+}
+
+/// The message for shells whose expanded solid `is` inverted, naming up to 8 of them.
+pub fn inverted_solids(elements: &[String], is: &str) -> String {
+    let shown = elements.iter().take(8).cloned().collect::<Vec<_>>().join(", ");
     let more = if elements.len() > 8 { format!(" and {} more", elements.len() - 8) } else { String::new() };
-    Some(format!(
-        "ccx expands each shell into a solid, and that solid is inverted (nonpositive jacobian) in element(s) {shown}{more}: the shell is thick for its element size, or warped, there; --solver builtin does not expand shells"
-    ))
+    format!(
+        "ccx expands each shell into a solid, and that solid {is} in element(s) {shown}{more}: the shell is thick for its element size, or warped, there; --solver builtin does not expand shells"
+    )
 }
 
 /// Apply rules 1–5 of the success rule (rule 6, the `.dat` contents, is checked by the reader).
