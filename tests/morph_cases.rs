@@ -229,14 +229,15 @@ enum Held {
     Bar,
     /// Better than not morphing, by at least 5× in RMS against the clean scan.
     Safe,
-    /// Known to fail today (printed, not asserted): see issue 12's notes.
+    /// Known to miss the 5× margin today (see issue 12's notes): held to better than not
+    /// morphing, in RMS against the clean scan.
     Known,
 }
 
 /// Issue 12's matrix: each generated part × each kind of scan damage alone × all of it
-/// together, scored against the clean scan over the nodes within 20 mm of it. Every cell but
-/// the known failures must come out at least 5× better than not morphing with no new Table-4
-/// failures; the cells that meet the issue's bar today are held to it.
+/// together, scored against the clean scan over the nodes within 20 mm of it. Every cell must
+/// come out better than not morphing, every cell but the known ones at least 5× better with no
+/// new Table-4 failures; the cells that meet the issue's bar today are held to it.
 #[test]
 fn damaged_scans_never_come_out_worse_than_the_nominal_model() {
     use cases::Damage;
@@ -286,6 +287,7 @@ fn damaged_scans_never_come_out_worse_than_the_nominal_model() {
                 "{kind:?} / {name}: RMS {rms:.4} max {max:.3} mm (nominal RMS {:.3}), {new_failures} new Table-4; moved: covered ≤ {:.2}, {} uncovered ≤ {:.2} mm{known}",
                 nominal.1, mv.covered_max, mv.uncovered_nodes, mv.uncovered_max
             ));
+            assert!(rms < nominal.1, "{kind:?} {name}: RMS {rms:.4} worse than not morphing ({:.4})", nominal.1);
             if held[k] == Known {
                 continue;
             }

@@ -63,8 +63,40 @@ pub fn check_restrained(model: &FeModel, coords: &[[f64; 3]], load: &LoadCase) -
     }
 }
 
-/// Descriptions of the free rigid modes of one component (empty when held).
-fn free_rigid_modes(coords: &[[f64; 3]], comp: &[u32], prescribed: &[Option<&Prescribed>], held_rotations: &[(u32, usize)]) -> Vec<String> {
+/// How firmly a load case holds one component's rigid motions: the 6×6 Gram matrix of its
+/// constraint rows over u(x) = t + ω × x̂, with x̂ = (x − centroid) / scale.
+pub struct RigidModeGram {
+    pub gram: Matrix6<f64>,
+    pub centroid: [f64; 3],
+    pub scale: f64,
+}
+
+impl RigidModeGram {
+    /// The motion of mode `v` (t = v[0..3], ω = v[3..6]) at `x`.
+    pub fn motion_at(&self, v: &[f64; 6], x: [f64; 3]) -> [f64; 3] {
+        let xh = [(x[0] - self.centroid[0]) / self.scale, (x[1] - self.centroid[1]) / self.scale, (x[2] - self.centroid[2]) / self.scale];
+        let r = cross([v[3], v[4], v[5]], xh);
+        [v[0] + r[0], v[1] + r[1], v[2] + r[2]]
+    }
+
+    /// The least-held mode: its eigenvalue over the largest one, and the mode (t, ω).
+    pub fn weakest(&self) -> (f64, [f64; 6]) {
+        let eig = SymmetricEigen::new(self.gram);
+        let lmax = eig.eigenvalues.iter().cloned().fold(0.0, f64::max);
+        let k = eig.eigenvalues.imin();
+        let v = eig.eigenvectors.column(k);
+        let ratio = if lmax > 0.0 { eig.eigenvalues[k] / lmax } else { 0.0 };
+        (ratio, [v[0], v[1], v[2], v[3], v[4], v[5]])
+    }
+}
+
+/// The Gram matrix of the rows `prescribed` puts on `comp` (sorted node indices).
+pub fn rigid_mode_gram(
+    coords: &[[f64; 3]],
+    comp: &[u32],
+    prescribed: &[Option<&Prescribed>],
+    held_rotations: &[(u32, usize)],
+) -> RigidModeGram {
     let m = comp.len() as f64;
     let mut c = [0.0; 3];
     for &k in comp {
@@ -110,6 +142,12 @@ fn free_rigid_modes(coords: &[[f64; 3]], comp: &[u32], prescribed: &[Option<&Pre
             g[(3 + axis, 3 + axis)] += 1.0;
         }
     }
+    RigidModeGram { gram: g, centroid: c, scale }
+}
+
+/// Descriptions of the free rigid modes of one component (empty when held).
+fn free_rigid_modes(coords: &[[f64; 3]], comp: &[u32], prescribed: &[Option<&Prescribed>], held_rotations: &[(u32, usize)]) -> Vec<String> {
+    let g = rigid_mode_gram(coords, comp, prescribed, held_rotations).gram;
     let eig = SymmetricEigen::new(g);
     let lmax = eig.eigenvalues.iter().cloned().fold(0.0, f64::max);
     let mut out = Vec::new();
@@ -151,7 +189,7 @@ pub fn rotation_links(model: &FeModel) -> Vec<(u32, usize, u32)> {
 }
 
 /// Rotations held because the node carrying them is prescribed in full.
-fn held_rotations(model: &FeModel, prescribed: &[Option<&Prescribed>]) -> Vec<(u32, usize)> {
+pub fn held_rotations(model: &FeModel, prescribed: &[Option<&Prescribed>]) -> Vec<(u32, usize)> {
     rotation_links(model)
         .into_iter()
         .filter(|&(_, _, b)| matches!(prescribed.get(b as usize), Some(Some(Prescribed::Vector(_)))))

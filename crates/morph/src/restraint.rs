@@ -55,6 +55,70 @@ pub fn ensure_restrained(model: &FeModel, coords: &[[f64; 3]], load: &mut LoadCa
     converted
 }
 
+/// Eigenvalue ratio below which a rigid mode counts as weakly held: normals tilted a few
+/// degrees off a free direction hold it in theory, and the solution then slides along it.
+const WEAK_MODE_REL: f64 = 1e-3;
+
+/// Holds each rigid mode that the load case holds only weakly (an extrusion along its axis,
+/// a flat flange in its plane) with one scalar support u·r = 0, where r is the mode's motion,
+/// at the node without a BC that the mode moves most; the data cannot place the part along
+/// such a mode, and one support per mode restrains no deformation. Returns the supports added.
+pub fn hold_weak_modes(model: &FeModel, coords: &[[f64; 3]], load: &mut LoadCase) -> usize {
+    let mut in_element = vec![false; coords.len()];
+    for e in &model.elements {
+        for &k in &e.nodes {
+            in_element[k as usize] = true;
+        }
+    }
+    let mut added = 0;
+    for comp in model.components() {
+        if !comp.iter().any(|&k| in_element[k as usize]) {
+            continue;
+        }
+        for _ in 0..6 {
+            let mut prescribed: Vec<Option<&Prescribed>> = vec![None; coords.len()];
+            for (i, p) in &load.prescribed {
+                prescribed[*i as usize] = Some(p);
+            }
+            if comp.iter().all(|&k| prescribed[k as usize].is_none()) {
+                break;
+            }
+            let held = twinmorph_fe::restraint::held_rotations(model, &prescribed);
+            let gram = twinmorph_fe::restraint::rigid_mode_gram(coords, &comp, &prescribed, &held);
+            let (ratio, mode) = gram.weakest();
+            if ratio >= WEAK_MODE_REL {
+                break;
+            }
+            let Some((node, r)) = support_node(&comp, coords, &prescribed, &in_element, |x| gram.motion_at(&mode, x)) else {
+                break;
+            };
+            let l = dot(r, r).sqrt();
+            if l <= 0.0 {
+                break;
+            }
+            load.prescribed.push((node, Prescribed::Normal { normal: [r[0] / l, r[1] / l, r[2] / l], value: 0.0 }));
+            added += 1;
+        }
+    }
+    added
+}
+
+/// The node without a BC that `motion` moves farthest, where one scalar support holds the
+/// mode with the longest lever.
+fn support_node(
+    comp: &[u32],
+    coords: &[[f64; 3]],
+    prescribed: &[Option<&Prescribed>],
+    in_element: &[bool],
+    motion: impl Fn([f64; 3]) -> [f64; 3],
+) -> Option<(u32, [f64; 3])> {
+    comp.iter()
+        .copied()
+        .filter(|&k| in_element[k as usize] && prescribed[k as usize].is_none())
+        .map(|k| (k, motion(coords[k as usize])))
+        .max_by(|a, b| dot(a.1, a.1).total_cmp(&dot(b.1, b.1)))
+}
+
 /// Three nodes far apart and not collinear: farthest from the centroid, farthest from that,
 /// farthest from the line through both.
 fn spread_three(nodes: &[u32], coords: &[[f64; 3]]) -> Vec<u32> {

@@ -277,7 +277,8 @@ impl<'p, 'a> Morph<'p, 'a> {
             element_size: self.element_size,
         };
         let mut boundary = boundary::build(&inputs, &stage);
-        let restrained = crate::restraint::ensure_restrained(problem.model, coords, &mut boundary.load);
+        let restrained = crate::restraint::ensure_restrained(problem.model, coords, &mut boundary.load)
+            + crate::restraint::hold_weak_modes(problem.model, coords, &mut boundary.load);
         IterationPlan { iteration: state.records.len() + 1, stage_index, stage, boundary, perimeters_only, restrained }
     }
 
