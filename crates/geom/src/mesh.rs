@@ -143,9 +143,12 @@ impl TriMesh {
         let normals = self.vertex_normals();
         // an outline vertex has half a ring: its offset measures the border, not a spike
         let mut on_outline = vec![false; n];
+        let mut outline_next: Vec<Vec<u32>> = vec![Vec::new(); n];
         for [a, b] in crate::topo::EdgeTable::new(&self.faces).boundary_edges() {
             on_outline[a as usize] = true;
             on_outline[b as usize] = true;
+            outline_next[a as usize].push(b);
+            outline_next[b as usize].push(a);
         }
         let raw: Vec<f64> = (0..n)
             .map(|v| {
@@ -157,6 +160,7 @@ impl TriMesh {
             })
             .collect();
         let offset: Vec<f64> = (0..n).map(|v| if on_outline[v] { 0.0 } else { raw[v] }).collect();
+        let edge = self.outline_offsets(&ring, &outline_next, &normals);
         let median = |mut x: Vec<f64>| -> f64 {
             if x.is_empty() {
                 return 0.0;
@@ -177,12 +181,26 @@ impl TriMesh {
         let limit = min_offset.max(6.0 * sigma);
         let mut out = self.clone();
         let mut moved = 0;
+        // an outline vertex against the line of its two outline neighbours, in the plane beyond it
+        for v in (0..n).filter(|&v| on_outline[v]) {
+            let e = edge.offset[v];
+            let peak = ring[v]
+                .iter()
+                .all(|&j| if on_outline[j as usize] { edge.offset[j as usize].abs() } else { excess[j as usize].abs() } < e.abs());
+            if e.abs() > limit + edge.slack[v] && peak {
+                out.vertices[v] = sub(self.vertices[v], scale(edge.normal[v], e));
+                moved += 1;
+            }
+        }
         for v in 0..n {
             // alone (at most one partner: a crease has a line of them, which may run on to the
             // outline), and the peak of its ring
             let partners = ring[v].iter().filter(|&&j| raw[j as usize] * offset[v].signum() >= 0.5 * offset[v].abs()).count();
             let alone = partners <= 1;
-            let peak = ring[v].iter().all(|&j| excess[j as usize].abs() < excess[v].abs());
+            // by its excess, or by its raw offset: the vertices between two spikes side by side
+            // carry both in their centroid, and their excess outgrows the spikes' own
+            let peak = ring[v].iter().all(|&j| excess[j as usize].abs() < excess[v].abs())
+                || ring[v].iter().all(|&j| raw[j as usize].abs() < raw[v].abs());
             if excess[v].abs() > limit && alone && peak {
                 // The spike lowers each of its k neighbours' own offsets by 1/k of it.
                 let k = ring[v].len() as f64;
@@ -192,6 +210,75 @@ impl TriMesh {
         }
         (out, moved)
     }
+}
+
+/// Beyond this angle between the faces around an outline vertex, the surface there is a fold
+/// or a corner, not a plane a spike stands off.
+const OUTLINE_PLANE_DEG: f64 = 20.0;
+
+impl TriMesh {
+    /// For each vertex where two outline edges meet: its offset from their far ends' midpoint,
+    /// along the normal of the faces around its ring that do not touch it (a spike tilts its
+    /// own faces, not those); zero where those faces are not one plane, and elsewhere.
+    fn outline_offsets(&self, ring: &[Vec<u32>], outline_next: &[Vec<u32>], normals: &[V3]) -> OutlineOffsets {
+        use crate::vec::{add, cross, dot, norm, scale, sub, unit_or_zero};
+        let n = self.vertices.len();
+        let mut faces_of: Vec<Vec<u32>> = vec![Vec::new(); n];
+        for (t, f) in self.faces.iter().enumerate() {
+            for &v in f {
+                if ring[v as usize].iter().any(|&j| !outline_next[j as usize].is_empty()) {
+                    faces_of[v as usize].push(t as u32);
+                }
+            }
+        }
+        let plane_cos = OUTLINE_PLANE_DEG.to_radians().cos();
+        let mut offset = vec![0.0; n];
+        let mut normal = vec![[0.0; 3]; n];
+        let mut slack = vec![0.0; n];
+        for v in 0..n {
+            // two outline edges meet here (more: the outline touches itself)
+            let [p, q] = outline_next[v][..] else { continue };
+            let mut beyond: Vec<u32> = ring[v]
+                .iter()
+                .flat_map(|&j| faces_of[j as usize].iter().copied())
+                .filter(|&t| !self.faces[t as usize].contains(&(v as u32)))
+                .collect();
+            beyond.sort_unstable();
+            beyond.dedup();
+            let unit: Vec<V3> = beyond
+                .iter()
+                .map(|&t| {
+                    let [a, b, c] = self.triangle(t as usize);
+                    unit_or_zero(cross(sub(b, a), sub(c, a)))
+                })
+                .collect();
+            let nv = unit_or_zero(unit.iter().fold([0.0; 3], |s, &u| add(s, u)));
+            let least_cos = unit.iter().map(|&u| dot(u, nv)).fold(1.0, f64::min);
+            if unit.is_empty() || least_cos < plane_cos {
+                continue;
+            }
+            // the sign of the vertex normal, so that ring offsets compare alike
+            let nv = if dot(nv, normals[v]) < 0.0 { scale(nv, -1.0) } else { nv };
+            let (x, xp, xq) = (self.vertices[v], self.vertices[p as usize], self.vertices[q as usize]);
+            let off = sub(x, scale(add(xp, xq), 0.5));
+            let along = dot(off, nv);
+            // a corner or a step in the outline puts the midpoint beside the vertex; the faces'
+            // spread over that distance bounds what the surface's own curvature can add
+            let beside = norm(sub(off, scale(nv, along)));
+            offset[v] = along;
+            normal[v] = nv;
+            slack[v] = beside * (1.0 - least_cos * least_cos).sqrt();
+        }
+        OutlineOffsets { offset, normal, slack }
+    }
+}
+
+/// Outline vertices measured against their outline neighbours (see `outline_offsets`).
+struct OutlineOffsets {
+    offset: Vec<f64>,
+    normal: Vec<V3>,
+    /// What the surface's curvature could put into the offset.
+    slack: Vec<f64>,
 }
 
 /// A component of a scan taken for debris by [`TriMesh::without_debris`].
