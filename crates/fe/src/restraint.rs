@@ -20,10 +20,10 @@ const FREE_MODE_REL: f64 = 1e-10;
 /// nodes) are skipped. Internal mechanisms (hinges between patches) are not detected.
 pub fn check_restrained(model: &FeModel, coords: &[[f64; 3]], load: &LoadCase) -> Result<(), String> {
     let n = model.node_count();
-    let mut prescribed: Vec<Option<&Prescribed>> = vec![None; n];
+    let mut prescribed: Vec<Option<Prescribed>> = vec![None; n];
     for (i, p) in &load.prescribed {
         let slot = prescribed.get_mut(*i as usize).ok_or_else(|| format!("load case names node index {i}, model has {n} nodes"))?;
-        *slot = Some(p);
+        *slot = Some(*p);
     }
     let mut in_element = vec![false; n];
     for e in &model.elements {
@@ -94,7 +94,7 @@ impl RigidModeGram {
 pub fn rigid_mode_gram(
     coords: &[[f64; 3]],
     comp: &[u32],
-    prescribed: &[Option<&Prescribed>],
+    prescribed: &[Option<Prescribed>],
     held_rotations: &[(u32, usize)],
 ) -> RigidModeGram {
     let m = comp.len() as f64;
@@ -129,7 +129,7 @@ pub fn rigid_mode_gram(
                 }
             }
             Prescribed::Normal { normal, .. } => {
-                let l = norm(*normal);
+                let l = norm(normal);
                 if l > 0.0 && l.is_finite() {
                     add_row([normal[0] / l, normal[1] / l, normal[2] / l], x);
                 }
@@ -146,7 +146,7 @@ pub fn rigid_mode_gram(
 }
 
 /// Descriptions of the free rigid modes of one component (empty when held).
-fn free_rigid_modes(coords: &[[f64; 3]], comp: &[u32], prescribed: &[Option<&Prescribed>], held_rotations: &[(u32, usize)]) -> Vec<String> {
+fn free_rigid_modes(coords: &[[f64; 3]], comp: &[u32], prescribed: &[Option<Prescribed>], held_rotations: &[(u32, usize)]) -> Vec<String> {
     let g = rigid_mode_gram(coords, comp, prescribed, held_rotations).gram;
     let eig = SymmetricEigen::new(g);
     let lmax = eig.eigenvalues.iter().cloned().fold(0.0, f64::max);
@@ -189,7 +189,7 @@ pub fn rotation_links(model: &FeModel) -> Vec<(u32, usize, u32)> {
 }
 
 /// Rotations held because the node carrying them is prescribed in full.
-pub fn held_rotations(model: &FeModel, prescribed: &[Option<&Prescribed>]) -> Vec<(u32, usize)> {
+pub fn held_rotations(model: &FeModel, prescribed: &[Option<Prescribed>]) -> Vec<(u32, usize)> {
     rotation_links(model)
         .into_iter()
         .filter(|&(_, _, b)| matches!(prescribed.get(b as usize), Some(Some(Prescribed::Vector(_)))))

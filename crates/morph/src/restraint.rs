@@ -3,7 +3,7 @@
 //! vector-BC nodes, three well-spread normal-BC nodes become full vectors (value·n, zero
 //! tangential part), which fixes those modes without restraining in-plane deformation. A
 //! component held by nothing but a coupling's reference node keeps that node (and the node
-//! carrying its rotations) in place.
+//! carrying its rotations) in place. A mode held only weakly gets one scalar support.
 
 use twinmorph_fe::{FeModel, LoadCase, Prescribed};
 use twinmorph_geom::vec::{dot, sub};
@@ -70,19 +70,16 @@ pub fn hold_weak_modes(model: &FeModel, coords: &[[f64; 3]], load: &mut LoadCase
             in_element[k as usize] = true;
         }
     }
+    let mut prescribed: Vec<Option<Prescribed>> = vec![None; coords.len()];
+    for (i, p) in &load.prescribed {
+        prescribed[*i as usize] = Some(*p);
+    }
     let mut added = 0;
     for comp in model.components() {
-        if !comp.iter().any(|&k| in_element[k as usize]) {
+        if !comp.iter().any(|&k| in_element[k as usize]) || comp.iter().all(|&k| prescribed[k as usize].is_none()) {
             continue;
         }
         for _ in 0..6 {
-            let mut prescribed: Vec<Option<&Prescribed>> = vec![None; coords.len()];
-            for (i, p) in &load.prescribed {
-                prescribed[*i as usize] = Some(p);
-            }
-            if comp.iter().all(|&k| prescribed[k as usize].is_none()) {
-                break;
-            }
             let held = twinmorph_fe::restraint::held_rotations(model, &prescribed);
             let gram = twinmorph_fe::restraint::rigid_mode_gram(coords, &comp, &prescribed, &held);
             let (ratio, mode) = gram.weakest();
@@ -96,7 +93,9 @@ pub fn hold_weak_modes(model: &FeModel, coords: &[[f64; 3]], load: &mut LoadCase
             if l <= 0.0 {
                 break;
             }
-            load.prescribed.push((node, Prescribed::Normal { normal: [r[0] / l, r[1] / l, r[2] / l], value: 0.0 }));
+            let support = Prescribed::Normal { normal: [r[0] / l, r[1] / l, r[2] / l], value: 0.0 };
+            load.prescribed.push((node, support));
+            prescribed[node as usize] = Some(support);
             added += 1;
         }
     }
@@ -108,7 +107,7 @@ pub fn hold_weak_modes(model: &FeModel, coords: &[[f64; 3]], load: &mut LoadCase
 fn support_node(
     comp: &[u32],
     coords: &[[f64; 3]],
-    prescribed: &[Option<&Prescribed>],
+    prescribed: &[Option<Prescribed>],
     in_element: &[bool],
     motion: impl Fn([f64; 3]) -> [f64; 3],
 ) -> Option<(u32, [f64; 3])> {

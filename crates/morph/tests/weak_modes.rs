@@ -44,9 +44,9 @@ fn l_profile() -> FeModel {
 
 /// The weakest rigid mode's eigenvalue over the strongest.
 fn weakest(m: &FeModel, load: &LoadCase) -> f64 {
-    let mut p: Vec<Option<&Prescribed>> = vec![None; m.coords.len()];
+    let mut p: Vec<Option<Prescribed>> = vec![None; m.coords.len()];
     for (i, q) in &load.prescribed {
-        p[*i as usize] = Some(q);
+        p[*i as usize] = Some(*q);
     }
     let comp: Vec<u32> = (0..m.coords.len() as u32).collect();
     rigid_mode_gram(&m.coords, &comp, &p, &held_rotations(m, &p)).weakest().0
