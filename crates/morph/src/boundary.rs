@@ -180,9 +180,11 @@ fn filtered_distance(inp: &BoundaryInputs<'_>, stage: &StageValues, i: usize, co
     }
     let d = sub(m.point, x);
     let dn = dot(d, nrm);
-    let b = if m.distance < h {
+    let b = if m.distance < h && !m.on_boundary {
         // High-curvature edge case (§3.3): below the local mesh resolution the scalar
-        // product (and with it the normal comparison) is skipped.
+        // product (and with it the normal comparison) is skipped. Not at the scan's outline:
+        // there the distance has a lateral part that a normal move cannot take up, and moving
+        // by all of it overshoots to the other side and back.
         dn.signum() * m.distance
     } else {
         // Lines, not vectors: the scan's triangle orientation is arbitrary.
@@ -322,6 +324,32 @@ mod tests {
         assert_eq!(count(&lit), 60); // 120 candidates, every 2nd
         let e = count(&even);
         assert!((40..=70).contains(&e), "even picked {e}");
+    }
+
+    #[test]
+    fn a_match_on_the_scan_outline_moves_by_its_normal_part_only() {
+        // node 60 at the rim of a hole: its closest point lies 0.015 beside it (inside the 2 %
+        // coverage tolerance) and 0.02 above; the normal BC takes up the 0.02 alone
+        let (c, mut m) = plate(0.0);
+        m[60] = Some(ScanMatch { point: [5.015, 5.0, 0.02], normal: [0.0, 0.0, 1.0], distance: 0.025, on_boundary: true });
+        let n = c.len();
+        let normals = vec![[0.0, 0.0, 1.0]; n];
+        let h = vec![1.0; n];
+        let inp = BoundaryInputs {
+            geometry: NodeGeometry { coords: &c, normals: &normals, max_edge: &h, mean_edge: &h },
+            matches: &m,
+            folds: &vec![None; n],
+            measured: &vec![true; n],
+            blocked: &vec![false; n],
+            perimeter: &[],
+            element_size: 1.0,
+        };
+        let mut st = MorphParams::default().initial;
+        st.class_a = crate::params::ClassParams { upper: Some(0.05), n: 1 };
+        st.hold_class_a = false;
+        let b = build(&inp, &st);
+        let w = st.weight.weight(0.02, 1.0);
+        assert!((b.values[60] - w * 0.02).abs() < 1e-12, "{}", b.values[60]);
     }
 
     #[test]
