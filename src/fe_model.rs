@@ -145,13 +145,9 @@ pub fn to_fe_model(d: &LoadedDeck) -> FeModel {
         }
         v
     });
-    unsupported.extend(
-        d.model
-            .unmodelled_sites
-            .iter()
-            .filter(|(k, _)| STIFFNESS_KEYWORDS.contains(&k.as_str()))
-            .map(|(k, src)| UnsupportedFeature { keyword: k.clone(), location: d.deck.location(src.file, src.line).to_string() }),
-    );
+    unsupported.extend(d.model.unmodelled_sites.iter().filter(|(k, _)| STIFFNESS_KEYWORDS.contains(&k.as_str())).map(|(k, src)| {
+        UnsupportedFeature { keyword: k.clone(), location: d.deck.location(src.file, src.line).to_string(), instead: None }
+    }));
     FeModel {
         node_ids: flat.nodes.iter().map(|n| n.id).collect(),
         coords: flat.nodes.iter().map(|n| n.xyz).collect(),
@@ -176,7 +172,10 @@ fn couplings(d: &LoadedDeck, index: &HashMap<i64, u32>) -> (Vec<Coupling>, Vec<L
         let location = d.deck.location(c.src.file, c.src.line).to_string();
         let what = if c.kind == CouplingKind::RigidBody { "RIGID BODY" } else { "COUPLING" };
         if let Some(why) = c.unresolved.first() {
-            refused.push(UnsupportedFeature { keyword: format!("{what} whose {why}"), location });
+            // ccx 2.20 cannot run a node-surface *DISTRIBUTING either: Abaqus is the one left
+            let instead = (c.kind == CouplingKind::Distributing && c.node_surface)
+                .then(|| "use `--solver abaqus` for this model (ccx 2.20 needs an element-face surface here)".to_string());
+            refused.push(UnsupportedFeature { keyword: format!("{what} whose {why}"), location, instead });
             continue;
         }
         let mut nodes = dense(&c.nodes);
@@ -342,7 +341,15 @@ pub fn check_calculix_solvable(deck: &LoadedDeck, fe: &FeModel) -> Result<(), Mo
             _ => None,
         };
         if let Some(why) = why {
-            return Err(ModelError::Refused(format!("{}: {why}; {BUILTIN}", at(c.src))));
+            // what the built-in solver refuses in this coupling too, so that the advice is one
+            let who = match c.unresolved.first() {
+                Some(also) if also.contains("not modelled") => {
+                    format!("the built-in solver does not model it either ({also}); --solver abaqus models both")
+                }
+                Some(also) => also.clone(),
+                None => BUILTIN.to_string(),
+            };
+            return Err(ModelError::Refused(format!("{}: {why}; {who}", at(c.src))));
         }
     }
     for el in &fe.elements {
@@ -485,6 +492,32 @@ mod tests {
         check(&tied_pair(", NO ROTATION")).unwrap();
         // the same plates tied over an inner row of the right plate: not a seam
         check(&tied_pair("").replace("101, 104, 107", "102, 105, 108")).unwrap();
+    }
+
+    #[test]
+    fn one_advice_for_a_coupling_that_neither_solver_here_models() {
+        let deck = |distributing: &str| {
+            format!(
+                "*NODE\n1, 0., 0., 0.\n2, 1., 0., 0.\n3, 1., 1., 0.\n4, 0., 1., 0.\n9, 2., 0.5, 0.\n\
+*ELEMENT, TYPE=S4R, ELSET=PLATE\n1, 1, 2, 3, 4\n*NSET, NSET=EDGE\n2, 3\n*SURFACE, NAME=S, TYPE=NODE\nEDGE\n\
+*COUPLING, CONSTRAINT NAME=C, REF NODE=9, SURFACE=S\n{distributing}\n\
+*MATERIAL, NAME=M\n*ELASTIC\n1., 0.3\n*SHELL SECTION, ELSET=PLATE, MATERIAL=M\n1.\n"
+            )
+        };
+        let refusal = |text: &str| {
+            let d = LoadedDeck::from_bytes(Path::new("c.inp"), text.as_bytes(), &ParseOptions::default()).unwrap();
+            check_calculix_solvable(&d, &to_fe_model(&d)).unwrap_err().to_string()
+        };
+        let uniform = refusal(&deck("*DISTRIBUTING"));
+        assert!(uniform.contains("node-based surface") && uniform.contains("--solver builtin models it"), "{uniform}");
+        let cubic_deck = deck("*DISTRIBUTING, WEIGHTING METHOD=CUBIC");
+        let cubic = refusal(&cubic_deck);
+        assert!(cubic.contains("WEIGHTING METHOD=CUBIC") && cubic.contains("--solver abaqus"), "{cubic}");
+        assert!(!cubic.contains("builtin models it"), "{cubic}");
+        // and the built-in solver's own refusal points the same way
+        let d = LoadedDeck::from_bytes(Path::new("c.inp"), cubic_deck.as_bytes(), &ParseOptions::default()).unwrap();
+        let builtin = twinmorph_builtin::BuiltinSolver::check(&to_fe_model(&d)).unwrap_err().to_string();
+        assert!(builtin.contains("c.inp:") && builtin.contains("--solver abaqus") && !builtin.contains("calculix"), "{builtin}");
     }
 
     #[test]

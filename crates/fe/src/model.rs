@@ -215,6 +215,8 @@ pub struct UnsupportedFeature {
     pub keyword: String,
     /// `file:line` of the first occurrence.
     pub location: String,
+    /// Which solver to use instead, where ccx cannot run it either (None: ccx or Abaqus).
+    pub instead: Option<String>,
 }
 
 #[derive(Debug, Clone, Default, PartialEq)]

@@ -3,7 +3,7 @@
 
 use twinmorph_solver_api::SolveError;
 
-/// The advice appended to every "cannot model this" error.
+/// The advice appended to a "cannot model this" error that names no other solver.
 pub const USE_EXTERNAL: &str = "use `--solver calculix` or `--solver abaqus` for this model";
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -11,6 +11,9 @@ pub enum BuiltinError {
     /// The model uses something the built-in solver does not model.
     #[error("built-in solver cannot model {what}; {USE_EXTERNAL}")]
     Unsupported { what: String },
+    /// As `Unsupported`, where ccx cannot run it either: `instead` names the solver that can.
+    #[error("built-in solver cannot model {what}; {instead}")]
+    UnsupportedElsewhere { what: String, instead: String },
     /// Section, material or geometry data missing or invalid.
     #[error("element {id} ({type_name}): {message}")]
     Element { id: i64, type_name: String, message: String },

@@ -48,7 +48,11 @@ fn elastic(m: &Material, el: &Element) -> Result<(f64, f64), BuiltinError> {
 
 pub fn prepare(model: &FeModel) -> Result<Prepared, BuiltinError> {
     if let Some(u) = model.unsupported.first() {
-        return Err(BuiltinError::Unsupported { what: format!("{} (at {})", u.keyword, u.location) });
+        let what = format!("{} (at {})", u.keyword, u.location);
+        return Err(match &u.instead {
+            Some(instead) => BuiltinError::UnsupportedElsewhere { what, instead: instead.clone() },
+            None => BuiltinError::Unsupported { what },
+        });
     }
     let n = model.coords.len();
     let mut out = Vec::with_capacity(model.elements.len());

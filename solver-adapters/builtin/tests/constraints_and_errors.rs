@@ -151,7 +151,7 @@ fn symbolic_is_reused_when_the_prescribed_set_changes() {
 fn unmodelled_features_are_refused_with_advice() {
     let (mut m, spec) = plate(2, 2, 0.0);
     let case = StaticCase { bcs: clamp_left(&spec), forces: vec![] };
-    m.unsupported.push(UnsupportedFeature { keyword: "*CONTACT PAIR".into(), location: "a.inp:12".into() });
+    m.unsupported.push(UnsupportedFeature { keyword: "*CONTACT PAIR".into(), location: "a.inp:12".into(), instead: None });
     let e = Engine::new(1).solve(&m, &case).unwrap_err().to_string();
     assert!(e.contains("*CONTACT PAIR") && e.contains("a.inp:12") && e.contains("--solver calculix"), "{e}");
     m.unsupported.clear();
