@@ -276,16 +276,21 @@ mod tests {
 
     fn run(dz: f64, edit: impl Fn(&mut StageValues)) -> Boundary {
         let (c, m) = plate(dz);
+        build_on(&c, &m, &[(0, [0.1, 0.0, 0.0])], edit)
+    }
+
+    /// The load case of the plate `c` with matches `m` and perimeter vectors `perimeter`.
+    fn build_on(c: &[[f64; 3]], m: &[Option<ScanMatch>], perimeter: &[(u32, [f64; 3])], edit: impl Fn(&mut StageValues)) -> Boundary {
         let n = c.len();
         let normals = vec![[0.0, 0.0, 1.0]; n];
         let h = vec![1.0; n];
         let inp = BoundaryInputs {
-            geometry: NodeGeometry { coords: &c, normals: &normals, max_edge: &h, mean_edge: &h },
-            matches: &m,
+            geometry: NodeGeometry { coords: c, normals: &normals, max_edge: &h, mean_edge: &h },
+            matches: m,
             folds: &vec![None; n],
             measured: &vec![true; n],
             blocked: &vec![false; n],
-            perimeter: &[(0, [0.1, 0.0, 0.0])],
+            perimeter,
             element_size: 1.0,
         };
         let mut st = MorphParams::default().initial;
@@ -332,23 +337,12 @@ mod tests {
         // coverage tolerance) and 0.02 above; the normal BC takes up the 0.02 alone
         let (c, mut m) = plate(0.0);
         m[60] = Some(ScanMatch { point: [5.015, 5.0, 0.02], normal: [0.0, 0.0, 1.0], distance: 0.025, on_boundary: true });
-        let n = c.len();
-        let normals = vec![[0.0, 0.0, 1.0]; n];
-        let h = vec![1.0; n];
-        let inp = BoundaryInputs {
-            geometry: NodeGeometry { coords: &c, normals: &normals, max_edge: &h, mean_edge: &h },
-            matches: &m,
-            folds: &vec![None; n],
-            measured: &vec![true; n],
-            blocked: &vec![false; n],
-            perimeter: &[],
-            element_size: 1.0,
+        let edit = |st: &mut StageValues| {
+            st.class_a = crate::params::ClassParams { upper: Some(0.05), n: 1 };
+            st.hold_class_a = false;
         };
-        let mut st = MorphParams::default().initial;
-        st.class_a = crate::params::ClassParams { upper: Some(0.05), n: 1 };
-        st.hold_class_a = false;
-        let b = build(&inp, &st);
-        let w = st.weight.weight(0.02, 1.0);
+        let b = build_on(&c, &m, &[], edit);
+        let w = MorphParams::default().initial.weight.weight(0.02, 1.0);
         assert!((b.values[60] - w * 0.02).abs() < 1e-12, "{}", b.values[60]);
     }
 
