@@ -163,6 +163,9 @@ pub fn to_fe_model(d: &LoadedDeck) -> FeModel {
     }
 }
 
+/// Why ccx 2.20 cannot run a `*DISTRIBUTING` on a node-based surface.
+const CCX_NEEDS_FACES: &str = "ccx 2.20 needs an element-face surface";
+
 /// The deck's couplings and rigid bodies on dense indices; a `ROT NODE`'s translations become
 /// equations for its reference node's rotations. One that does not resolve is unsupported.
 fn couplings(d: &LoadedDeck, index: &HashMap<i64, u32>) -> (Vec<Coupling>, Vec<LinearConstraint>, Vec<UnsupportedFeature>) {
@@ -174,7 +177,7 @@ fn couplings(d: &LoadedDeck, index: &HashMap<i64, u32>) -> (Vec<Coupling>, Vec<L
         if let Some(why) = c.unresolved.first() {
             // ccx 2.20 cannot run a node-surface *DISTRIBUTING either: Abaqus is the one left
             let instead = (c.kind == CouplingKind::Distributing && c.node_surface)
-                .then(|| "use `--solver abaqus` for this model (ccx 2.20 needs an element-face surface here)".to_string());
+                .then(|| format!("use `--solver abaqus` for this model ({CCX_NEEDS_FACES} here)"));
             refused.push(UnsupportedFeature { keyword: format!("{what} whose {why}"), location, instead });
             continue;
         }
@@ -330,13 +333,11 @@ pub fn check_calculix_solvable(deck: &LoadedDeck, fe: &FeModel) -> Result<(), Mo
     for c in &deck.flat.couplings {
         let why = match c.kind {
             CouplingKind::Kinematic if c.dofs.iter().any(|&d| d > 3) => {
-                Some("*KINEMATIC couples rotations (DOFs 4 to 6); ccx 2.20 reads DOFs 1 to 3 only")
+                Some("*KINEMATIC couples rotations (DOFs 4 to 6); ccx 2.20 reads DOFs 1 to 3 only".to_string())
             }
-            CouplingKind::Distributing if c.node_surface => {
-                Some("*DISTRIBUTING on a node-based surface; ccx 2.20 needs an element-face surface")
-            }
+            CouplingKind::Distributing if c.node_surface => Some(format!("*DISTRIBUTING on a node-based surface; {CCX_NEEDS_FACES}")),
             CouplingKind::RigidBody if !c.pinned.is_empty() || c.nodes.is_empty() => {
-                Some("*RIGID BODY with PIN NSET or an analytical surface; ccx 2.20 reads NSET or ELSET only")
+                Some("*RIGID BODY with PIN NSET or an analytical surface; ccx 2.20 reads NSET or ELSET only".to_string())
             }
             _ => None,
         };

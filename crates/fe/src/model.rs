@@ -304,6 +304,19 @@ impl FeModel {
         self.node_ids.iter().position(|&n| n == id).map(|i| i as u32)
     }
 
+    /// Which nodes some element uses (dense index → flag).
+    pub fn nodes_in_elements(&self) -> Vec<bool> {
+        let mut used = vec![false; self.coords.len()];
+        for e in &self.elements {
+            for &k in &e.nodes {
+                if let Some(f) = used.get_mut(k as usize) {
+                    *f = true;
+                }
+            }
+        }
+        used
+    }
+
     /// Connected components of the node graph defined by elements, MPCs, equations and ties
     /// (dense node indices, sorted; nodes without any element form singleton components and
     /// are reported too).

@@ -25,14 +25,7 @@ pub fn check_restrained(model: &FeModel, coords: &[[f64; 3]], load: &LoadCase) -
         let slot = prescribed.get_mut(*i as usize).ok_or_else(|| format!("load case names node index {i}, model has {n} nodes"))?;
         *slot = Some(*p);
     }
-    let mut in_element = vec![false; n];
-    for e in &model.elements {
-        for &k in &e.nodes {
-            if let Some(f) = in_element.get_mut(k as usize) {
-                *f = true;
-            }
-        }
-    }
+    let in_element = model.nodes_in_elements();
     let held_rotations = held_rotations(model, &prescribed);
     let comps = model.components();
     let total = comps.len();

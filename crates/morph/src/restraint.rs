@@ -64,12 +64,7 @@ const WEAK_MODE_REL: f64 = 1e-3;
 /// at the node without a BC that the mode moves most; the data cannot place the part along
 /// such a mode, and one support per mode restrains no deformation. Returns the supports added.
 pub fn hold_weak_modes(model: &FeModel, coords: &[[f64; 3]], load: &mut LoadCase) -> usize {
-    let mut in_element = vec![false; coords.len()];
-    for e in &model.elements {
-        for &k in &e.nodes {
-            in_element[k as usize] = true;
-        }
-    }
+    let in_element = model.nodes_in_elements();
     let mut prescribed: Vec<Option<Prescribed>> = vec![None; coords.len()];
     for (i, p) in &load.prescribed {
         prescribed[*i as usize] = Some(*p);
