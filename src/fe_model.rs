@@ -4,7 +4,7 @@
 use crate::deck::flat::FlatModel;
 use crate::deck::model::steps::StepItem;
 use crate::deck::model::{CouplingKind, SectionKind};
-use crate::deck::{LoadedDeck, ParseOptions, Scope};
+use crate::deck::{LoadedDeck, ParseOptions};
 use std::collections::HashMap;
 use std::path::Path;
 use twinmorph_solver_api::{
@@ -321,9 +321,8 @@ pub fn check_builtin_solvable(deck: &LoadedDeck, fe: &FeModel) -> Result<(), Mod
     })
 }
 
-/// Constraint keywords that the flat deck of a `*Part` deck does not regenerate, so an
-/// external solver would not see them.
-const NOT_REGENERATED_IN_PARTS: &[&str] = &["TIE", "DISTRIBUTING", "SPRING", "CONNECTORSECTION"];
+/// What ccx 2.20 makes of a `*DISTRIBUTING` on element faces, as measured on 2.20.
+const CCX_LOSES_DISTRIBUTING: &str = "ccx 2.20 runs it without effect (measured: on shell faces no load reaches the members and every displacement reads 0; on solid faces the reference node reads 0)";
 
 /// What ccx 2.20 cannot run, found before a morph starts and named at its line; the built-in
 /// solver models each of these.
@@ -336,6 +335,7 @@ pub fn check_calculix_solvable(deck: &LoadedDeck, fe: &FeModel) -> Result<(), Mo
                 Some("*KINEMATIC couples rotations (DOFs 4 to 6); ccx 2.20 reads DOFs 1 to 3 only".to_string())
             }
             CouplingKind::Distributing if c.node_surface => Some(format!("*DISTRIBUTING on a node-based surface; {CCX_NEEDS_FACES}")),
+            CouplingKind::Distributing => Some(format!("*DISTRIBUTING: {CCX_LOSES_DISTRIBUTING}")),
             CouplingKind::RigidBody if !c.pinned.is_empty() || c.nodes.is_empty() => {
                 Some("*RIGID BODY with PIN NSET or an analytical surface; ccx 2.20 reads NSET or ELSET only".to_string())
             }
@@ -363,6 +363,13 @@ pub fn check_calculix_solvable(deck: &LoadedDeck, fe: &FeModel) -> Result<(), Mo
             )));
         }
     }
+    if let Some(t) = deck.flat.ties.iter().find(|t| deck.has_parts() && (t.slave_nodes.is_empty() || t.master_elements.is_empty())) {
+        return Err(ModelError::Refused(format!(
+            "{}: *TIE {} has no slave nodes or no master element faces, so the flat deck twinmorph writes for ccx cannot carry it (a tie's master is an element-based surface)",
+            at(t.src),
+            t.name
+        )));
+    }
     if let Some(k) = hinged_seam(fe) {
         let t = &deck.flat.ties[k];
         return Err(ModelError::Refused(format!(
@@ -370,18 +377,6 @@ pub fn check_calculix_solvable(deck: &LoadedDeck, fe: &FeModel) -> Result<(), Mo
             at(t.src),
             t.name
         )));
-    }
-    if deck.has_parts() {
-        for (st, scope) in deck.deck.scoped_statements() {
-            let b = deck.deck.block(st);
-            if scope == Scope::InPart && NOT_REGENERATED_IN_PARTS.contains(&b.keyword.name.as_str()) {
-                return Err(ModelError::Refused(format!(
-                    "{}: *{} inside a *Part or *Assembly: the flat deck twinmorph writes for ccx does not carry it yet; {BUILTIN}",
-                    deck.deck.location(st.file, b.line),
-                    b.keyword.display_name()
-                )));
-            }
-        }
     }
     Ok(())
 }
@@ -515,6 +510,9 @@ mod tests {
         let cubic = refusal(&cubic_deck);
         assert!(cubic.contains("WEIGHTING METHOD=CUBIC") && cubic.contains("--solver abaqus"), "{cubic}");
         assert!(!cubic.contains("builtin models it"), "{cubic}");
+        // on element faces ccx 2.20 reads it and loses it: refused all the same
+        let faces = refusal(&deck("*DISTRIBUTING").replace("S, TYPE=NODE\nEDGE", "S, TYPE=ELEMENT\nPLATE, SPOS"));
+        assert!(faces.contains("runs it without effect") && faces.contains("--solver builtin models it"), "{faces}");
         // and the built-in solver's own refusal points the same way
         let d = LoadedDeck::from_bytes(Path::new("c.inp"), cubic_deck.as_bytes(), &ParseOptions::default()).unwrap();
         let builtin = twinmorph_builtin::BuiltinSolver::check(&to_fe_model(&d)).unwrap_err().to_string();

@@ -261,6 +261,7 @@ pub fn run(args: SolveArgs) -> Result<Outcome, CliError> {
     }
     let (chosen, tried) = first_capable(candidates, |kind| match kind {
         SolverKind::Builtin => builtin_can_solve(&loaded, &model).map(|_| ()).map_err(|e| format!("{e:#}")),
+        SolverKind::Calculix => crate::fe_model::check_calculix_solvable(&loaded, &model).map_err(|e| e.to_string()),
         _ => Ok(()),
     });
     let Some(kind) = chosen else {

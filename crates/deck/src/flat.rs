@@ -9,7 +9,7 @@
 
 use crate::error::{DeckError, ErrorKind, Warning};
 use crate::model::{
-    elements, CouplingDef, CouplingKind, CouplingMembers, MaterialDef, Mesh, Model, NodeRef, SectionKind, SetDef, SetItem, Src,
+    elements, CouplingDef, CouplingKind, CouplingMembers, MaterialDef, Mesh, Model, NodeRef, SectionKind, SetDef, SetItem, Src, SurfaceDef,
 };
 use crate::transform::Transform;
 use crate::Deck;
@@ -55,6 +55,8 @@ pub struct FlatTie {
     pub name: String,
     pub slave_nodes: Vec<i64>,
     pub master_faces: Vec<Vec<i64>>,
+    /// The master surfaces' element faces (element, face label), to write the tie again.
+    pub master_elements: Vec<(i64, String)>,
     pub position_tolerance: Option<f64>,
     pub adjust: bool,
     pub no_rotation: bool,
@@ -77,6 +79,8 @@ pub struct FlatCoupling {
     pub dofs: Vec<u8>,
     /// Whether its members come from a `TYPE=NODE` surface.
     pub node_surface: bool,
+    /// The element faces (element, face label) of its element-based surface members.
+    pub faces: Vec<(i64, String)>,
     /// What could not be resolved (an undefined set or surface), for the refusal.
     pub unresolved: Vec<String>,
     pub src: Src,
@@ -244,7 +248,7 @@ pub fn flatten(deck: &Deck, model: &Model) -> Result<FlatModel, DeckError> {
         }
     }
     // Pass 3: sections, surfaces, constraints.
-    let mut surfaces: HashMap<String, (bool, Vec<Vec<i64>>)> = HashMap::new();
+    let mut surfaces: HashMap<String, FlatSurface> = HashMap::new();
     let elem_index: HashMap<i64, usize> = flat.elements.iter().enumerate().map(|(i, e)| (e.id, i)).collect();
     for sc in &scopes {
         for s in &sc.mesh.sections {
@@ -256,37 +260,19 @@ pub fn flatten(deck: &Deck, model: &Model) -> Result<FlatModel, DeckError> {
             });
         }
         for s in &sc.mesh.surfaces {
-            let mut faces = Vec::new();
-            for (item, label) in &s.items {
-                let ids: Vec<i64> = match item {
-                    SetItem::Id(i) => vec![i + if s.node_based { sc.node_off } else { sc.elem_off }],
-                    SetItem::Name(n) => {
-                        let map = if s.node_based { &flat.nsets } else { &flat.elsets };
-                        lookup(map, &sc.prefix, n).cloned().unwrap_or_default()
-                    }
-                };
-                for id in ids {
-                    if s.node_based {
-                        faces.push(vec![id]);
-                    } else if let Some(&ei) = elem_index.get(&id) {
-                        let e = &flat.elements[ei];
-                        if let Some(f) = elements::face(&e.type_name, label) {
-                            faces.push(f.iter().filter_map(|&k| e.nodes.get(k).copied()).collect());
-                        }
-                    }
-                }
-            }
+            let surface = flat_surface(&flat, sc, s, &elem_index);
             let key = qualify(&sc.prefix, &s.name);
             if let Some(a) = &asm_prefix {
-                surfaces.insert(format!("{a}{key}"), (s.node_based, faces.clone()));
+                surfaces.insert(format!("{a}{key}"), surface.clone());
             }
-            surfaces.insert(key, (s.node_based, faces));
+            surfaces.insert(key, surface);
         }
         for t in &sc.mesh.ties {
             let mut tie = FlatTie {
                 name: t.name.clone(),
                 slave_nodes: vec![],
                 master_faces: vec![],
+                master_elements: vec![],
                 position_tolerance: t.position_tolerance,
                 adjust: t.adjust,
                 no_rotation: t.no_rotation,
@@ -296,11 +282,12 @@ pub fn flatten(deck: &Deck, model: &Model) -> Result<FlatModel, DeckError> {
                 let get = |n: &str| surfaces.get(&qualify(&sc.prefix, n)).or_else(|| surfaces.get(n));
                 match (get(slave), get(master)) {
                     (Some(s), Some(m)) => {
-                        let mut nodes: Vec<i64> = s.1.iter().flatten().copied().collect();
+                        let mut nodes: Vec<i64> = s.faces.iter().flatten().copied().collect();
                         nodes.sort_unstable();
                         nodes.dedup();
                         tie.slave_nodes.extend(nodes);
-                        tie.master_faces.extend(m.1.iter().filter(|f| f.len() >= 3).cloned());
+                        tie.master_faces.extend(m.faces.iter().filter(|f| f.len() >= 3).cloned());
+                        tie.master_elements.extend(m.elements.iter().cloned());
                     }
                     _ => flat.warnings.push(Warning {
                         location: Some(deck.location(t.src.file, t.src.line)),
@@ -412,7 +399,7 @@ fn flat_coupling(
     flat: &FlatModel,
     sc: &Scope<'_>,
     c: &CouplingDef,
-    surfaces: &HashMap<String, (bool, Vec<Vec<i64>>)>,
+    surfaces: &HashMap<String, FlatSurface>,
     elem_index: &HashMap<i64, usize>,
 ) -> FlatCoupling {
     let mut unresolved = Vec::new();
@@ -435,13 +422,14 @@ fn flat_coupling(
     }
     let reference = node(&c.reference, "REF NODE", &mut unresolved);
     let rotation_node = node(&c.rotation_node, "ROT NODE", &mut unresolved);
-    let (mut nodes, mut pinned, mut node_surface) = (Vec::new(), Vec::new(), false);
+    let (mut nodes, mut pinned, mut node_surface, mut faces) = (Vec::new(), Vec::new(), false, Vec::new());
     for m in &c.members {
         match m {
             CouplingMembers::Surface(s) => match surfaces.get(&qualify(&sc.prefix, s)).or_else(|| surfaces.get(s)) {
-                Some((nodal, faces)) => {
-                    node_surface |= *nodal;
-                    nodes.extend(faces.iter().flatten().copied())
+                Some(surface) => {
+                    node_surface |= surface.node_based;
+                    nodes.extend(surface.faces.iter().flatten().copied());
+                    faces.extend(surface.elements.iter().cloned());
                 }
                 None => unresolved.push(format!("surface {s} is not defined")),
             },
@@ -477,7 +465,53 @@ fn flat_coupling(
         v.retain(|n| Some(*n) != reference && Some(*n) != rotation_node);
     }
     let dofs = if c.dofs.is_empty() { (1..=6).collect() } else { c.dofs.clone() };
-    FlatCoupling { kind: c.kind, name: c.name.clone(), reference, rotation_node, nodes, pinned, dofs, node_surface, unresolved, src: c.src }
+    FlatCoupling {
+        kind: c.kind,
+        name: c.name.clone(),
+        reference,
+        rotation_node,
+        nodes,
+        pinned,
+        dofs,
+        node_surface,
+        faces,
+        unresolved,
+        src: c.src,
+    }
+}
+
+/// A surface on global ids: each member's nodes (one node, or one element face), and for an
+/// element-based surface its (element, face label) pairs.
+#[derive(Debug, Clone)]
+struct FlatSurface {
+    node_based: bool,
+    faces: Vec<Vec<i64>>,
+    elements: Vec<(i64, String)>,
+}
+
+fn flat_surface(flat: &FlatModel, sc: &Scope<'_>, s: &SurfaceDef, elem_index: &HashMap<i64, usize>) -> FlatSurface {
+    let mut surface = FlatSurface { node_based: s.node_based, faces: Vec::new(), elements: Vec::new() };
+    for (item, label) in &s.items {
+        let ids: Vec<i64> = match item {
+            SetItem::Id(i) => vec![i + if s.node_based { sc.node_off } else { sc.elem_off }],
+            SetItem::Name(n) => {
+                let map = if s.node_based { &flat.nsets } else { &flat.elsets };
+                lookup(map, &sc.prefix, n).cloned().unwrap_or_default()
+            }
+        };
+        for id in ids {
+            if s.node_based {
+                surface.faces.push(vec![id]);
+            } else if let Some(&ei) = elem_index.get(&id) {
+                let e = &flat.elements[ei];
+                if let Some(f) = elements::face(&e.type_name, label) {
+                    surface.faces.push(f.iter().filter_map(|&k| e.nodes.get(k).copied()).collect());
+                    surface.elements.push((id, label.clone()));
+                }
+            }
+        }
+    }
+    surface
 }
 
 fn qualify(prefix: &str, name: &str) -> String {

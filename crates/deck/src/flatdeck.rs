@@ -3,9 +3,10 @@
 
 use crate::edit::format_like;
 use crate::flat::FlatModel;
+use crate::model::{SectionKind, Src};
 use crate::syntax::{Block, SourceFile};
 use crate::{DataLine, Deck, Scope};
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::fmt::Write as _;
 
 fn push_line(out: &mut String, text: &[u8]) {
@@ -19,36 +20,51 @@ fn block_range(f: &SourceFile, bi: usize) -> std::ops::Range<usize> {
     f.blocks[bi].line..end
 }
 
-/// Kinematic couplings and rigid bodies written inside parts or the assembly, on global ids in
-/// the forms the deck's dialect reads (node sets, node surfaces, `*KINEMATIC` ranges). Distributing couplings
-/// are not written: a solver that needs them refuses the deck before it gets here.
-fn write_couplings(deck: &Deck, flat: &FlatModel, out: &mut String) {
-    use crate::model::CouplingKind;
-    let inside: std::collections::HashSet<(usize, usize)> = deck
-        .scoped_statements()
+/// The keyword lines (file, line) of the blocks inside parts, instances or the assembly.
+fn blocks_in_parts(deck: &Deck) -> HashSet<(usize, usize)> {
+    deck.scoped_statements()
         .into_iter()
         .filter(|&(_, scope)| scope == Scope::InPart)
         .map(|(st, _)| (st.file, deck.block(st).line))
-        .collect();
-    let written = flat.couplings.iter().filter(|c| c.kind != CouplingKind::Distributing && c.pinned.is_empty() && !c.nodes.is_empty());
+        .collect()
+}
+
+/// The block a definition read at `src` belongs to (a `*KINEMATIC COUPLING`'s src is a data line).
+fn block_of(deck: &Deck, src: Src) -> Option<&Block> {
+    deck.files[src.file].blocks.iter().rev().find(|b| b.line <= src.line)
+}
+
+/// Couplings and rigid bodies written inside parts or the assembly, on global ids in the forms
+/// the deck's dialect reads (node sets, node or element-face surfaces, `*KINEMATIC` ranges).
+fn write_couplings(deck: &Deck, flat: &FlatModel, out: &mut String) {
+    use crate::model::CouplingKind;
+    let inside = blocks_in_parts(deck);
+    let written = flat.couplings.iter().filter(|c| c.pinned.is_empty() && !c.nodes.is_empty());
     for (k, c) in written.enumerate() {
-        // the keyword line of its block (a *KINEMATIC COUPLING's src is a data line)
-        let keyword_line = deck.files[c.src.file].blocks.iter().rev().find(|b| b.line <= c.src.line).map_or(c.src.line, |b| b.line);
-        if !inside.contains(&(c.src.file, keyword_line)) {
+        if !block_of(deck, c.src).is_some_and(|b| inside.contains(&(c.src.file, b.line))) {
             continue;
         }
-        let _ = writeln!(out, "*NSET, NSET=TWINMORPH_COUPLED_{k}");
-        write_ids(out, c.nodes.iter().copied());
         let refs = c.reference.map(|r| format!(", REF NODE={r}")).unwrap_or_default();
         if c.kind == CouplingKind::RigidBody {
+            let _ = writeln!(out, "*NSET, NSET=TWINMORPH_COUPLED_{k}");
+            write_ids(out, c.nodes.iter().copied());
             let rot = c.rotation_node.map(|r| format!(", ROT NODE={r}")).unwrap_or_default();
             // the node set is `NSET=` to ccx, `TIE NSET=` to Abaqus
             let nset = if deck.options.dialect == crate::Dialect::Abaqus { "TIE NSET" } else { "NSET" };
             let _ = writeln!(out, "*RIGID BODY, {nset}=TWINMORPH_COUPLED_{k}{refs}{rot}");
             continue;
         }
-        let _ = writeln!(out, "*SURFACE, NAME=TWINMORPH_COUPLED_{k}, TYPE=NODE\nTWINMORPH_COUPLED_{k}");
-        let _ = writeln!(out, "*COUPLING, CONSTRAINT NAME=TWINMORPH_C{k}{refs}, SURFACE=TWINMORPH_COUPLED_{k}\n*KINEMATIC");
+        // ccx reads a distributing coupling on element faces only
+        let on_faces = c.kind == CouplingKind::Distributing && !c.node_surface && !c.faces.is_empty();
+        if !on_faces {
+            let _ = writeln!(out, "*NSET, NSET=TWINMORPH_COUPLED_{k}");
+            write_ids(out, c.nodes.iter().copied());
+            let _ = writeln!(out, "*SURFACE, NAME=TWINMORPH_COUPLED_{k}, TYPE=NODE\nTWINMORPH_COUPLED_{k}");
+        } else {
+            write_element_surface(out, &format!("TWINMORPH_COUPLED_{k}"), &c.faces);
+        }
+        let kind = if c.kind == CouplingKind::Distributing { "DISTRIBUTING" } else { "KINEMATIC" };
+        let _ = writeln!(out, "*COUPLING, CONSTRAINT NAME=TWINMORPH_C{k}{refs}, SURFACE=TWINMORPH_COUPLED_{k}\n*{kind}");
         let mut dofs = c.dofs.iter().copied().peekable();
         while let Some(first) = dofs.next() {
             let mut last = first;
@@ -57,6 +73,34 @@ fn write_couplings(deck: &Deck, flat: &FlatModel, out: &mut String) {
             }
             let _ = writeln!(out, "{first}, {last}");
         }
+    }
+}
+
+/// Ties written inside parts or the assembly, on global ids: the slave as a node surface, the
+/// master as element faces, under the deck's own `*TIE` keyword line. A tie without slave
+/// nodes or master faces is listed in `omitted` instead.
+fn write_ties(deck: &Deck, flat: &FlatModel, out: &mut String, omitted: &mut Vec<String>) {
+    let inside = blocks_in_parts(deck);
+    for (k, t) in flat.ties.iter().enumerate() {
+        let Some(b) = block_of(deck, t.src).filter(|b| inside.contains(&(t.src.file, b.line))) else { continue };
+        if t.slave_nodes.is_empty() || t.master_elements.is_empty() {
+            let side = if t.slave_nodes.is_empty() { "slave nodes" } else { "master element faces" };
+            omitted.push(format!("*TIE {} without {side} (at {})", t.name, deck.location(t.src.file, b.line)));
+            continue;
+        }
+        let _ = writeln!(out, "*NSET, NSET=TWINMORPH_TIE_S{k}");
+        write_ids(out, t.slave_nodes.iter().copied());
+        let _ = writeln!(out, "*SURFACE, NAME=TWINMORPH_TIE_S{k}, TYPE=NODE\nTWINMORPH_TIE_S{k}");
+        write_element_surface(out, &format!("TWINMORPH_TIE_M{k}"), &t.master_elements);
+        emit_lines(out, &deck.files[t.src.file], b.line..b.line + b.keyword_lines);
+        let _ = writeln!(out, "TWINMORPH_TIE_S{k}, TWINMORPH_TIE_M{k}");
+    }
+}
+
+fn write_element_surface(out: &mut String, name: &str, faces: &[(i64, String)]) {
+    let _ = writeln!(out, "*SURFACE, NAME={name}, TYPE=ELEMENT");
+    for (e, label) in faces {
+        let _ = writeln!(out, "{e}, {label}");
     }
 }
 
@@ -211,6 +255,10 @@ pub fn generate_flat(deck: &Deck, flat: &FlatModel, leave_out: &[&str]) -> (Stri
         let Some(b) = find_block(deck, s.src.file, s.src.line) else { continue };
         out.push_str(&keyword_with(b, "ELSET", &s.elset));
         out.push('\n');
+        if matches!(&s.kind, SectionKind::Spring { dofs, .. } if dofs.is_empty()) {
+            // a SPRINGA's first data line is blank (Abaqus reads the stiffness from the second)
+            out.push('\n');
+        }
         for d in data_of.get(&(s.src.file, s.src.line)).copied().unwrap_or_default() {
             push_line(&mut out, &deck.files[d.file].lines[d.line].text);
         }
@@ -229,6 +277,7 @@ pub fn generate_flat(deck: &Deck, flat: &FlatModel, leave_out: &[&str]) -> (Stri
         write_ids(&mut out, nodes.iter().copied());
     }
     write_couplings(deck, flat, &mut out);
+    write_ties(deck, flat, &mut out, &mut omitted);
     if !flat.normals.is_empty() {
         out.push_str("*NORMAL\n");
         for (e, n, v) in &flat.normals {
@@ -244,9 +293,11 @@ pub fn generate_flat(deck: &Deck, flat: &FlatModel, leave_out: &[&str]) -> (Stri
         "EQUATION",
         "MPC",
         "NORMAL",
+        "TIE",
         "RIGIDBODY",
         "COUPLING",
         "KINEMATIC",
+        "DISTRIBUTING",
         "KINEMATICCOUPLING",
         "PART",
         "ENDPART",
@@ -260,7 +311,7 @@ pub fn generate_flat(deck: &Deck, flat: &FlatModel, leave_out: &[&str]) -> (Stri
     for &(s, scope) in &scoped {
         let b = deck.block(s);
         let name = b.keyword.name.as_str();
-        let is_section = name.ends_with("SECTION") && b.keyword.has("ELSET");
+        let is_section = (name.ends_with("SECTION") || name == "SPRING") && b.keyword.has("ELSET");
         if scope == Scope::InPart && !REGENERATED.contains(&name) && !is_section {
             let e = left_out.entry(name.to_string()).or_insert((0, deck.location(s.file, b.line).to_string()));
             e.0 += 1;

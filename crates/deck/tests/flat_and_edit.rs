@@ -106,9 +106,10 @@ fn part_deck_flat_deck_lists_what_it_leaves_out() {
     let d = from(&text, Dialect::Abaqus);
     let (flat, omitted) = d.flat_model_deck();
     assert_eq!(omitted.len(), 2, "{omitted:?}");
-    assert!(omitted[0].starts_with("*SURFACE x1 (first at t.inp:"), "{omitted:?}");
-    assert!(omitted[1].starts_with("*TIE x1 (first at t.inp:"), "{omitted:?}");
-    assert!(flat.contains("** Not carried over to the flat deck:\n**   *SURFACE x1"), "{flat}");
+    assert!(omitted.iter().any(|o| o.starts_with("*SURFACE x1 (first at t.inp:")), "{omitted:?}");
+    // a tie is written again on global ids, but this one's master is a node surface
+    assert!(omitted.iter().any(|o| o.starts_with("*TIE T without master element faces (at t.inp:")), "{omitted:?}");
+    assert!(flat.contains("** Not carried over to the flat deck:\n**   *TIE T") && flat.contains("\n**   *SURFACE x1"), "{flat}");
 }
 
 #[test]
