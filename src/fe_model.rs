@@ -386,7 +386,9 @@ pub fn check_calculix_solvable(deck: &LoadedDeck, fe: &FeModel) -> Result<(), Mo
 fn hinged_seam(fe: &FeModel) -> Option<usize> {
     let faces: Vec<Vec<u32>> = fe.elements.iter().filter(|e| e.family.is_shell()).flat_map(|e| e.shell_faces()).collect();
     let n = fe.coords.len();
-    let outline = twinmorph_morph::mesh_info::boundary_nodes(n, &faces);
+    // the shells' own boundary: a tied edge is a seam to the morph, but a boundary here
+    let mut outline = vec![false; n];
+    twinmorph_geom::topo::EdgeTable::new(&faces).boundary_edges().into_iter().flatten().for_each(|v| outline[v as usize] = true);
     let mut on_shell = vec![false; n];
     faces.iter().flatten().for_each(|&v| on_shell[v as usize] = true);
     let shell_face = |f: &Vec<u32>| f.iter().all(|&v| on_shell.get(v as usize).copied().unwrap_or(false));

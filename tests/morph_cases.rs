@@ -88,7 +88,7 @@ fn rms_to_reference(case: &cases::Case, coords: &[[f64; 3]], reference: &cases::
     let bvh = BvhIndex::build(&mesh);
     let faces: Vec<Vec<u32>> = case.parts[0].mesh.faces.clone();
     let n = case.parts[0].mesh.coords.len();
-    let perimeter = twinmorph::morph::mesh_info::boundary_nodes(n, &faces);
+    let perimeter = twinmorph::morph::mesh_info::boundary_nodes(&case.parts[0].mesh.coords, &faces);
     let near = twinmorph::morph::mesh_info::within_rows(&perimeter, 2, &faces);
     let mut sum = 0.0;
     let mut count = 0;

@@ -447,6 +447,68 @@ fn second_order_shells_morph_with_ccx_mid_side_nodes_measured_and_the_builtin_so
     assert!(report["scan_to_model"]["max"].as_f64().unwrap() <= floor + 0.02, "{report}");
 }
 
+/// Two instances of one 8 × 8 plate part, side by side with unmerged nodes along their
+/// common edge: tied there in the assembly (`NO ROTATION`, as ccx ties shells), with a spring
+/// across each plate, as CAE exports tied sheets.
+fn tied_plates(dir: &Path) -> PathBuf {
+    let n = 8usize;
+    let id = |i: usize, j: usize| 1 + i + j * (n + 1);
+    let mut part = String::from("*NODE\n");
+    for j in 0..=n {
+        for i in 0..=n {
+            part += &format!("{}, {}., {}., 0.\n", id(i, j), 5 * i, 5 * j);
+        }
+    }
+    part += "*ELEMENT, TYPE=S4, ELSET=ALL\n";
+    for j in 0..n {
+        for i in 0..n {
+            part += &format!("{}, {}, {}, {}, {}\n", 1 + i + j * n, id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1));
+        }
+    }
+    let left: Vec<String> = (0..=n).map(|j| id(0, j).to_string()).collect();
+    let deck = format!(
+        "*HEADING\ntwo plates tied along an edge\n*PART, NAME=PLATE\n{part}*ELEMENT, TYPE=SPRINGA, ELSET=SPR\n1000, 1, {last}\n\
+*SPRING, ELSET=SPR\n\n50.\n*NSET, NSET=LEFT\n{left}\n*SURFACE, NAME=TOP, TYPE=ELEMENT\nALL, SPOS\n\
+*SHELL SECTION, ELSET=ALL, MATERIAL=STEEL\n1.0\n*END PART\n*ASSEMBLY, NAME=A\n*INSTANCE, NAME=P1, PART=PLATE\n*END INSTANCE\n\
+*INSTANCE, NAME=P2, PART=PLATE\n{w}., 0., 0.\n*END INSTANCE\n*SURFACE, NAME=S2LEFT, TYPE=NODE\nP2.LEFT\n\
+*TIE, NAME=SEAM, POSITION TOLERANCE=1.0, NO ROTATION\nS2LEFT, P1.TOP\n*END ASSEMBLY\n*MATERIAL, NAME=STEEL\n*ELASTIC\n210000., 0.3\n",
+        last = id(n, n),
+        left = left.join(", "),
+        w = 5 * n
+    );
+    let p = dir.join("tied.inp");
+    std::fs::write(&p, deck).unwrap();
+    p
+}
+
+/// A part deck tied in its assembly morphs with either solver: the seam is no outline (one
+/// perimeter around both plates is matched), and ccx gets the tie and the springs on global ids.
+#[test]
+fn plates_tied_in_the_assembly_morph_with_either_solver_as_one_outline() {
+    let dir = tempfile::tempdir().unwrap();
+    let deck = tied_plates(dir.path());
+    let scan = dir.path().join("scan");
+    let g = bin().args(["generate", "--from-deck"]).arg(&deck).arg("-o").arg(&scan).output().unwrap();
+    assert!(g.status.success(), "{}", String::from_utf8_lossy(&g.stderr));
+    let floor = json_file(&scan.join("floor.json"))["scan_to_model"]["over_model"]["max"].as_f64().unwrap();
+    let solvers: &[&str] = if ccx_available() { &["builtin", "calculix"] } else { &["builtin"] };
+    for solver in solvers {
+        let out = dir.path().join(format!("out-{solver}"));
+        let (code, err) = morph_exit(&["--solver", solver, "--flatten"], &deck, &scan.join("scan.stl"), &out);
+        assert_eq!(code, Some(0), "{solver}: {err}");
+        let report = json_file(&out.join("report.json"));
+        let p = &report["perimeters"];
+        assert_eq!((p["fe_perimeters"].as_u64(), p["matched"].as_u64()), (Some(1), Some(1)), "{solver}: {p}");
+        let (iterations, max) = morph_figures(&report);
+        assert!(iterations <= 6 && max <= 0.01, "{solver}: {iterations} iterations, max {max}");
+        assert!(report["scan_to_model"]["max"].as_f64().unwrap() <= floor + 0.02, "{solver}: {report}");
+    }
+    if solvers.len() == 2 {
+        let job = std::fs::read_to_string(dir.path().join("out-calculix/solver/iter_001/iter_001.inp")).unwrap();
+        assert!(job.contains("*TIE, NAME=SEAM") && job.contains("*SPRING, ELSET=P2.SPR"), "{job}");
+    }
+}
+
 /// `--scan-vtu`: the scan with its scan-to-model field against the written model, whose
 /// largest finite value is the report's scan-to-model max.
 #[test]

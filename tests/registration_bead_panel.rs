@@ -19,7 +19,7 @@ fn bead_panel_perimeter_targets_against_the_known_field() {
     let truth = case.target_coords(0);
     let mut err: Vec<f64> = Vec::new();
     let mut tangential: Vec<f64> = Vec::new();
-    let on_perimeter = mesh_info::boundary_nodes(model.coords.len(), &faces);
+    let on_perimeter = mesh_info::boundary_nodes(&model.coords, &faces);
     for &(i, t) in &reg.targets {
         assert!(on_perimeter[i as usize]);
         let x = truth[i as usize];

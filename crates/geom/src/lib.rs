@@ -56,7 +56,7 @@ pub mod vtu;
 
 pub use closest::{BruteForce, BvhIndex, ClosestPoint, Hit, QueryOptions, QueryOrder, RayHit};
 pub use mesh::{Debris, TriMesh};
-pub use perimeter::{perimeters, Perimeter};
+pub use perimeter::{outline_edges, perimeters, Perimeter};
 pub use quality::{check_quality, inverted_elements, QualityLimits, QualityReport};
 pub use rows::{node_rows, nodes_within_rows};
 pub use scan::{read_scan, read_scan_bytes, read_scan_with, ReadOptions, Scan, ScanError, ScanFormat, ScanReport};

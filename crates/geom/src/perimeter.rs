@@ -165,6 +165,113 @@ pub fn perimeters(coords: &[V3], boundary_edges: &[[u32; 2]]) -> Vec<Perimeter> 
     out
 }
 
+/// A boundary edge lying on the rest of the surface within this share of the median boundary
+/// edge length is a seam, not an outline.
+pub const SEAM_SHARE: f64 = 0.1;
+
+/// The boundary edges of `faces` that are an outline a scan can show: less the seams, edges
+/// whose ends and midpoint lie on faces that touch neither end (two meshes side by side whose
+/// nodes are not merged, an edge tied onto a face). Where outlines of such meshes meet at
+/// coincident nodes, the edges name one of them (the lowest index), so the outline is one chain.
+pub fn outline_edges<F: AsRef<[u32]>>(coords: &[V3], faces: &[F]) -> Vec<[u32; 2]> {
+    let edges = crate::topo::EdgeTable::new(faces).boundary_edges();
+    let mut lengths: Vec<f64> = edges.iter().map(|e| dist(coords[e[0] as usize], coords[e[1] as usize])).collect();
+    if lengths.is_empty() {
+        return edges;
+    }
+    lengths.sort_by(f64::total_cmp);
+    let tol = SEAM_SHARE * lengths[lengths.len() / 2];
+    if tol <= 0.0 {
+        return edges;
+    }
+    let grid = FaceGrid::new(coords, faces, 2.0 * lengths[lengths.len() / 2], tol);
+    let on_surface = |p: V3, e: &[u32; 2]| {
+        grid.near(p).iter().any(|&f| {
+            let f = faces[f as usize].as_ref();
+            !f.contains(&e[0]) && !f.contains(&e[1]) && distance_to_polygon(p, coords, f) <= tol
+        })
+    };
+    let outline: Vec<[u32; 2]> = edges
+        .into_iter()
+        .filter(|e| {
+            let (a, b) = (coords[e[0] as usize], coords[e[1] as usize]);
+            ![a, b, lerp(a, b, 0.5)].iter().all(|&p| on_surface(p, e))
+        })
+        .collect();
+    let twin = coincident_ends(coords, &outline, tol);
+    outline.into_iter().map(|[a, b]| [twin(a), twin(b)]).filter(|[a, b]| a != b).collect()
+}
+
+/// For the ends of `edges`: the lowest-index end within `tol` of each.
+fn coincident_ends(coords: &[V3], edges: &[[u32; 2]], tol: f64) -> impl Fn(u32) -> u32 {
+    let mut ends: Vec<u32> = edges.iter().flatten().copied().collect();
+    ends.sort_unstable();
+    ends.dedup();
+    let key = |p: V3| [0, 1, 2].map(|d| (p[d] / tol).floor() as i64);
+    let mut bins: std::collections::HashMap<[i64; 3], Vec<u32>> = std::collections::HashMap::new();
+    for &v in &ends {
+        bins.entry(key(coords[v as usize])).or_default().push(v);
+    }
+    let mut first: std::collections::HashMap<u32, u32> = std::collections::HashMap::new();
+    for &v in &ends {
+        let p = coords[v as usize];
+        let k = key(p);
+        let mut low = v;
+        for d in 0..27i64 {
+            let cell = [k[0] + d % 3 - 1, k[1] + (d / 3) % 3 - 1, k[2] + d / 9 - 1];
+            for &w in bins.get(&cell).map_or(&[][..], Vec::as_slice) {
+                if w < low && dist(coords[w as usize], p) <= tol {
+                    low = w;
+                }
+            }
+        }
+        first.insert(v, low);
+    }
+    move |v| first.get(&v).copied().unwrap_or(v)
+}
+
+/// Faces binned in a uniform grid by their bounding boxes grown by a margin.
+struct FaceGrid {
+    cell: f64,
+    bins: std::collections::HashMap<[i64; 3], Vec<u32>>,
+}
+
+impl FaceGrid {
+    fn new<F: AsRef<[u32]>>(coords: &[V3], faces: &[F], cell: f64, margin: f64) -> FaceGrid {
+        let mut bins: std::collections::HashMap<[i64; 3], Vec<u32>> = std::collections::HashMap::new();
+        let key = |x: f64| (x / cell).floor() as i64;
+        for (k, f) in faces.iter().enumerate() {
+            let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+            for &v in f.as_ref() {
+                for d in 0..3 {
+                    lo[d] = lo[d].min(coords[v as usize][d] - margin);
+                    hi[d] = hi[d].max(coords[v as usize][d] + margin);
+                }
+            }
+            for i in key(lo[0])..=key(hi[0]) {
+                for j in key(lo[1])..=key(hi[1]) {
+                    for l in key(lo[2])..=key(hi[2]) {
+                        bins.entry([i, j, l]).or_default().push(k as u32);
+                    }
+                }
+            }
+        }
+        FaceGrid { cell, bins }
+    }
+
+    fn near(&self, p: V3) -> &[u32] {
+        let key = [0, 1, 2].map(|d| (p[d] / self.cell).floor() as i64);
+        self.bins.get(&key).map_or(&[], Vec::as_slice)
+    }
+}
+
+/// Distance from `p` to a polygon, as a fan of triangles.
+fn distance_to_polygon(p: V3, coords: &[V3], face: &[u32]) -> f64 {
+    let c = |k: usize| coords[face[k] as usize];
+    let squared = (1..face.len().saturating_sub(1)).map(|k| crate::closest::tri::closest_on_triangle(p, c(0), c(k), c(k + 1)).2);
+    squared.fold(f64::INFINITY, f64::min).sqrt()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -107,10 +107,10 @@ pub fn within_rows(seeds: &[bool], rows: usize, faces: &[Vec<u32>]) -> Vec<bool>
     mask
 }
 
-/// Mask of the nodes on edges that belong to exactly one face (the perimeters).
-pub fn boundary_nodes(n: usize, faces: &[Vec<u32>]) -> Vec<bool> {
-    let mut out = vec![false; n];
-    for [a, b] in twinmorph_geom::topo::EdgeTable::new(faces).boundary_edges() {
+/// Mask of the nodes on the outline: edges of exactly one face, less seams (the perimeters).
+pub fn boundary_nodes(coords: &[[f64; 3]], faces: &[Vec<u32>]) -> Vec<bool> {
+    let mut out = vec![false; coords.len()];
+    for [a, b] in twinmorph_geom::outline_edges(coords, faces) {
         out[a as usize] = true;
         out[b as usize] = true;
     }
@@ -160,6 +160,7 @@ mod tests {
         let r2 = within_rows(&seeds, 2, &faces);
         assert_eq!(r2.iter().filter(|x| **x).count(), 6);
         assert_eq!(within_rows(&seeds, 0, &faces), seeds);
-        assert!(boundary_nodes(10, &faces).iter().all(|b| *b));
+        let coords: Vec<[f64; 3]> = (0..10).map(|k| [(k % 5) as f64, (k / 5) as f64, 0.0]).collect();
+        assert!(boundary_nodes(&coords, &faces).iter().all(|b| *b));
     }
 }

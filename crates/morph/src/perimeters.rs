@@ -40,7 +40,7 @@ pub fn register(
         return Registered { targets: vec![], summary };
     }
     let min_len = MIN_EDGES * element_size;
-    let fe: Vec<Perimeter> = perimeters(coords, &EdgeTable::new(measured_faces).boundary_edges())
+    let fe: Vec<Perimeter> = perimeters(coords, &twinmorph_geom::outline_edges(coords, measured_faces))
         .into_iter()
         .filter(|p| p.nodes.len() >= 3 && p.length >= min_len)
         .collect();

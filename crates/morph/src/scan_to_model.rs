@@ -43,7 +43,7 @@ pub struct ScanToModel {
 /// than [`CORNER_TURN`], else of the outline, else interior.
 pub fn node_regions(coords: &[[f64; 3]], faces: &[Vec<u32>]) -> Vec<Region> {
     let n = coords.len();
-    let edges = twinmorph_geom::topo::EdgeTable::new(faces).boundary_edges();
+    let edges = twinmorph_geom::outline_edges(coords, faces);
     let mut outline = vec![false; n];
     let mut corner = vec![false; n];
     for p in perimeters(coords, &edges) {

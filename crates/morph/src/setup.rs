@@ -161,7 +161,7 @@ pub fn surface(model: &FeModel, measured_elements: &[bool], scan_vertices: usize
         Err(e) => s.warnings.push(format!("surface check failed ({e}); element orientation used as given")),
     }
     s.faces = faces.iter().map(|f| f.nodes().to_vec()).collect();
-    s.fe_perimeter = mesh_info::boundary_nodes(n, &s.faces);
+    s.fe_perimeter = mesh_info::boundary_nodes(&model.coords, &s.faces);
     s.scan_outline = ScanOutline::of(scan_vertices, scan_faces);
     s
 }
