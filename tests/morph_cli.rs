@@ -509,6 +509,40 @@ fn plates_tied_in_the_assembly_morph_with_either_solver_as_one_outline() {
     }
 }
 
+/// A strip four elements wide under a scan cropped 5 mm all round: the rows removed next to
+/// its perimeter would leave it no BC (the solve failed on a free part, exit 4), and its rim
+/// nodes, just past the cropped outline, kept it from converging. It converges now.
+#[test]
+fn a_narrow_strip_under_a_scan_cropped_all_round_converges() {
+    let dir = tempfile::tempdir().unwrap();
+    let (nx, ny) = (16usize, 4usize);
+    let id = |i: usize, j: usize| 1 + i + j * (nx + 1);
+    let mut deck = String::from("*NODE, NSET=NALL\n");
+    for j in 0..=ny {
+        for i in 0..=nx {
+            deck += &format!("{}, {}., {}., 0.\n", id(i, j), 5 * i, 5 * j);
+        }
+    }
+    deck += "*ELEMENT, TYPE=S4, ELSET=STRIP\n";
+    for j in 0..ny {
+        for i in 0..nx {
+            deck += &format!("{}, {}, {}, {}, {}\n", 1 + i + j * nx, id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1));
+        }
+    }
+    deck += "*MATERIAL, NAME=STEEL\n*ELASTIC\n210000., 0.3\n*SHELL SECTION, ELSET=STRIP, MATERIAL=STEEL\n1.\n";
+    let model = dir.path().join("strip.inp");
+    std::fs::write(&model, deck).unwrap();
+    let scan = dir.path().join("scan");
+    let g = bin().args(["generate", "--from-deck"]).arg(&model).args(["--crop-all", "5", "-o"]).arg(&scan).output().unwrap();
+    assert!(g.status.success(), "{}", String::from_utf8_lossy(&g.stderr));
+    let out = dir.path().join("out");
+    let (code, err) = morph_exit(&["--solver", "builtin"], &model, &scan.join("scan.stl"), &out);
+    assert_eq!(code, Some(0), "{err}");
+    let report = json_file(&out.join("report.json"));
+    let (iterations, max) = morph_figures(&report);
+    assert!(report["stop"] == "converged" && iterations <= 6 && max <= 0.01, "{iterations} iterations, max {max}: {}", report["stop"]);
+}
+
 /// `--scan-vtu`: the scan with its scan-to-model field against the written model, whose
 /// largest finite value is the report's scan-to-model max.
 #[test]

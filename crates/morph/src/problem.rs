@@ -79,12 +79,16 @@ impl ScanOutline {
 
 /// The coverage rule: a node at `x` (unit normal `normal`, mean edge `h`) is covered by its
 /// match when the match is within `coverage_distance` and not off to the side of the scan's
-/// outline. Returns (distance, signed distance along the node normal) of a covered node.
+/// outline. Returns (distance, signed distance along the node normal) of a covered node; for
+/// a node just past the outline the distance is its offset from the scan's plane there, as the
+/// rest is the outline's own position, which no BC of the node can change.
 pub fn covered_sample(m: &ScanMatch, x: [f64; 3], normal: [f64; 3], h: f64, coverage_distance: f64) -> Option<(f64, f64)> {
     if m.distance > coverage_distance || boundary::is_uncovered(m, x, h) {
         return None;
     }
-    Some((m.distance, dot(sub(m.point, x), normal)))
+    let d = sub(m.point, x);
+    let distance = if m.on_boundary { dot(d, m.normal).abs() } else { m.distance };
+    Some((distance, dot(d, normal)))
 }
 
 /// The closest scan point of every measured node, and the distance statistics over the covered ones.

@@ -98,6 +98,10 @@ pub struct IterationRecord {
     /// Nodes of the fixed set that are not covered after this iteration.
     #[serde(default)]
     pub fixed_lost: usize,
+    /// RMS over the nodes of the fixed set still covered, which judges convergence: the lost
+    /// ones (a few, or the iteration is rolled back) lie over holes or past the outline now.
+    #[serde(default)]
+    pub fixed_kept_rms: f64,
     /// Attempts of this iteration rolled back, and why (the fixed set got worse).
     #[serde(default)]
     pub rolled_back: Vec<String>,

@@ -225,7 +225,7 @@ impl<'p, 'a> Morph<'p, 'a> {
 
     fn converged(&self, state: &MorphState) -> bool {
         match state.records.last() {
-            Some(r) => r.fixed.rms < self.params.epsilon,
+            Some(r) => r.fixed_kept_rms < self.params.epsilon,
             None => self.nominal.stats.rms < self.params.epsilon,
         }
     }
@@ -296,10 +296,35 @@ impl<'p, 'a> Morph<'p, 'a> {
                     }
             })
             .collect();
-        let near_perimeter = mesh_info::within_rows(&problem.fe_perimeter, stage.remove_rows, faces);
         let near_outline =
             if stage.outline_rows > 0 { mesh_info::within_rows(&uncovered, stage.outline_rows, faces) } else { vec![false; n] };
+        let open: Vec<bool> = (0..n).map(|i| problem.measured[i] && !uncovered[i] && !near_outline[i]).collect();
+        let near_perimeter = self.perimeter_rows(&open, stage.remove_rows);
         (0..n).map(|i| near_perimeter[i] || near_outline[i]).collect()
+    }
+
+    /// The nodes within `rows` of an FE perimeter, with fewer rows in a part where `rows`
+    /// would leave none of its `open` nodes (a strip four elements wide): it gets some BCs.
+    fn perimeter_rows(&self, open: &[bool], rows: usize) -> Vec<bool> {
+        let faces = &self.problem.faces;
+        let n = open.len();
+        let mut blocked = mesh_info::within_rows(&self.problem.fe_perimeter, rows, faces);
+        let (face_part, parts) = twinmorph_geom::topo::face_components(faces, n);
+        let mut part = vec![usize::MAX; n];
+        for (f, &c) in faces.iter().zip(&face_part) {
+            f.iter().for_each(|&v| part[v as usize] = c as usize);
+        }
+        for fewer in (0..rows).rev() {
+            let mut held = vec![false; parts];
+            (0..n).filter(|&i| open[i] && !blocked[i] && part[i] < parts).for_each(|i| held[part[i]] = true);
+            let starved: Vec<bool> = (0..parts).map(|c| !held[c]).collect();
+            if !starved.contains(&true) {
+                break;
+            }
+            let mask = mesh_info::within_rows(&self.problem.fe_perimeter, fewer, faces);
+            (0..n).filter(|&i| part[i] < parts && starved[part[i]]).for_each(|i| blocked[i] = mask[i]);
+        }
+        blocked
     }
 
     /// The registered perimeter moves still to be made, weighted by the stage's weight function.
@@ -334,7 +359,7 @@ impl<'p, 'a> Morph<'p, 'a> {
 
     /// The record of an iteration (timings zero; the caller measures them).
     pub fn record(&self, plan: &IterationPlan, solved: &Solved, geometry: &Geometry, after: &Matches) -> IterationRecord {
-        let (fixed, fixed_lost) = self.fixed_stats(&solved.attempt.coords, geometry, after);
+        let (fixed, fixed_lost, fixed_kept_rms) = self.fixed_stats(&solved.attempt.coords, geometry, after);
         let stride = stride_for(self.scan_points.len(), ITERATION_SCAN_SAMPLE);
         let scan_to_model = self.scan_to_model(&solved.attempt.coords, stride).over_model;
         IterationRecord {
@@ -343,6 +368,7 @@ impl<'p, 'a> Morph<'p, 'a> {
             after: after.stats,
             fixed,
             fixed_lost,
+            fixed_kept_rms,
             rolled_back: Vec::new(),
             scan_to_model,
             roles: RoleCounts::of(&plan.boundary.roles),
@@ -363,8 +389,8 @@ impl<'p, 'a> Morph<'p, 'a> {
     /// Distances over the fixed set at `coords`, and how many of it lost coverage. A node that
     /// lost it lies beside the scan's outline: it counts with its offset along its normal from
     /// the scan (its sideways offset is not an error), or the coverage distance without a match.
-    pub fn fixed_stats(&self, coords: &[[f64; 3]], geometry: &Geometry, matches: &Matches) -> (DistanceStats, usize) {
-        let mut lost = 0;
+    pub fn fixed_stats(&self, coords: &[[f64; 3]], geometry: &Geometry, matches: &Matches) -> (DistanceStats, usize, f64) {
+        let (mut lost, mut kept) = (0, (0.0, 0usize));
         let samples: Vec<(f64, f64)> = (0..coords.len())
             .filter(|&i| self.fixed[i])
             .map(|i| {
@@ -373,14 +399,22 @@ impl<'p, 'a> Morph<'p, 'a> {
                     return (self.coverage_distance, 0.0);
                 };
                 let (x, n) = (coords[i], geometry.normals[i]);
-                covered_sample(m, x, n, geometry.mean_edge[i], self.coverage_distance).unwrap_or_else(|| {
-                    lost += 1;
-                    let along = dot(sub(m.point, x), n);
-                    (along.abs(), along)
-                })
+                match covered_sample(m, x, n, geometry.mean_edge[i], self.coverage_distance) {
+                    Some(s) => {
+                        kept = (kept.0 + s.0 * s.0, kept.1 + 1);
+                        s
+                    }
+                    None => {
+                        lost += 1;
+                        let along = dot(sub(m.point, x), n);
+                        (along.abs(), along)
+                    }
+                }
             })
             .collect();
-        (DistanceStats::from_samples(&samples), lost)
+        let stats = DistanceStats::from_samples(&samples);
+        let kept_rms = if kept.1 == 0 { stats.rms } else { (kept.0 / kept.1 as f64).sqrt() };
+        (stats, lost, kept_rms)
     }
 
     /// Is this attempt to be rolled back, and redone without which BCs? `None`: keep it. The
@@ -613,6 +647,7 @@ mod tests {
             after: DistanceStats { rms, ..Default::default() },
             fixed: DistanceStats { rms, ..Default::default() },
             fixed_lost: 0,
+            fixed_kept_rms: rms,
             rolled_back: Vec::new(),
             scan_to_model: DistanceStats::default(),
             roles: RoleCounts::default(),
