@@ -672,7 +672,9 @@ fn align_bestfit_morphs_a_scan_in_its_own_frame_as_well_as_one_in_the_model_fram
         let ((home_its, home_max), (its, max)) = (morph_figures(&home), morph_figures(&moved));
         eprintln!("{kind} {damage:?}: at home {home_its} iterations, max {home_max:.5}; moved and aligned {its}, max {max:.5}");
         assert!(its.abs_diff(home_its) <= 1, "{kind} {damage:?}: {its} iterations against {home_its}");
-        assert!(max <= 0.01_f64.max(home_max + 0.005), "{kind} {damage:?}: node-to-scan max {max} against {home_max}");
+        // issue 14's bar, but for noise, which no morph takes out
+        let bar = if damage.contains(&"--noise") { home_max + 0.005 } else { 0.01 };
+        assert!(max <= bar, "{kind} {damage:?}: node-to-scan max {max} against {home_max} at home");
         // the fit is the same whatever frame the scan comes in: fit(moved) ∘ motion = fit(at home)
         let fitted_home = case_dir.join("home-aligned.stl");
         let measured: &[&str] = if *kind == "assembly" { &["--measured", "SKIN"] } else { &[] };

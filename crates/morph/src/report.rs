@@ -91,17 +91,15 @@ pub struct IterationRecord {
     pub stage: usize,
     /// Distances after this iteration's solve, over the nodes covered now.
     pub after: DistanceStats,
-    /// Distances over the fixed set (the nodes covered at iteration 0), which judges the
-    /// iteration: best iteration, convergence, stagnation and roll-backs.
+    /// Distances over the fixed set (the nodes covered at iteration 0) still covered, which
+    /// judge the iteration: best iteration, convergence, stagnation and roll-backs. The lost
+    /// ones are counted apart: a few lie over holes or past the outline now, and more than
+    /// [`crate::step::MAX_LOST_SHARE`] of the set lost rolls the iteration back.
     #[serde(default)]
     pub fixed: DistanceStats,
     /// Nodes of the fixed set that are not covered after this iteration.
     #[serde(default)]
     pub fixed_lost: usize,
-    /// RMS over the nodes of the fixed set still covered, which judges convergence: the lost
-    /// ones (a few, or the iteration is rolled back) lie over holes or past the outline now.
-    #[serde(default)]
-    pub fixed_kept_rms: f64,
     /// Attempts of this iteration rolled back, and why (the fixed set got worse).
     #[serde(default)]
     pub rolled_back: Vec<String>,

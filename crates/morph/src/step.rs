@@ -225,7 +225,7 @@ impl<'p, 'a> Morph<'p, 'a> {
 
     fn converged(&self, state: &MorphState) -> bool {
         match state.records.last() {
-            Some(r) => r.fixed_kept_rms < self.params.epsilon,
+            Some(r) => r.fixed.rms < self.params.epsilon,
             None => self.nominal.stats.rms < self.params.epsilon,
         }
     }
@@ -359,7 +359,7 @@ impl<'p, 'a> Morph<'p, 'a> {
 
     /// The record of an iteration (timings zero; the caller measures them).
     pub fn record(&self, plan: &IterationPlan, solved: &Solved, geometry: &Geometry, after: &Matches) -> IterationRecord {
-        let (fixed, fixed_lost, fixed_kept_rms) = self.fixed_stats(&solved.attempt.coords, geometry, after);
+        let (fixed, fixed_lost) = self.fixed_stats(&solved.attempt.coords, geometry, after);
         let stride = stride_for(self.scan_points.len(), ITERATION_SCAN_SAMPLE);
         let scan_to_model = self.scan_to_model(&solved.attempt.coords, stride).over_model;
         IterationRecord {
@@ -368,7 +368,6 @@ impl<'p, 'a> Morph<'p, 'a> {
             after: after.stats,
             fixed,
             fixed_lost,
-            fixed_kept_rms,
             rolled_back: Vec::new(),
             scan_to_model,
             roles: RoleCounts::of(&plan.boundary.roles),
@@ -386,35 +385,19 @@ impl<'p, 'a> Morph<'p, 'a> {
         }
     }
 
-    /// Distances over the fixed set at `coords`, and how many of it lost coverage. A node that
-    /// lost it lies beside the scan's outline: it counts with its offset along its normal from
-    /// the scan (its sideways offset is not an error), or the coverage distance without a match.
-    pub fn fixed_stats(&self, coords: &[[f64; 3]], geometry: &Geometry, matches: &Matches) -> (DistanceStats, usize, f64) {
-        let (mut lost, mut kept) = (0, (0.0, 0usize));
-        let samples: Vec<(f64, f64)> = (0..coords.len())
+    /// Distances over the nodes of the fixed set still covered at `coords`, and how many of it
+    /// lost coverage: those lie beside the scan's outline now, where no distance to the scan
+    /// measures their fit.
+    pub fn fixed_stats(&self, coords: &[[f64; 3]], geometry: &Geometry, matches: &Matches) -> (DistanceStats, usize) {
+        let kept: Vec<(f64, f64)> = (0..coords.len())
             .filter(|&i| self.fixed[i])
-            .map(|i| {
-                let Some(m) = matches.matches[i].as_ref() else {
-                    lost += 1;
-                    return (self.coverage_distance, 0.0);
-                };
-                let (x, n) = (coords[i], geometry.normals[i]);
-                match covered_sample(m, x, n, geometry.mean_edge[i], self.coverage_distance) {
-                    Some(s) => {
-                        kept = (kept.0 + s.0 * s.0, kept.1 + 1);
-                        s
-                    }
-                    None => {
-                        lost += 1;
-                        let along = dot(sub(m.point, x), n);
-                        (along.abs(), along)
-                    }
-                }
+            .filter_map(|i| {
+                let m = matches.matches[i].as_ref()?;
+                covered_sample(m, coords[i], geometry.normals[i], geometry.mean_edge[i], self.coverage_distance)
             })
             .collect();
-        let stats = DistanceStats::from_samples(&samples);
-        let kept_rms = if kept.1 == 0 { stats.rms } else { (kept.0 / kept.1 as f64).sqrt() };
-        (stats, lost, kept_rms)
+        let lost = self.fixed.iter().filter(|f| **f).count() - kept.len();
+        (DistanceStats::from_samples(&kept), lost)
     }
 
     /// Is this attempt to be rolled back, and redone without which BCs? `None`: keep it. The
@@ -647,7 +630,6 @@ mod tests {
             after: DistanceStats { rms, ..Default::default() },
             fixed: DistanceStats { rms, ..Default::default() },
             fixed_lost: 0,
-            fixed_kept_rms: rms,
             rolled_back: Vec::new(),
             scan_to_model: DistanceStats::default(),
             roles: RoleCounts::default(),
