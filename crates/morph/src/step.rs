@@ -308,7 +308,9 @@ impl<'p, 'a> Morph<'p, 'a> {
     fn perimeter_rows(&self, open: &[bool], rows: usize) -> Vec<bool> {
         let faces = &self.problem.faces;
         let n = open.len();
-        let mut blocked = mesh_info::within_rows(&self.problem.fe_perimeter, rows, faces);
+        // no rows removed: a perimeter node under the scan takes a BC like any other
+        let within = |r: usize| if r == 0 { vec![false; n] } else { mesh_info::within_rows(&self.problem.fe_perimeter, r, faces) };
+        let mut blocked = within(rows);
         let (face_part, parts) = twinmorph_geom::topo::face_components(faces, n);
         let mut part = vec![usize::MAX; n];
         for (f, &c) in faces.iter().zip(&face_part) {
@@ -321,7 +323,7 @@ impl<'p, 'a> Morph<'p, 'a> {
             if !starved.contains(&true) {
                 break;
             }
-            let mask = mesh_info::within_rows(&self.problem.fe_perimeter, fewer, faces);
+            let mask = within(fewer);
             (0..n).filter(|&i| part[i] < parts && starved[part[i]]).for_each(|i| blocked[i] = mask[i]);
         }
         blocked
