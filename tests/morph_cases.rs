@@ -43,9 +43,10 @@ fn assert_clean_case(kind: CaseKind, h: f64) {
     let (case, out) = morph(kind, h, ScanVariant::default(), &params);
     let r = &out.report;
     let last = r.iterations.last().unwrap();
-    assert!(r.iterations.len() <= 9);
+    // issue 12 and 13's bar for clean scans: node-to-scan max 0.01 mm within 6 iterations
+    assert!(r.iterations.len() <= 6, "{kind:?}: {} iterations", r.iterations.len());
     let best = &r.iterations[r.best_iteration.max(1) - 1];
-    assert!(best.after.max <= 0.05, "{kind:?}: max distance {:.4} mm > 0.05 mm", best.after.max);
+    assert!(best.after.max <= 0.01, "{kind:?}: max distance {:.4} mm > 0.01 mm", best.after.max);
     assert!(
         best.after.covered as f64 >= 0.95 * r.measured_nodes as f64,
         "{kind:?}: only {} of {} nodes covered",
@@ -77,7 +78,10 @@ fn hat_rail_clean_scan() {
 
 #[test]
 fn bent_bracket_triangles_clean_scan() {
-    assert_clean_case(CaseKind::BentBracket, 4.0);
+    // at 5 mm the RMS bound alone stopped it at a max of 0.0104 mm
+    for h in [4.0, 5.0] {
+        assert_clean_case(CaseKind::BentBracket, h);
+    }
 }
 
 /// RMS distance of nodes to a reference scan, over nodes more than two rows from the FE

@@ -67,6 +67,10 @@ pub struct MorphState {
 
 /// Share of the fixed set that may lose coverage in one iteration before it is rolled back.
 pub const MAX_LOST_SHARE: f64 = 0.1;
+
+/// A converged morph iterates on while its largest node-to-scan distance exceeds this many
+/// epsilons (the RMS bound) and still improves.
+pub const CONVERGED_MAX_FACTOR: f64 = 5.0;
 /// Relative rise of the fixed set's RMS in one iteration that rolls it back.
 pub const MAX_RMS_RISE: f64 = 0.02;
 
@@ -217,22 +221,25 @@ impl<'p, 'a> Morph<'p, 'a> {
     /// The iteration to run next, or `None` when the morph has stopped.
     pub fn next_iteration(&self, state: &MorphState) -> Option<usize> {
         let p = self.params;
-        let go = state.records.len() < p.max_iterations
-            && !self.converged(state)
-            && count_stagnant(&state.records, p.min_improvement) < p.patience.max(1);
+        let settled = self.rms_met(state) && state.records.last().is_none_or(|r| r.after.max <= CONVERGED_MAX_FACTOR * p.epsilon);
+        let go =
+            state.records.len() < p.max_iterations && !settled && count_stagnant(&state.records, p.min_improvement) < p.patience.max(1);
         go.then_some(state.records.len() + 1)
     }
 
-    fn converged(&self, state: &MorphState) -> bool {
+    /// Is the RMS below epsilon, over the fixed set and the nodes covered now (one that came
+    /// under the scan has had no BC yet)? Then the morph has converged; it goes on while the
+    /// largest distance can still come down.
+    fn rms_met(&self, state: &MorphState) -> bool {
         match state.records.last() {
-            Some(r) => r.fixed.rms < self.params.epsilon,
+            Some(r) => r.fixed.rms < self.params.epsilon && r.after.rms < self.params.epsilon,
             None => self.nominal.stats.rms < self.params.epsilon,
         }
     }
 
     pub fn stop_reason(&self, state: &MorphState) -> StopReason {
         let p = self.params;
-        if self.converged(state) {
+        if self.rms_met(state) {
             StopReason::Converged
         } else if count_stagnant(&state.records, p.min_improvement) >= p.patience.max(1) && state.records.len() < p.max_iterations {
             StopReason::Stagnated
