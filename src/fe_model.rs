@@ -324,8 +324,8 @@ pub fn check_builtin_solvable(deck: &LoadedDeck, fe: &FeModel) -> Result<(), Mod
 /// What ccx 2.20 makes of a `*DISTRIBUTING` on element faces, as measured on 2.20.
 const CCX_LOSES_DISTRIBUTING: &str = "ccx 2.20 runs it without effect (measured: on shell faces no load reaches the members and every displacement reads 0; on solid faces the reference node reads 0)";
 
-/// What ccx 2.20 cannot run, found before a morph starts and named at its line; the built-in
-/// solver models each of these.
+/// What ccx 2.20 cannot run, or runs wrongly, found before a morph or a solve starts and named
+/// at its line, with the solver that models it where there is one.
 pub fn check_calculix_solvable(deck: &LoadedDeck, fe: &FeModel) -> Result<(), ModelError> {
     const BUILTIN: &str = "--solver builtin models it";
     let at = |src: twinmorph_deck::model::Src| deck.deck.location(src.file, src.line).to_string();

@@ -419,13 +419,19 @@ fn s8r_plate(dir: &Path) -> PathBuf {
     p
 }
 
+/// `twinmorph generate --from-deck DECK` with `damage` into `dir/scan`: the scan's directory.
+fn scan_of_deck(deck: &Path, damage: &[&str], dir: &Path) -> PathBuf {
+    let scan = dir.join("scan");
+    let g = bin().args(["generate", "--from-deck"]).arg(deck).args(damage).arg("-o").arg(&scan).output().unwrap();
+    assert!(g.status.success(), "{}", String::from_utf8_lossy(&g.stderr));
+    scan
+}
+
 #[test]
 fn second_order_shells_morph_with_ccx_mid_side_nodes_measured_and_the_builtin_solver_says_so() {
     let dir = tempfile::tempdir().unwrap();
     let deck = s8r_plate(dir.path());
-    let scan = dir.path().join("scan");
-    let g = bin().args(["generate", "--from-deck"]).arg(&deck).arg("-o").arg(&scan).output().unwrap();
-    assert!(g.status.success(), "{}", String::from_utf8_lossy(&g.stderr));
+    let scan = scan_of_deck(&deck, &[], dir.path());
     let (code, err) = morph_exit(&["--solver", "builtin"], &deck, &scan.join("scan.stl"), &dir.path().join("outb"));
     assert_eq!(code, Some(3), "{err}");
     assert!(err.contains("second-order shell S8R (element 1)") && err.contains("--solver calculix"), "{err}");
@@ -487,9 +493,7 @@ fn tied_plates(dir: &Path) -> PathBuf {
 fn plates_tied_in_the_assembly_morph_with_either_solver_as_one_outline() {
     let dir = tempfile::tempdir().unwrap();
     let deck = tied_plates(dir.path());
-    let scan = dir.path().join("scan");
-    let g = bin().args(["generate", "--from-deck"]).arg(&deck).arg("-o").arg(&scan).output().unwrap();
-    assert!(g.status.success(), "{}", String::from_utf8_lossy(&g.stderr));
+    let scan = scan_of_deck(&deck, &[], dir.path());
     let floor = json_file(&scan.join("floor.json"))["scan_to_model"]["over_model"]["max"].as_f64().unwrap();
     let solvers: &[&str] = if ccx_available() { &["builtin", "calculix"] } else { &["builtin"] };
     for solver in solvers {
@@ -532,9 +536,7 @@ fn a_narrow_strip_under_a_scan_cropped_all_round_converges() {
     deck += "*MATERIAL, NAME=STEEL\n*ELASTIC\n210000., 0.3\n*SHELL SECTION, ELSET=STRIP, MATERIAL=STEEL\n1.\n";
     let model = dir.path().join("strip.inp");
     std::fs::write(&model, deck).unwrap();
-    let scan = dir.path().join("scan");
-    let g = bin().args(["generate", "--from-deck"]).arg(&model).args(["--crop-all", "5", "-o"]).arg(&scan).output().unwrap();
-    assert!(g.status.success(), "{}", String::from_utf8_lossy(&g.stderr));
+    let scan = scan_of_deck(&model, &["--crop-all", "5"], dir.path());
     let out = dir.path().join("out");
     let (code, err) = morph_exit(&["--solver", "builtin"], &model, &scan.join("scan.stl"), &out);
     assert_eq!(code, Some(0), "{err}");

@@ -54,7 +54,7 @@ fn write_couplings(deck: &Deck, flat: &FlatModel, out: &mut String) {
             let _ = writeln!(out, "*RIGID BODY, {nset}=TWINMORPH_COUPLED_{k}{refs}{rot}");
             continue;
         }
-        // ccx reads a distributing coupling on element faces only
+        // a distributing coupling keeps the element faces it was given, the form ccx reads
         let on_faces = c.kind == CouplingKind::Distributing && !c.node_surface && !c.faces.is_empty();
         if !on_faces {
             let _ = writeln!(out, "*NSET, NSET=TWINMORPH_COUPLED_{k}");

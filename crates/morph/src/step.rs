@@ -71,6 +71,7 @@ pub const MAX_LOST_SHARE: f64 = 0.1;
 /// A converged morph iterates on while its largest node-to-scan distance exceeds this many
 /// epsilons (the RMS bound) and still improves.
 pub const CONVERGED_MAX_FACTOR: f64 = 5.0;
+
 /// Relative rise of the fixed set's RMS in one iteration that rolls it back.
 pub const MAX_RMS_RISE: f64 = 0.02;
 
@@ -406,7 +407,9 @@ impl<'p, 'a> Morph<'p, 'a> {
             })
             .collect();
         let lost = self.fixed.iter().filter(|f| **f).count() - kept.len();
-        (DistanceStats::from_samples(&kept), lost)
+        // a set lost whole is at the coverage distance, never a perfect fit
+        let samples = if kept.is_empty() { vec![(self.coverage_distance, 0.0); lost] } else { kept };
+        (DistanceStats::from_samples(&samples), lost)
     }
 
     /// Is this attempt to be rolled back, and redone without which BCs? `None`: keep it. The
