@@ -453,24 +453,32 @@ fn second_order_shells_morph_with_ccx_mid_side_nodes_measured_and_the_builtin_so
     assert!(report["scan_to_model"]["max"].as_f64().unwrap() <= floor + 0.02, "{report}");
 }
 
+/// An nx × ny grid of 5 mm S4 elements in z = 0 under the `*NODE` line `node`, in element
+/// set `elset`; node (i, j) is 1 + i + j (nx + 1).
+fn s4_grid(nx: usize, ny: usize, node: &str, elset: &str) -> String {
+    let id = |i: usize, j: usize| 1 + i + j * (nx + 1);
+    let mut s = format!("{node}\n");
+    for j in 0..=ny {
+        for i in 0..=nx {
+            s += &format!("{}, {}., {}., 0.\n", id(i, j), 5 * i, 5 * j);
+        }
+    }
+    s += &format!("*ELEMENT, TYPE=S4, ELSET={elset}\n");
+    for j in 0..ny {
+        for i in 0..nx {
+            s += &format!("{}, {}, {}, {}, {}\n", 1 + i + j * nx, id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1));
+        }
+    }
+    s
+}
+
 /// Two instances of one 8 × 8 plate part, side by side with unmerged nodes along their
 /// common edge: tied there in the assembly (`NO ROTATION`, as ccx ties shells), with a spring
 /// across each plate, as CAE exports tied sheets.
 fn tied_plates(dir: &Path) -> PathBuf {
     let n = 8usize;
     let id = |i: usize, j: usize| 1 + i + j * (n + 1);
-    let mut part = String::from("*NODE\n");
-    for j in 0..=n {
-        for i in 0..=n {
-            part += &format!("{}, {}., {}., 0.\n", id(i, j), 5 * i, 5 * j);
-        }
-    }
-    part += "*ELEMENT, TYPE=S4, ELSET=ALL\n";
-    for j in 0..n {
-        for i in 0..n {
-            part += &format!("{}, {}, {}, {}, {}\n", 1 + i + j * n, id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1));
-        }
-    }
+    let part = s4_grid(n, n, "*NODE", "ALL");
     let left: Vec<String> = (0..=n).map(|j| id(0, j).to_string()).collect();
     let deck = format!(
         "*HEADING\ntwo plates tied along an edge\n*PART, NAME=PLATE\n{part}*ELEMENT, TYPE=SPRINGA, ELSET=SPR\n1000, 1, {last}\n\
@@ -519,20 +527,7 @@ fn plates_tied_in_the_assembly_morph_with_either_solver_as_one_outline() {
 #[test]
 fn a_narrow_strip_under_a_scan_cropped_all_round_converges() {
     let dir = tempfile::tempdir().unwrap();
-    let (nx, ny) = (16usize, 4usize);
-    let id = |i: usize, j: usize| 1 + i + j * (nx + 1);
-    let mut deck = String::from("*NODE, NSET=NALL\n");
-    for j in 0..=ny {
-        for i in 0..=nx {
-            deck += &format!("{}, {}., {}., 0.\n", id(i, j), 5 * i, 5 * j);
-        }
-    }
-    deck += "*ELEMENT, TYPE=S4, ELSET=STRIP\n";
-    for j in 0..ny {
-        for i in 0..nx {
-            deck += &format!("{}, {}, {}, {}, {}\n", 1 + i + j * nx, id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1));
-        }
-    }
+    let mut deck = s4_grid(16, 4, "*NODE, NSET=NALL", "STRIP");
     deck += "*MATERIAL, NAME=STEEL\n*ELASTIC\n210000., 0.3\n*SHELL SECTION, ELSET=STRIP, MATERIAL=STEEL\n1.\n";
     let model = dir.path().join("strip.inp");
     std::fs::write(&model, deck).unwrap();
