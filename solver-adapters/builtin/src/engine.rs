@@ -8,6 +8,7 @@ use crate::error::BuiltinError;
 use crate::factor::{Factor, Numeric};
 use crate::layout::Layout;
 use crate::prepare::{prepare, Prepared};
+use crate::spot_welds::SpotWelds;
 use std::hash::{Hash, Hasher};
 use std::time::{Duration, Instant};
 use twinmorph_solver_api::FeModel;
@@ -108,6 +109,7 @@ impl Engine {
             for b in &prep.ignored_behaviours {
                 tracing::warn!("material behaviour {b} ignored by the linear morph step");
             }
+            log_spot_welds(&prep.spot_welds);
             if !deps.untied.is_empty() {
                 tracing::warn!(
                     "{} *TIE slave nodes found no master face within the position tolerance and are not tied",
@@ -263,6 +265,18 @@ fn steady_references(model: &FeModel, case: &StaticCase, layout: &Layout, values
         for dof in layout.node_start[r]..layout.node_start[r + 1] {
             values[layout.col_ptr[dof as usize] as usize] *= 1.0 + 1e-6;
         }
+    }
+}
+
+fn log_spot_welds(w: &SpotWelds) {
+    if w.spread > 0 {
+        tracing::info!("{} B31 spot welds spread over their nugget: {} arms to the shell nodes under the section", w.spread, w.arms);
+    }
+    if w.point > 0 {
+        tracing::warn!(
+            "{} B31 spot welds join single nodes: the shell mesh is coarser than the weld's section, so these joints are softer than the weld (README: welded models)",
+            w.point
+        );
     }
 }
 

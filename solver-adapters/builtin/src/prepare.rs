@@ -5,6 +5,7 @@ use crate::elements::beam::BeamSection;
 use crate::elements::spring::SpringLaw;
 use crate::elements::ShellSection;
 use crate::error::BuiltinError;
+use crate::spot_welds::{self, Candidate, Footprint, SpotWelds};
 use twinmorph_solver_api::{BeamProfile, Element, ElementFamily, FeModel, Material, Property};
 
 #[derive(Debug, Clone, PartialEq)]
@@ -32,6 +33,8 @@ pub struct Prepared {
     pub elements: Vec<(i64, ElemKind)>,
     /// Material keywords that were ignored for the linear step (reported once).
     pub ignored_behaviours: Vec<String>,
+    /// The B31 spot welds spread over their nugget (their arms are in `elements`).
+    pub spot_welds: SpotWelds,
 }
 
 fn elastic(m: &Material, el: &Element) -> Result<(f64, f64), BuiltinError> {
@@ -57,6 +60,7 @@ pub fn prepare(model: &FeModel) -> Result<Prepared, BuiltinError> {
     let n = model.coords.len();
     let mut out = Vec::with_capacity(model.elements.len());
     let mut ignored: Vec<String> = Vec::new();
+    let mut welds = Vec::new();
     for el in &model.elements {
         let fail = |message: String| BuiltinError::Element { id: el.id, type_name: el.type_name.clone(), message };
         if let Some(&bad) = el.nodes.iter().find(|&&i| i as usize >= n) {
@@ -111,6 +115,9 @@ pub fn prepare(model: &FeModel) -> Result<Prepared, BuiltinError> {
                         return Err(BuiltinError::Unsupported { what: format!("beam section {name} on element {}", el.id) })
                     }
                 };
+                if let Some(footprint) = Footprint::of(profile) {
+                    welds.push(Candidate { index: out.len(), footprint });
+                }
                 match el.nodes.as_slice() {
                     &[a, b] => ElemKind::Beam { nodes: [a, b], sec, orientation: *orientation },
                     _ => return Err(fail(format!("{} nodes given", el.nodes.len()))),
@@ -136,7 +143,8 @@ pub fn prepare(model: &FeModel) -> Result<Prepared, BuiltinError> {
         };
         out.push((el.id, kind));
     }
-    Ok(Prepared { elements: out, ignored_behaviours: ignored })
+    let spot_welds = spot_welds::spread(&mut out, &model.coords, &welds);
+    Ok(Prepared { elements: out, ignored_behaviours: ignored, spot_welds })
 }
 
 /// A spring element: SPRINGA takes no DOFs, SPRING1 one, SPRING2 two (1..=6 in the deck).

@@ -1,5 +1,7 @@
-//! Shared helpers of the verification tests: merging per-DOF supports into node BCs.
+//! Shared helpers of the verification tests: per-DOF supports merged into node BCs, and lap joints.
 #![allow(dead_code)]
+
+pub mod lap_joint;
 
 use std::collections::BTreeMap;
 use twinmorph_builtin::case::{NodeBc, StaticCase};
