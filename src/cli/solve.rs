@@ -249,33 +249,70 @@ fn to_case(model: &FeModel, steps: &Steps, s: &StepData) -> anyhow::Result<Stati
 pub fn run(args: SolveArgs) -> Result<Outcome, CliError> {
     let threads = super::limits::thread_count(args.threads)?;
     let candidates = candidates(&args, threads)?;
-    let reader = candidates.iter().find(|(_, s)| s.usable).and_then(|(k, _)| k.dialect());
-    let (opts, dialect_note) = super::dialect::options_noted(args.dialect, &args.deck, reader, false);
-    let (loaded, model) = crate::fe_model::load_deck_and_model(&args.deck, &opts).map_err(|e| CliError::Input(e.into()))?;
     let path = args.output.clone().unwrap_or_else(|| args.deck.with_extension("dat"));
-    let inputs: Vec<PathBuf> = loaded.write_files().into_iter().map(|(p, _)| p).collect();
-    crate::outdir::refuse_replacing_inputs(std::slice::from_ref(&path), &inputs).map_err(|e| CliError::Usage(anyhow!("{e}")))?;
-    crate::fe_model::check_node_placement(&loaded, &model).map_err(|e| CliError::Input(e.into()))?;
-    if loaded.model.steps.is_empty() {
-        return Err(CliError::Input(anyhow!("{}: no *STEP … *END STEP to solve", args.deck.display())));
-    }
-    let (chosen, tried) = first_capable(candidates, |kind| match kind {
-        SolverKind::Builtin => builtin_can_solve(&loaded, &model).map(|_| ()).map_err(|e| format!("{e:#}")),
-        SolverKind::Calculix => crate::fe_model::check_calculix_solvable(&loaded, &model).map_err(|e| e.to_string()),
-        _ => Ok(()),
+    let mut loaded: Option<Loaded> = None;
+    let mut failure = None;
+    // each solver judges the deck as read in its own dialect (the built-in solver's: detected)
+    let (chosen, tried) = first_capable(candidates, |kind| {
+        if failure.is_some() {
+            return Err("the deck could not be read".into());
+        }
+        if loaded.as_ref().map(|l| l.reader) != Some(kind.dialect()) {
+            match load(&args, &path, kind.dialect()) {
+                Ok(l) => loaded = Some(l),
+                Err(e) => {
+                    failure = Some(e);
+                    return Err("the deck could not be read".into());
+                }
+            }
+        }
+        let l = loaded.as_ref().ok_or("the deck could not be read")?;
+        match kind {
+            SolverKind::Builtin => builtin_can_solve(&l.deck, &l.model).map(|_| ()).map_err(|e| format!("{e:#}")),
+            SolverKind::Calculix => crate::fe_model::check_calculix_solvable(&l.deck, &l.model).map_err(|e| e.to_string()),
+            _ => Ok(()),
+        }
     });
-    let Some(kind) = chosen else {
+    if let Some(e) = failure {
+        return Err(e);
+    }
+    let (Some(kind), Some(l)) = (chosen, loaded) else {
         let why = tried.iter().filter_map(|s| s.skipped.as_deref().or(s.reason.as_deref())).collect::<Vec<_>>().join("; ");
         return Err(CliError::Input(anyhow!("{why}")));
     };
-    eprintln!("{}\n{dialect_note}", describe(kind, args.solver, &tried));
+    eprintln!("{}\n{}", describe(kind, args.solver, &tried), l.dialect_note);
     match kind {
-        SolverKind::Calculix => solve_calculix(&loaded, &path, threads, model.coords.len()),
+        SolverKind::Calculix => solve_calculix(&l.deck, &path, threads, l.model.coords.len()),
         _ => {
-            let steps = builtin_can_solve(&loaded, &model).map_err(CliError::Input)?;
-            solve_builtin(&args, &loaded, &model, &steps, &path, threads)
+            let steps = builtin_can_solve(&l.deck, &l.model).map_err(CliError::Input)?;
+            solve_builtin(&args, &l.deck, &l.model, &steps, &path, threads)
         }
     }
+}
+
+/// The deck as one reader reads it: a solver's dialect, or `None` (detected).
+struct Loaded {
+    reader: Option<twinmorph_deck::Dialect>,
+    deck: LoadedDeck,
+    model: FeModel,
+    dialect_note: String,
+}
+
+/// Reads the deck for `reader`, refused when the output would replace an input or there is
+/// no step to solve.
+fn load(args: &SolveArgs, path: &std::path::Path, reader: Option<twinmorph_deck::Dialect>) -> Result<Loaded, CliError> {
+    let (opts, dialect_note) = super::dialect::options_noted(args.dialect, &args.deck, reader, false);
+    let (deck, model) = crate::fe_model::load_deck_and_model(&args.deck, &opts).map_err(|e| {
+        eprintln!("{dialect_note}");
+        CliError::Input(e.into())
+    })?;
+    let inputs: Vec<PathBuf> = deck.write_files().into_iter().map(|(p, _)| p).collect();
+    crate::outdir::refuse_replacing_inputs(&[path.to_path_buf()], &inputs).map_err(|e| CliError::Usage(anyhow!("{e}")))?;
+    crate::fe_model::check_node_placement(&deck, &model).map_err(|e| CliError::Input(e.into()))?;
+    if deck.model.steps.is_empty() {
+        return Err(CliError::Input(anyhow!("{}: no *STEP … *END STEP to solve", args.deck.display())));
+    }
+    Ok(Loaded { reader, deck, model, dialect_note })
 }
 
 /// The solvers `solve` may use: a named one (built-in or ccx), or those of the order.

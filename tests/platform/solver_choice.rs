@@ -294,4 +294,25 @@ fn with_real_ccx_and_no_abaqus_auto_picks_ccx_for_morph_and_solve() {
     assert!(first_line(&o).starts_with("solver: calculix (auto; builtin skipped: "), "{}", first_line(&o));
     let dat = std::fs::read_to_string(d.path().join("dload.dat")).unwrap();
     assert!(dat.contains("displacements (vx,vy,vz) for set ALL"), "{dat}");
+
+    // solve: the built-in solver takes the deck ccx refuses, read in its own dialect.
+    let deck = d.path().join("coupled.inp");
+    std::fs::write(&deck, coupled_deck()).unwrap();
+    let mut c = twinmorph(&bin_dir, Path::new("unused"));
+    real(&mut c);
+    let o = c.arg("solve").arg(&deck).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(first_line(&o).starts_with("solver: builtin (auto; calculix skipped: "), "{err}");
+    assert!(err.contains("dialect: calculix (no Abaqus-only syntax") && !err.contains("the solver is ccx"), "{err}");
+}
+
+/// The plate of [`dload_deck`] pulled through a distributing coupling on a node surface,
+/// which ccx 2.20 does not model.
+fn coupled_deck() -> &'static str {
+    "*NODE\n1, 0, 0, 0\n2, 10, 0, 0\n3, 10, 10, 0\n4, 0, 10, 0\n5, 5, 10, 0\n*ELEMENT, TYPE=S4, ELSET=PLATE\n1, 1, 2, 3, 4\n\
+     *MATERIAL, NAME=STEEL\n*ELASTIC\n210000, 0.3\n*SHELL SECTION, ELSET=PLATE, MATERIAL=STEEL\n1.0\n\
+     *NSET, NSET=FIXED\n1, 2\n*NSET, NSET=EDGE\n3, 4\n*NSET, NSET=ALL\n1, 2, 3, 4\n*SURFACE, NAME=S_EDGE, TYPE=NODE\nEDGE\n\
+     *COUPLING, CONSTRAINT NAME=PULL, REF NODE=5, SURFACE=S_EDGE\n*DISTRIBUTING\n1, 3\n\
+     *STEP\n*STATIC\n*BOUNDARY\nFIXED, 1, 6, 0\n*CLOAD\n5, 3, 10.\n*NODE PRINT, NSET=ALL\nU\n*END STEP\n"
 }
