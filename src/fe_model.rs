@@ -322,6 +322,23 @@ pub fn check_builtin_solvable(deck: &LoadedDeck, fe: &FeModel) -> Result<(), Mod
 }
 
 /// What ccx 2.20 makes of a `*DISTRIBUTING` on element faces, as measured on 2.20.
+/// What a solver that takes B31 spot welds as the deck writes them (point joints: ccx,
+/// Abaqus) should be told, measured against solid lap joints (README, "Welded models").
+pub fn point_weld_warning(fe: &FeModel, solver: &str) -> Option<String> {
+    let welds = twinmorph_builtin::spot_welds::of_model(fe)?;
+    let all = welds.spread + welds.point;
+    if all == 0 {
+        return None;
+    }
+    let spread = match welds.spread {
+        0 => "; the mesh is coarser than the welds, so every solver here joins them at single nodes".to_string(),
+        n => format!("; the built-in solver joins {n} of them over their nugget on this mesh (--solver builtin)"),
+    };
+    Some(format!(
+        "{solver} takes the {all} B31 spot welds as point joints, 12–28 % softer than solid lap joints in the project's measurements{spread}"
+    ))
+}
+
 const CCX_LOSES_DISTRIBUTING: &str = "ccx 2.20 runs it without effect (measured: on shell faces no load reaches the members and every displacement reads 0; on solid faces the reference node reads 0)";
 
 /// What ccx 2.20 cannot run, or runs wrongly, found before a morph or a solve starts and named
@@ -519,6 +536,20 @@ mod tests {
         let d = LoadedDeck::from_bytes(Path::new("c.inp"), cubic_deck.as_bytes(), &ParseOptions::default()).unwrap();
         let builtin = twinmorph_builtin::BuiltinSolver::check(&to_fe_model(&d)).unwrap_err().to_string();
         assert!(builtin.contains("c.inp:") && builtin.contains("--solver abaqus") && !builtin.contains("calculix"), "{builtin}");
+    }
+
+    #[test]
+    fn point_welds_are_said_for_the_solvers_that_take_them() {
+        use crate::cases::{generate, CaseKind, ScanVariant};
+        let coarse = generate(CaseKind::Assembly, 5.0, ScanVariant::default()).fe_model();
+        let w = point_weld_warning(&coarse, "calculix").unwrap();
+        assert!(w.starts_with("calculix takes the 20 B31 spot welds as point joints") && w.contains("every solver here"), "{w}");
+        let fine = generate(CaseKind::Assembly, 2.5, ScanVariant::default()).fe_model();
+        let w = point_weld_warning(&fine, "abaqus").unwrap();
+        assert!(w.contains("the built-in solver joins") && w.contains("of them over their nugget"), "{w}");
+        // a beam from a shell node to a free node is no spot weld
+        let d = LoadedDeck::from_bytes(Path::new("m.inp"), DECK.as_bytes(), &ParseOptions::default()).unwrap();
+        assert_eq!(point_weld_warning(&to_fe_model(&d), "calculix"), None);
     }
 
     #[test]

@@ -175,6 +175,10 @@ pub fn run(args: MorphArgs) -> Result<Outcome, CliError> {
     let align = alignment_settings(&args, &params)?;
     let rps = args.rps.as_deref().map(|p| read_rps(p, &model)).transpose()?;
     let hash = input_hash(&args, solver, &deck.write_files(), &params)?;
+    let welds = (solver != SolverKind::Builtin).then(|| crate::fe_model::point_weld_warning(&model, solver.id())).flatten();
+    if let Some(w) = &welds {
+        eprintln!("warning: {w}");
+    }
     let prepared = prepare_scan(&args, &model, &measured_elements, &scan.mesh, align)?;
     let limits = Limits { timeout: super::limits::solve_timeout(args.timeout, model.coords.len())?, threads, ..Limits::default() };
     let _lock = claim_output(&args, &deck)?;
@@ -185,7 +189,17 @@ pub fn run(args: MorphArgs) -> Result<Outcome, CliError> {
         .map_err(|e| CliError::Output(anyhow!("cannot start the runtime: {e}")))?;
     let (mut outcome, page_fields) = rt.block_on(async {
         let _ = twinmorph_solver_api::runner::forward_termination_signals();
-        let job = Job { args: &args, params: &params, model: &model, measured_elements: &measured_elements, scan: &prepared, hash, limits };
+        let model_warnings: Vec<String> = welds.into_iter().collect();
+        let job = Job {
+            args: &args,
+            params: &params,
+            model: &model,
+            measured_elements: &measured_elements,
+            scan: &prepared,
+            model_warnings,
+            hash,
+            limits,
+        };
         match solver {
             SolverKind::Builtin => job.run(twinmorph_builtin::BuiltinSolver::new()).await,
             SolverKind::Calculix => job.run(twinmorph_calculix::CalculixSolver::new().with_jobs(external_jobs(&args, &deck, &model))).await,
@@ -528,6 +542,8 @@ struct Job<'a> {
     model: &'a twinmorph_solver_api::FeModel,
     measured_elements: &'a [bool],
     scan: &'a PreparedScan,
+    /// Findings on the model that the solver chosen brings (into report.json's warnings).
+    model_warnings: Vec<String>,
     hash: String,
     limits: Limits,
 }
@@ -537,7 +553,7 @@ impl Job<'_> {
         let scan = &self.scan.mesh;
         let bvh = BvhIndex::build(scan);
         let mut problem = morph::set_up(self.model, self.measured_elements, &bvh, &self.params.perimeters);
-        problem.warnings.extend(self.scan.warnings.iter().cloned());
+        problem.warnings.extend(self.model_warnings.iter().chain(&self.scan.warnings).cloned());
         let mut writer = IterationWriter::new(&self.args.output, problem.faces.clone());
         if self.args.resume {
             writer.adopt_existing(self.params.max_iterations);

@@ -282,7 +282,12 @@ pub fn run(args: SolveArgs) -> Result<Outcome, CliError> {
     };
     eprintln!("{}\n{}", describe(kind, args.solver, &tried), l.dialect_note);
     match kind {
-        SolverKind::Calculix => solve_calculix(&l.deck, &path, threads, l.model.coords.len()),
+        SolverKind::Calculix => {
+            if let Some(w) = crate::fe_model::point_weld_warning(&l.model, "ccx") {
+                eprintln!("warning: {w}");
+            }
+            solve_calculix(&l.deck, &path, threads, l.model.coords.len())
+        }
         _ => {
             let steps = builtin_can_solve(&l.deck, &l.model).map_err(CliError::Input)?;
             solve_builtin(&args, &l.deck, &l.model, &steps, &path, threads)

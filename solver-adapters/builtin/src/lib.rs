@@ -29,7 +29,7 @@ pub(crate) mod ordering;
 pub(crate) mod prepare;
 pub mod reactions;
 pub(crate) mod split;
-pub(crate) mod spot_welds;
+pub mod spot_welds;
 
 pub use adapter::BuiltinSolver;
 pub use case::{NodeBc, StaticCase};

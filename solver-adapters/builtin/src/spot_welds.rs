@@ -17,17 +17,23 @@ pub struct SpotWelds {
     pub point: usize,
 }
 
+/// How the built-in solver joins the model's B31 spot welds; `None` when it cannot take the
+/// model at all.
+pub fn of_model(model: &twinmorph_solver_api::FeModel) -> Option<SpotWelds> {
+    crate::prepare::prepare(model).ok().map(|p| p.spot_welds)
+}
+
 /// A beam element that may be a spot weld: its index in the element list and its section's
 /// footprint.
 #[derive(Debug, Clone, Copy)]
-pub struct Candidate {
+pub(crate) struct Candidate {
     pub index: usize,
     pub footprint: Footprint,
 }
 
 /// The section's outer radius (its corners for RECT) and its largest width.
 #[derive(Debug, Clone, Copy)]
-pub struct Footprint {
+pub(crate) struct Footprint {
     pub radius: f64,
     pub width: f64,
 }
@@ -45,7 +51,7 @@ impl Footprint {
 
 /// Adds the arms of every candidate that is a spot weld: both ends on shells, and no longer
 /// than its section is wide.
-pub fn spread(elements: &mut Vec<(i64, ElemKind)>, coords: &[[f64; 3]], candidates: &[Candidate]) -> SpotWelds {
+pub(crate) fn spread(elements: &mut Vec<(i64, ElemKind)>, coords: &[[f64; 3]], candidates: &[Candidate]) -> SpotWelds {
     let shells = ShellStar::new(elements, coords.len());
     let mut out = SpotWelds::default();
     let mut arms = Vec::new();
