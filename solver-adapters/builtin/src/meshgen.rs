@@ -67,6 +67,20 @@ pub fn grid(spec: &GridSpec, f: impl Fn(f64, f64) -> [f64; 3], uv: impl Fn(usize
     }
 }
 
+/// Appends `other`'s nodes and elements to `m` (element ids raised by `id_offset`, node ids
+/// renumbered 1..), sharing `m`'s section and material; returns the first appended node.
+pub fn append(m: &mut FeModel, other: FeModel, id_offset: i64) -> u32 {
+    let off = m.coords.len() as u32;
+    m.coords.extend(other.coords);
+    m.node_ids = (1..=m.coords.len() as i64).collect();
+    for mut el in other.elements {
+        el.id += id_offset;
+        el.nodes.iter_mut().for_each(|n| *n += off);
+        m.elements.push(el);
+    }
+    off
+}
+
 /// No distortion.
 pub fn regular(_: usize, _: usize, u: f64, v: f64) -> (f64, f64) {
     (u, v)

@@ -137,7 +137,7 @@ impl ShellStar {
 
 #[cfg(test)]
 mod tests {
-    use crate::meshgen::{grid, regular, GridSpec};
+    use crate::meshgen::{append, grid, regular, GridSpec};
     use crate::prepare::{prepare, ElemKind};
     use twinmorph_solver_api::{BeamProfile, Element, ElementFamily, FeModel, Property};
 
@@ -146,14 +146,7 @@ mod tests {
         let spec = GridSpec { nx: 4, ny: 4, triangles: false, young: 210e3, poisson: 0.3, thickness: 1.0 };
         let mut m = grid(&spec, |u, v| [4.0 * u, 4.0 * v, 0.0], regular);
         let top = grid(&spec, |u, v| [4.0 * u, 4.0 * v, gap], regular);
-        let off = m.coords.len() as u32;
-        m.coords.extend(top.coords);
-        m.node_ids = (1..=m.coords.len() as i64).collect();
-        for mut el in top.elements {
-            el.id += 100;
-            el.nodes.iter_mut().for_each(|n| *n += off);
-            m.elements.push(el);
-        }
+        let off = append(&mut m, top, 100);
         m.properties.push(Property::Beam { profile, material: Some(0), orientation: Some([1.0, 0.0, 0.0]), elset: "W".into() });
         let centre = 2 * 5 + 2;
         m.elements.push(Element {

@@ -9,7 +9,7 @@
 use std::fmt::Write;
 use std::path::Path;
 use std::process::Command;
-use twinmorph_builtin::meshgen::{grid, node, regular, GridSpec};
+use twinmorph_builtin::meshgen::{append, grid, node, regular, GridSpec};
 use twinmorph_builtin::{Engine, StaticCase};
 use twinmorph_solver_api::*;
 
@@ -234,15 +234,8 @@ fn welded_sheets(perimeter: bool) -> (FeModel, LoadCase) {
     let spec = GridSpec { nx: 12, ny: 6, triangles: false, young: 210e3, poisson: 0.3, thickness: 1.0 };
     let mut m = grid(&spec, |u, v| [60.0 * u, 30.0 * v, 0.0], regular);
     let top = grid(&spec, |u, v| [60.0 * u, 30.0 * v, 4.0], regular);
-    let off = m.coords.len() as u32;
-    m.coords.extend(top.coords);
-    m.node_ids = (1..=m.coords.len() as i64).collect();
     let ne = m.elements.len() as i64;
-    for mut el in top.elements {
-        el.id += ne;
-        el.nodes.iter_mut().for_each(|n| *n += off);
-        m.elements.push(el);
-    }
+    let off = append(&mut m, top, ne);
     m.properties.push(Property::Beam {
         profile: BeamProfile::Rect { a: 4.4, b: 4.4 },
         material: Some(0),

@@ -5,7 +5,7 @@
 use twinmorph_builtin::case::{NodeBc, StaticCase};
 use twinmorph_builtin::engine::Engine;
 use twinmorph_builtin::error::BuiltinError;
-use twinmorph_builtin::meshgen::{grid, node, regular, GridSpec};
+use twinmorph_builtin::meshgen::{append, grid, node, regular, GridSpec};
 use twinmorph_builtin::BuiltinSolver;
 use twinmorph_solver_api::*;
 
@@ -22,14 +22,7 @@ fn clamp_left(spec: &GridSpec) -> Vec<(u32, NodeBc)> {
 fn two_plates(join: impl Fn(&mut FeModel, &GridSpec, u32)) -> Result<(Vec<[f64; 6]>, FeModel), BuiltinError> {
     let (mut m, spec) = plate(4, 2, 0.0);
     let (m2, _) = plate(4, 2, 40.0);
-    let off = m.coords.len() as u32;
-    m.coords.extend(m2.coords);
-    m.node_ids = (1..=m.coords.len() as i64).collect();
-    for mut e in m2.elements {
-        e.id += 100;
-        e.nodes.iter_mut().for_each(|n| *n += off);
-        m.elements.push(e);
-    }
+    let off = append(&mut m, m2, 100);
     join(&mut m, &spec, off);
     let tip: Vec<(u32, [f64; 6])> = (0..=2).map(|j| (off + node(&spec, 4, j), [0.0, 0.0, 1.0, 0.0, 0.0, 0.0])).collect();
     let case = StaticCase { bcs: clamp_left(&spec), forces: tip };
@@ -296,14 +289,7 @@ fn tie_with_non_matching_nodes_transmits_rigid_motion() {
     let mut m = grid(&spec_a, |u, v| [40.0 * u, 20.0 * v, 0.0], regular);
     let spec_b = GridSpec { nx: 3, ny: 3, triangles: false, young: 210e3, poisson: 0.3, thickness: 1.0 };
     let b = grid(&spec_b, |u, v| [35.0 + 30.0 * u, 20.0 * v, 0.0], regular);
-    let off = m.coords.len() as u32;
-    m.coords.extend(b.coords);
-    m.node_ids = (1..=m.coords.len() as i64).collect();
-    for mut e in b.elements {
-        e.id += 100;
-        e.nodes.iter_mut().for_each(|n| *n += off);
-        m.elements.push(e);
-    }
+    let off = append(&mut m, b, 100);
     let faces = m.elements.iter().filter(|e| e.id < 100).map(|e| e.nodes.clone()).collect();
     m.ties.push(Tie {
         name: "AB".into(),
