@@ -102,6 +102,41 @@ pub fn first_capable(
     (None, tried)
 }
 
+/// The solver chosen with its reading of the deck, and every solver tried.
+pub type ChosenRead<L> = (Option<(SolverKind, L)>, Vec<SolverStatus>);
+
+/// [`first_capable`] where each solver judges the deck as read in its own dialect
+/// ([`SolverKind::dialect`]): `load` reads it once per dialect in turn, and a deck that cannot
+/// be read stops the choice with that error. Returns the solver chosen with its reading.
+pub fn first_capable_read<L, E>(
+    candidates: Vec<(SolverKind, SolverStatus)>,
+    mut load: impl FnMut(Option<Dialect>) -> Result<L, E>,
+    mut can_model: impl FnMut(SolverKind, &L) -> Result<(), String>,
+) -> Result<ChosenRead<L>, E> {
+    let mut loaded: Option<(Option<Dialect>, L)> = None;
+    let mut failure = None;
+    let (chosen, tried) = first_capable(candidates, |kind| {
+        if failure.is_some() {
+            return Err("the deck could not be read".into());
+        }
+        if loaded.as_ref().map(|l| l.0) != Some(kind.dialect()) {
+            match load(kind.dialect()) {
+                Ok(l) => loaded = Some((kind.dialect(), l)),
+                Err(e) => {
+                    failure = Some(e);
+                    return Err("the deck could not be read".into());
+                }
+            }
+        }
+        let (_, l) = loaded.as_ref().ok_or("the deck could not be read")?;
+        can_model(kind, l)
+    });
+    if let Some(e) = failure {
+        return Err(e);
+    }
+    Ok((chosen.zip(loaded.map(|l| l.1)), tried))
+}
+
 /// One line on what was chosen and why the solvers before it were not.
 pub fn describe(chosen: SolverKind, asked: SolverArg, tried: &[SolverStatus]) -> String {
     let facts = |s: &SolverStatus| {

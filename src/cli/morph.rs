@@ -8,7 +8,7 @@ use crate::fe_model::load_deck_and_model;
 use crate::morph::{self, MorphError, MorphParams, RunOptions};
 use crate::outdir::{refuse_replacing_inputs, OutputLock, LOCK_FILE};
 use crate::outputs::{write_deck_files, IterationWriter};
-use crate::solver_choice::{describe, first_capable, SolverArg, SolverKind};
+use crate::solver_choice::{describe, first_capable_read, SolverArg, SolverKind};
 use anyhow::{anyhow, Context};
 use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
@@ -263,28 +263,8 @@ fn choose_and_load(
         None => order.iter().map(|&k| (k, probe(k, threads, wait, true))).collect(),
     };
     let student = candidates.iter().any(|(_, s)| s.version.as_deref().is_some_and(twinmorph_abaqus::licence::is_student_edition));
-    let mut loaded: Option<LoadedModel> = None;
-    let mut failure = None;
-    let (chosen, tried) = first_capable(candidates, |kind| {
-        if failure.is_some() {
-            return Err("the deck could not be read".into());
-        }
-        if loaded.as_ref().map(|l| l.reader) != Some(kind.dialect()) {
-            match load_model(args, kind.dialect()) {
-                Ok(l) => loaded = Some(l),
-                Err(e) => {
-                    failure = Some(e);
-                    return Err("the deck could not be read".into());
-                }
-            }
-        }
-        let l = loaded.as_ref().ok_or("the deck could not be read")?;
-        can_model(kind, student, l)
-    });
-    if let Some(e) = failure {
-        return Err(e);
-    }
-    let (Some(kind), Some(l)) = (chosen, loaded) else {
+    let (chosen, tried) = first_capable_read(candidates, |reader| load_model(args, reader), |kind, l| can_model(kind, student, l))?;
+    let Some((kind, l)) = chosen else {
         if let (Some(_), Some(why)) = (args.solver.named(), tried.first().and_then(|s| s.skipped.clone())) {
             return Err(CliError::Input(anyhow!("{why}")));
         }
@@ -305,7 +285,6 @@ fn choose_and_load(
 /// A deck read for one reader (a solver's dialect, or `None`: detected), with what to say
 /// about it once the solver is chosen.
 struct LoadedModel {
-    reader: Option<Dialect>,
     deck: twinmorph_deck::LoadedDeck,
     model: twinmorph_solver_api::FeModel,
     notes: Vec<String>,
@@ -347,7 +326,7 @@ fn load_model(args: &MorphArgs, reader: Option<Dialect>) -> Result<LoadedModel, 
         )));
     }
     crate::fe_model::check_node_placement(&deck, &model).map_err(|e| CliError::Input(e.into()))?;
-    Ok(LoadedModel { reader, deck, model, notes })
+    Ok(LoadedModel { deck, model, notes })
 }
 
 /// The element mask of the measured sets (all elements when none are named).

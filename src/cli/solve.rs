@@ -2,7 +2,7 @@
 //! or ccx and write a CalculiX-compatible `DECK.dat` (`*NODE PRINT` U blocks), atomically.
 
 use super::{CliError, Outcome};
-use crate::solver_choice::{describe, first_capable, SolverArg, SolverKind};
+use crate::solver_choice::{describe, first_capable_read, SolverArg, SolverKind};
 use anyhow::{anyhow, bail};
 use std::collections::{BTreeMap, HashMap};
 use std::path::PathBuf;
@@ -250,33 +250,17 @@ pub fn run(args: SolveArgs) -> Result<Outcome, CliError> {
     let threads = super::limits::thread_count(args.threads)?;
     let candidates = candidates(&args, threads)?;
     let path = args.output.clone().unwrap_or_else(|| args.deck.with_extension("dat"));
-    let mut loaded: Option<Loaded> = None;
-    let mut failure = None;
     // each solver judges the deck as read in its own dialect (the built-in solver's: detected)
-    let (chosen, tried) = first_capable(candidates, |kind| {
-        if failure.is_some() {
-            return Err("the deck could not be read".into());
-        }
-        if loaded.as_ref().map(|l| l.reader) != Some(kind.dialect()) {
-            match load(&args, &path, kind.dialect()) {
-                Ok(l) => loaded = Some(l),
-                Err(e) => {
-                    failure = Some(e);
-                    return Err("the deck could not be read".into());
-                }
-            }
-        }
-        let l = loaded.as_ref().ok_or("the deck could not be read")?;
-        match kind {
+    let (chosen, tried) = first_capable_read(
+        candidates,
+        |reader| load(&args, &path, reader),
+        |kind, l: &Loaded| match kind {
             SolverKind::Builtin => builtin_can_solve(&l.deck, &l.model).map(|_| ()).map_err(|e| format!("{e:#}")),
             SolverKind::Calculix => crate::fe_model::check_calculix_solvable(&l.deck, &l.model).map_err(|e| e.to_string()),
             _ => Ok(()),
-        }
-    });
-    if let Some(e) = failure {
-        return Err(e);
-    }
-    let (Some(kind), Some(l)) = (chosen, loaded) else {
+        },
+    )?;
+    let Some((kind, l)) = chosen else {
         let why = tried.iter().filter_map(|s| s.skipped.as_deref().or(s.reason.as_deref())).collect::<Vec<_>>().join("; ");
         return Err(CliError::Input(anyhow!("{why}")));
     };
@@ -295,9 +279,8 @@ pub fn run(args: SolveArgs) -> Result<Outcome, CliError> {
     }
 }
 
-/// The deck as one reader reads it: a solver's dialect, or `None` (detected).
+/// The deck as one reader reads it.
 struct Loaded {
-    reader: Option<twinmorph_deck::Dialect>,
     deck: LoadedDeck,
     model: FeModel,
     dialect_note: String,
@@ -317,7 +300,7 @@ fn load(args: &SolveArgs, path: &std::path::Path, reader: Option<twinmorph_deck:
     if deck.model.steps.is_empty() {
         return Err(CliError::Input(anyhow!("{}: no *STEP … *END STEP to solve", args.deck.display())));
     }
-    Ok(Loaded { reader, deck, model, dialect_note })
+    Ok(Loaded { deck, model, dialect_note })
 }
 
 /// The solvers `solve` may use: a named one (built-in or ccx), or those of the order.
