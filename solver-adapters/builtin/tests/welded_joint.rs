@@ -8,8 +8,8 @@ use common::ratio_ok;
 
 /// Stiffness in N/mm of the solid models: ccx 2.20, C3D20R of in-plane size nugget/8 and 4
 /// layers per sheet, the sheets joined only over the square nuggets. Made by
-/// `cargo run --release -p twinmorph-builtin --example weld_reference` (2026-12-24, values as it
-/// printed them); the solids of twice that size differ from these by at most 0.7 %.
+/// `scripts/bench full 7` (the example `weld_reference`, 2026-12-24, values as it printed
+/// them); the solids of twice that size differ from these by at most 0.7 %.
 const SOLID: [(&str, Pull, f64); 6] = [
     ("one weld", Pull::Shear, 30793.4),
     ("one weld", Pull::Peel, 19.5),
