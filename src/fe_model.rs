@@ -321,7 +321,6 @@ pub fn check_builtin_solvable(deck: &LoadedDeck, fe: &FeModel) -> Result<(), Mod
     })
 }
 
-/// What ccx 2.20 makes of a `*DISTRIBUTING` on element faces, as measured on 2.20.
 /// What a solver that takes B31 spot welds as the deck writes them (point joints: ccx,
 /// Abaqus) should be told, measured against solid lap joints (README, "Welded models").
 pub fn point_weld_warning(fe: &FeModel, solver: &str) -> Option<String> {
@@ -339,6 +338,7 @@ pub fn point_weld_warning(fe: &FeModel, solver: &str) -> Option<String> {
     ))
 }
 
+/// What ccx 2.20 makes of a `*DISTRIBUTING` on element faces, as measured on 2.20.
 const CCX_LOSES_DISTRIBUTING: &str = "ccx 2.20 runs it without effect (measured: on shell faces no load reaches the members and every displacement reads 0; on solid faces the reference node reads 0)";
 
 /// What ccx 2.20 cannot run, or runs wrongly, found before a morph or a solve starts and named

@@ -1,12 +1,12 @@
-//! Spot welds: a stubby B31 between two shell nodes stands for a nugget, not for a point.
-//! Each end is joined to its sheet's nodes within the section's footprint by arms of the weld's section.
+//! Spot welds: a stubby B31 between two shell nodes stands for a nugget, not for a point. Each
+//! end is joined to its sheet's nodes under the section by arms of the weld's own section.
 
 use crate::elements::v3;
 use crate::prepare::ElemKind;
 use std::collections::VecDeque;
 use twinmorph_solver_api::BeamProfile;
 
-/// What [`spread`] did, for the solve's summary.
+/// How the B31 spot welds were joined, for the solve's summary.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct SpotWelds {
     /// Welds whose ends reach more shell nodes than their own.
@@ -52,6 +52,9 @@ impl Footprint {
 /// Adds the arms of every candidate that is a spot weld: both ends on shells, and no longer
 /// than its section is wide.
 pub(crate) fn spread(elements: &mut Vec<(i64, ElemKind)>, coords: &[[f64; 3]], candidates: &[Candidate]) -> SpotWelds {
+    if candidates.is_empty() {
+        return SpotWelds::default();
+    }
     let shells = ShellStar::new(elements, coords.len());
     let mut out = SpotWelds::default();
     let mut arms = Vec::new();
