@@ -5,6 +5,7 @@ use crate::deck::flat::FlatModel;
 use crate::deck::model::steps::StepItem;
 use crate::deck::model::{CouplingKind, SectionKind};
 use crate::deck::{LoadedDeck, ParseOptions};
+use crate::solver_choice::SolverKind;
 use std::collections::HashMap;
 use std::path::Path;
 use twinmorph_solver_api::{
@@ -321,21 +322,28 @@ pub fn check_builtin_solvable(deck: &LoadedDeck, fe: &FeModel) -> Result<(), Mod
     })
 }
 
-/// What a solver that takes B31 spot welds as the deck writes them (point joints: ccx,
-/// Abaqus) should be told, measured against solid lap joints (README, "Welded models").
-pub fn point_weld_warning(fe: &FeModel, solver: &str) -> Option<String> {
+/// What the user of `solver` should know about the model's B31 spot welds (README, "Welded
+/// models"): ccx and Abaqus take them as point joints; the built-in solver does where the
+/// mesh is coarser than the weld.
+pub fn point_weld_warning(fe: &FeModel, solver: SolverKind) -> Option<String> {
     let welds = twinmorph_builtin::spot_welds::of_model(fe)?;
     let all = welds.spread + welds.point;
-    if all == 0 {
-        return None;
+    let softer = "12–28 % softer than solid lap joints in the project's measurements";
+    match solver {
+        _ if all == 0 => None,
+        SolverKind::Builtin if welds.point == 0 => None,
+        SolverKind::Builtin => Some(format!(
+            "the built-in solver joins {} of the {all} B31 spot welds at single nodes, since the mesh is coarser than their section: point joints are {softer}",
+            welds.point
+        )),
+        _ => {
+            let spread = match welds.spread {
+                0 => "; the mesh is coarser than the welds, so every solver here joins them at single nodes".to_string(),
+                n => format!("; the built-in solver joins {n} of them over their nugget on this mesh (--solver builtin)"),
+            };
+            Some(format!("{} takes the {all} B31 spot welds as point joints, {softer}{spread}", solver.id()))
+        }
     }
-    let spread = match welds.spread {
-        0 => "; the mesh is coarser than the welds, so every solver here joins them at single nodes".to_string(),
-        n => format!("; the built-in solver joins {n} of them over their nugget on this mesh (--solver builtin)"),
-    };
-    Some(format!(
-        "{solver} takes the {all} B31 spot welds as point joints, 12–28 % softer than solid lap joints in the project's measurements{spread}"
-    ))
 }
 
 /// What ccx 2.20 makes of a `*DISTRIBUTING` on element faces, as measured on 2.20.
@@ -542,14 +550,17 @@ mod tests {
     fn point_welds_are_said_for_the_solvers_that_take_them() {
         use crate::cases::{generate, CaseKind, ScanVariant};
         let coarse = generate(CaseKind::Assembly, 5.0, ScanVariant::default()).fe_model();
-        let w = point_weld_warning(&coarse, "calculix").unwrap();
+        let w = point_weld_warning(&coarse, SolverKind::Calculix).unwrap();
         assert!(w.starts_with("calculix takes the 20 B31 spot welds as point joints") && w.contains("every solver here"), "{w}");
+        let w = point_weld_warning(&coarse, SolverKind::Builtin).unwrap();
+        assert!(w.starts_with("the built-in solver joins 20 of the 20 B31 spot welds at single nodes"), "{w}");
         let fine = generate(CaseKind::Assembly, 2.5, ScanVariant::default()).fe_model();
-        let w = point_weld_warning(&fine, "abaqus").unwrap();
+        let w = point_weld_warning(&fine, SolverKind::Abaqus).unwrap();
         assert!(w.contains("the built-in solver joins") && w.contains("of them over their nugget"), "{w}");
+        assert_eq!(point_weld_warning(&fine, SolverKind::Builtin), None);
         // a beam from a shell node to a free node is no spot weld
         let d = LoadedDeck::from_bytes(Path::new("m.inp"), DECK.as_bytes(), &ParseOptions::default()).unwrap();
-        assert_eq!(point_weld_warning(&to_fe_model(&d), "calculix"), None);
+        assert_eq!(point_weld_warning(&to_fe_model(&d), SolverKind::Calculix), None);
     }
 
     #[test]

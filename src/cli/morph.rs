@@ -175,7 +175,7 @@ pub fn run(args: MorphArgs) -> Result<Outcome, CliError> {
     let align = alignment_settings(&args, &params)?;
     let rps = args.rps.as_deref().map(|p| read_rps(p, &model)).transpose()?;
     let hash = input_hash(&args, solver, &deck.write_files(), &params)?;
-    let welds = (solver != SolverKind::Builtin).then(|| crate::fe_model::point_weld_warning(&model, solver.id())).flatten();
+    let welds = crate::fe_model::point_weld_warning(&model, solver);
     if let Some(w) = &welds {
         eprintln!("warning: {w}");
     }

@@ -265,13 +265,11 @@ pub fn run(args: SolveArgs) -> Result<Outcome, CliError> {
         return Err(CliError::Input(anyhow!("{why}")));
     };
     eprintln!("{}\n{}", describe(kind, args.solver, &tried), l.dialect_note);
+    if let Some(w) = crate::fe_model::point_weld_warning(&l.model, kind) {
+        eprintln!("warning: {w}");
+    }
     match kind {
-        SolverKind::Calculix => {
-            if let Some(w) = crate::fe_model::point_weld_warning(&l.model, "ccx") {
-                eprintln!("warning: {w}");
-            }
-            solve_calculix(&l.deck, &path, threads, l.model.coords.len())
-        }
+        SolverKind::Calculix => solve_calculix(&l.deck, &path, threads, l.model.coords.len()),
         _ => {
             let steps = builtin_can_solve(&l.deck, &l.model).map_err(CliError::Input)?;
             solve_builtin(&args, &l.deck, &l.model, &steps, &path, threads)

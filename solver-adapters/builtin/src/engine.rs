@@ -273,10 +273,7 @@ fn log_spot_welds(w: &SpotWelds) {
         tracing::info!("{} B31 spot welds spread over their nugget: {} arms to the shell nodes under the section", w.spread, w.arms);
     }
     if w.point > 0 {
-        tracing::warn!(
-            "{} B31 spot welds join single nodes: the shell mesh is coarser than the weld's section, so these joints are softer than the weld (README: welded models)",
-            w.point
-        );
+        tracing::info!("{} B31 spot welds join single nodes: the shell mesh is coarser than their section", w.point);
     }
 }
 
