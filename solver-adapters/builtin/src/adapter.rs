@@ -107,6 +107,8 @@ impl Solver for BuiltinSolver {
             solve_s = s.solve.as_secs_f64(),
             symbolic_reused = s.symbolic_reused,
             two_domain = s.two_domain,
+            factor_reused = s.factor_reused,
+            refinement_steps = s.refinement_steps,
             mem_mb = s.bytes as f64 / 1e6,
             "built-in solve"
         );

@@ -29,8 +29,12 @@ pub struct Stats {
     pub two_domain: bool,
     /// Bytes held by pattern, matrix values, factor and workspace.
     pub bytes: usize,
-    /// Normwise backward error of the scaled reduced solve (after one refinement step).
+    /// Normwise backward error of the scaled reduced solve (after refinement).
     pub residual: f64,
+    /// Refinement steps (preconditioned conjugate gradients) after the direct solve.
+    pub refinement_steps: usize,
+    /// Whether the matrix was unchanged since the last solve, so its factor was reused.
+    pub factor_reused: bool,
 }
 
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -50,6 +54,8 @@ struct Cached {
     key: u64,
     layout: Layout,
     factor: Factor,
+    /// Hash of the scaled matrix the factor holds: an unchanged matrix is not factored again.
+    factored: Option<u64>,
 }
 
 /// Keeps the layout and the symbolic factorisation between solves of the same topology.
@@ -121,7 +127,7 @@ impl Engine {
             let layout = Layout::build(n, &refs, &deps)?;
             let factor = Factor::symbolic(&layout, &model.coords, self.threads)?;
             stats.symbolic = t0.elapsed();
-            self.cache = Some(Cached { key, layout, factor });
+            self.cache = Some(Cached { key, layout, factor, factored: None });
         }
         stats.symbolic_reused = reuse;
         let cached = self.cache.as_mut().ok_or_else(|| BuiltinError::Numeric("no layout".into()))?;
@@ -200,39 +206,9 @@ impl Engine {
         }
         stats.assembly = t0.elapsed();
 
-        let t0 = Instant::now();
-        let factor = &mut cached.factor;
-        match factor.numeric(layout, values)? {
-            Numeric::Ok => {}
-            Numeric::Singular(pinned) => return Err(mechanism_report(model, layout, factor, &scale, &pinned)),
-            Numeric::Failed(dof) => {
-                let node = model.node_ids[layout.dof_node[dof as usize] as usize];
-                return Err(BuiltinError::Mechanism {
-                    description: format!(
-                        "the factorisation met a non-positive pivot near node {node}: the model can move without strain there"
-                    ),
-                    nodes: vec![node],
-                });
-            }
-        }
-        stats.numeric = t0.elapsed();
-        let t0 = Instant::now();
-        let b = rhs.clone();
-        factor.solve(&mut rhs);
-        // one step of iterative refinement, then the normwise backward error as the check
-        let (mut r, mut eta) = residual(layout, values, &rhs, &b);
-        if eta > 1e-15 {
-            factor.solve(&mut r);
-            for (y, d) in rhs.iter_mut().zip(&r) {
-                *y -= d;
-            }
-            eta = residual(layout, values, &rhs, &b).1;
-        }
-        stats.solve = t0.elapsed();
-        stats.residual = eta;
-        if !(eta < 1e-9) {
-            return Err(BuiltinError::Numeric(format!("solution failed the backward-error check ({eta:.2e}): near-singular stiffness")));
-        }
+        let factored = &mut cached.factored;
+        let system = Scaled { layout, values, threads: self.threads };
+        let rhs = factor_and_solve(&system, (&mut cached.factor, factored), model, &scale, &rhs, &mut stats)?;
         let q: Vec<f64> = rhs.iter().zip(&scale).map(|(y, s)| y * s).collect();
         let mut u = vec![[0.0; 6]; n];
         let mut exp = Vec::new();
@@ -246,11 +222,12 @@ impl Engine {
         if u.iter().flatten().any(|v| !v.is_finite()) {
             return Err(BuiltinError::Numeric("non-finite displacements".into()));
         }
+        let cached = self.cache.as_ref().ok_or_else(|| BuiltinError::Numeric("no layout".into()))?;
         stats.ndof = ndof;
-        stats.nnz_a = layout.nnz();
-        stats.nnz_l = factor.l_len();
-        stats.two_domain = factor.is_split();
-        stats.bytes = layout.bytes() + 8 * values.capacity() + factor.bytes() + 8 * 4 * ndof;
+        stats.nnz_a = cached.layout.nnz();
+        stats.nnz_l = cached.factor.l_len();
+        stats.two_domain = cached.factor.is_split();
+        stats.bytes = cached.layout.bytes() + 8 * self.values.capacity() + cached.factor.bytes() + 8 * 6 * ndof;
         Ok(Solution { u, stats })
     }
 }
@@ -308,26 +285,224 @@ fn floating_check(model: &FeModel, prep: &Prepared, case: &StaticCase) -> Result
     Ok(())
 }
 
-/// Residual r = A·y − b of the symmetric lower-stored A, and the backward error
-/// ‖r‖∞ / (‖|A|·|y|‖∞ + ‖b‖∞).
-fn residual(layout: &Layout, values: &[f64], y: &[f64], b: &[f64]) -> (Vec<f64>, f64) {
-    let mut r: Vec<f64> = b.iter().map(|v| -v).collect();
-    let mut ay = vec![0.0f64; b.len()];
-    for c in 0..layout.ndof() {
-        for p in layout.col_ptr[c] as usize..layout.col_ptr[c + 1] as usize {
-            let i = layout.row_idx[p] as usize;
-            r[i] += values[p] * y[c];
-            ay[i] += (values[p] * y[c]).abs();
-            if i != c {
-                r[c] += values[p] * y[i];
-                ay[c] += (values[p] * y[i]).abs();
-            }
+/// Backward error at which refinement stops; a double-precision factor meets it at once.
+const REFINED: f64 = 1e-14;
+/// Backward error a single-precision factor must reach, or a double-precision one replaces it.
+const ACCEPTED: f64 = 1e-12;
+/// Refinement steps before the factor counts as not good enough.
+const MAX_REFINEMENT: usize = 60;
+
+/// Single-precision pivots (l²) below this are checked for a mechanism: rounding lifts a
+/// mechanism's pivot to 10⁻⁴ and more, while sound shell models measured pivots from 6·10⁻⁴.
+const SUSPECT_PIVOT: f64 = 1e-2;
+/// Rayleigh quotient (of the unit-diagonal matrix) below which a direction counts as free.
+const NULL_QUOTIENT: f64 = 1e-10;
+/// Refinement steps of the inverse iteration behind [`near_null`].
+const NULL_STEPS: usize = 6;
+
+/// Numeric factorisation unless the matrix is the one factored last, then the solve refined
+/// to [`REFINED`]; a single-precision factor that cannot reach [`ACCEPTED`] is replaced.
+fn factor_and_solve(
+    a: &Scaled,
+    (factor, factored): (&mut Factor, &mut Option<u64>),
+    model: &FeModel,
+    scale: &[f64],
+    b: &[f64],
+    stats: &mut Stats,
+) -> Result<Vec<f64>, BuiltinError> {
+    let (layout, values) = (a.layout, a.values);
+    let t0 = Instant::now();
+    let hash = values_hash(values);
+    stats.factor_reused = *factored == Some(hash);
+    if !stats.factor_reused {
+        *factored = None;
+        let outcome = factor.numeric(layout, values)?;
+        numeric_outcome(model, layout, factor, scale, outcome)?;
+        if factor.weakest().is_some_and(|(pivot, dof)| pivot < SUSPECT_PIVOT && near_null(a, factor, dof)) {
+            tracing::debug!("a single-precision pivot may hide a mechanism: double-precision factorisation");
+            let outcome = factor.numeric_exact(layout, values)?;
+            numeric_outcome(model, layout, factor, scale, outcome)?;
+        }
+        *factored = Some(hash);
+    }
+    stats.numeric = t0.elapsed();
+    let t0 = Instant::now();
+    let (mut x, mut eta, mut steps) = pcg(a, factor, b, MAX_REFINEMENT);
+    if !(eta < ACCEPTED) && !factor.is_exact() {
+        tracing::debug!(eta, steps, "single-precision refinement stalled: double-precision factorisation");
+        *factored = None;
+        let outcome = factor.numeric_exact(layout, values)?;
+        numeric_outcome(model, layout, factor, scale, outcome)?;
+        *factored = Some(hash);
+        (x, eta, steps) = pcg(a, factor, b, MAX_REFINEMENT);
+    }
+    stats.solve = t0.elapsed();
+    stats.residual = eta;
+    stats.refinement_steps = steps;
+    if !(eta < 1e-9) {
+        return Err(BuiltinError::Numeric(format!("solution failed the backward-error check ({eta:.2e}): near-singular stiffness")));
+    }
+    Ok(x)
+}
+
+fn numeric_outcome(model: &FeModel, layout: &Layout, factor: &mut Factor, scale: &[f64], outcome: Numeric) -> Result<(), BuiltinError> {
+    match outcome {
+        Numeric::Ok => Ok(()),
+        Numeric::Singular(pinned) => Err(mechanism_report(model, layout, factor, scale, &pinned)),
+        Numeric::Failed(dof) => {
+            let node = model.node_ids[layout.dof_node[dof as usize] as usize];
+            Err(BuiltinError::Mechanism {
+                description: format!(
+                    "the factorisation met a non-positive pivot near node {node}: the model can move without strain there"
+                ),
+                nodes: vec![node],
+            })
         }
     }
-    let inf = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-    let den = inf(&ay) + inf(b);
-    let eta = if den == 0.0 { 0.0 } else { inf(&r) / den };
-    (r, eta)
+}
+
+/// Whether the matrix nearly annihilates the direction the factor's weakest pivot points to:
+/// inverse iteration from that DOF, refined in double precision, then vᵀAv/vᵀv of its result.
+fn near_null(a: &Scaled, factor: &mut Factor, dof: u32) -> bool {
+    let n = a.layout.ndof();
+    let mut e = vec![0.0; n];
+    e[dof as usize] = 1.0;
+    let (mut v, _, _) = pcg(a, factor, &e, NULL_STEPS);
+    let norm = dot(&v, &v).sqrt();
+    if !(norm.is_finite() && norm > 0.0) {
+        return true;
+    }
+    v.iter_mut().for_each(|x| *x /= norm);
+    let mut av = vec![0.0; n];
+    sym_matvec(a, &v, &mut av);
+    let quotient = dot(&v, &av);
+    tracing::debug!(quotient, "direction of the weakest single-precision pivot");
+    quotient < NULL_QUOTIENT
+}
+
+/// A fast hash of the matrix values' bits (FxHash's mixing).
+fn values_hash(values: &[f64]) -> u64 {
+    values.iter().fold(values.len() as u64, |h, v| (h.rotate_left(5) ^ v.to_bits()).wrapping_mul(0x517c_c1b7_2722_0a95))
+}
+
+/// Conjugate gradients on the scaled system preconditioned by the factorisation, from its
+/// direct solve; returns the solution, its backward error and the steps taken.
+fn pcg(a: &Scaled, factor: &mut Factor, b: &[f64], max_steps: usize) -> (Vec<f64>, f64, usize) {
+    let mut x = b.to_vec();
+    factor.solve(&mut x);
+    let (mut r, eta, den) = backward_error(a, &x, b);
+    if eta <= REFINED || den == 0.0 {
+        return (x, eta, 0);
+    }
+    let mut z = r.clone();
+    factor.solve(&mut z);
+    let mut p = z.clone();
+    let mut rz = dot(&r, &z);
+    let mut q = vec![0.0; b.len()];
+    let mut steps = 0;
+    while steps < max_steps {
+        sym_matvec(a, &p, &mut q);
+        let pq = dot(&p, &q);
+        if !(pq > 0.0) {
+            break;
+        }
+        let alpha = rz / pq;
+        for i in 0..x.len() {
+            x[i] += alpha * p[i];
+            r[i] -= alpha * q[i];
+        }
+        steps += 1;
+        if inf_norm(&r) <= REFINED * den {
+            break;
+        }
+        z.copy_from_slice(&r);
+        factor.solve(&mut z);
+        let rz_next = dot(&r, &z);
+        let beta = rz_next / rz;
+        rz = rz_next;
+        for (p, z) in p.iter_mut().zip(&z) {
+            *p = z + beta * *p;
+        }
+    }
+    let eta = backward_error(a, &x, b).1;
+    (x, eta, steps)
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(a, b)| a * b).sum()
+}
+
+fn inf_norm(v: &[f64]) -> f64 {
+    v.iter().fold(0.0f64, |m, x| m.max(x.abs()))
+}
+
+/// The scaled, reduced system: A's lower triangle in the layout's pattern.
+struct Scaled<'a> {
+    layout: &'a Layout,
+    values: &'a [f64],
+    threads: usize,
+}
+
+/// y = A·x of the symmetric lower-stored A.
+fn sym_matvec(a: &Scaled, x: &[f64], y: &mut [f64]) {
+    let (ax, _) = products(a, x, false);
+    y.copy_from_slice(&ax);
+}
+
+/// A·x and, when asked, |A|·|x| of the symmetric lower-stored A; two threads on two column
+/// ranges of equal entry count, each into its own vectors, for systems the split would take.
+fn products(a: &Scaled, x: &[f64], with_abs: bool) -> (Vec<f64>, Vec<f64>) {
+    let (layout, values) = (a.layout, a.values);
+    let n = layout.ndof();
+    let part = |cols: std::ops::Range<usize>| {
+        let mut ax = vec![0.0f64; n];
+        let mut abs = if with_abs { vec![0.0f64; n] } else { Vec::new() };
+        for c in cols {
+            let mut acc = (0.0, 0.0);
+            for p in layout.col_ptr[c] as usize..layout.col_ptr[c + 1] as usize {
+                let i = layout.row_idx[p] as usize;
+                let (down, across) = (values[p] * x[c], values[p] * x[i]);
+                ax[i] += down;
+                if with_abs {
+                    abs[i] += down.abs();
+                }
+                if i != c {
+                    acc = (acc.0 + across, acc.1 + across.abs());
+                }
+            }
+            ax[c] += acc.0;
+            if with_abs {
+                abs[c] += acc.1;
+            }
+        }
+        (ax, abs)
+    };
+    if n < crate::split::MIN_DOF || a.threads < 2 {
+        return part(0..n);
+    }
+    let half = layout.col_ptr[n] / 2;
+    let mid = layout.col_ptr.partition_point(|&p| p < half).min(n);
+    let (mut first, second) = std::thread::scope(|sc| {
+        let h = sc.spawn(|| part(mid..n));
+        (part(0..mid), h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
+    });
+    for (v, w) in first.0.iter_mut().zip(&second.0) {
+        *v += w;
+    }
+    for (v, w) in first.1.iter_mut().zip(&second.1) {
+        *v += w;
+    }
+    first
+}
+
+/// The residual b − A·y of the symmetric lower-stored A, the normwise backward error
+/// ‖r‖∞ / (‖|A|·|y|‖∞ + ‖b‖∞) and that denominator.
+fn backward_error(a: &Scaled, y: &[f64], b: &[f64]) -> (Vec<f64>, f64, f64) {
+    let (ay, abs) = products(a, y, true);
+    let r: Vec<f64> = b.iter().zip(&ay).map(|(b, a)| b - a).collect();
+    let den = inf_norm(&abs) + inf_norm(b);
+    let eta = if den == 0.0 { 0.0 } else { inf_norm(&r) / den };
+    (r, eta, den)
 }
 
 /// The free motion behind a pinned pivot: solve with the pinned DOF's unit vector.

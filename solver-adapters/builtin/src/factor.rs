@@ -1,8 +1,9 @@
 //! faer supernodal Cholesky (LLᵀ) of the reduced, diagonally scaled system: symbolic analysis
 //! once per layout, numeric refactorisation into reused buffers, and pivot-based detection of
 //! mechanisms (pivots below a relative threshold are pinned, located and reported). With two
-//! or more threads a large system is factored as two domains ([`crate::split`]); any pivot
-//! trouble there falls back to the single factorisation, which locates the mechanism.
+//! or more threads a large system is factored as two domains in single precision
+//! ([`crate::split`]); any pivot trouble there falls back to the single double-precision
+//! factorisation, which locates the mechanism.
 
 use crate::error::BuiltinError;
 use crate::kernels::{numeric_llt, pinned_pivot, supernodal_symbolic};
@@ -55,6 +56,23 @@ impl Factor {
 
     pub fn is_split(&self) -> bool {
         self.use_split
+    }
+
+    /// Whether the last factorisation is double precision; the two-domain one is single.
+    pub fn is_exact(&self) -> bool {
+        !self.use_split
+    }
+
+    /// The smallest pivot (l²) of a single-precision factorisation and its DOF; `None` for a
+    /// double-precision one, whose pivots locate mechanisms themselves.
+    pub fn weakest(&self) -> Option<(f64, u32)> {
+        self.split.as_ref().filter(|_| self.use_split).map(|s| s.weakest())
+    }
+
+    /// Numeric LLᵀ in double precision, leaving the two-domain factorisation for good.
+    pub fn numeric_exact(&mut self, layout: &Layout, values: &[f64]) -> Result<Numeric, BuiltinError> {
+        self.split = None;
+        self.numeric(layout, values)
     }
 
     /// Numeric LLᵀ of the scaled matrix (unit diagonal expected).

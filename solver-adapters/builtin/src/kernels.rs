@@ -7,6 +7,8 @@ use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, CholeskySymbolicParams, SymbolicCholesky, SymmetricOrdering};
 use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
+use faer::traits::math_utils::from_f64;
+use faer::traits::RealField;
 use faer::{Par, Side};
 
 /// Relative pivot (of the unit-diagonal scaled matrix) below which a DOF counts as free.
@@ -28,18 +30,19 @@ pub(crate) fn supernodal_symbolic(
         .map_err(|e| BuiltinError::Numeric(format!("symbolic factorisation failed: {e:?}")))
 }
 
-/// Numeric LLᵀ of the lower CSC matrix (col_ptr, row_idx, values) into `l_values`, with tiny
-/// pivots pinned to [`PIN`] so that mechanisms can be located afterwards.
-pub(crate) fn numeric_llt(
+/// Numeric LLᵀ of the lower CSC matrix (col_ptr, row_idx, values) into `l_values`, in double
+/// or single precision, with tiny pivots pinned to [`PIN`] so that mechanisms can be located.
+pub(crate) fn numeric_llt<T: RealField>(
     symbolic: &SymbolicCholesky<u32>,
-    l_values: &mut [f64],
-    (col_ptr, row_idx, values): (&[u32], &[u32], &[f64]),
+    l_values: &mut [T],
+    (col_ptr, row_idx, values): (&[u32], &[u32], &[T]),
     par: Par,
     mem: &mut MemBuffer,
 ) -> Result<(), faer::linalg::cholesky::llt::factor::LltError> {
     let n = col_ptr.len() - 1;
     let a = SparseColMatRef::new(SymbolicSparseColMatRef::new_checked(n, n, col_ptr, None, row_idx), values);
-    let reg = LltRegularization { dynamic_regularization_delta: PIN, dynamic_regularization_epsilon: PIVOT_TOL };
+    let reg =
+        LltRegularization { dynamic_regularization_delta: from_f64::<T>(PIN), dynamic_regularization_epsilon: from_f64::<T>(PIVOT_TOL) };
     symbolic.factorize_numeric_llt(l_values, a, Side::Lower, reg, par, MemStack::new(mem), Default::default()).map(|_| ())
 }
 

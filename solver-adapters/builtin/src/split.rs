@@ -6,10 +6,13 @@
 //! ordered last, C the whole separator block) gives Lᵢ and Bᵢ exactly and a trailing block Tᵢ
 //! with TᵢTᵢᵀ = C − BᵢBᵢᵀ, so L_S L_Sᵀ = C − B₁B₁ᵀ − B₂B₂ᵀ = T₁T₁ᵀ + T₂T₂ᵀ − C (dense). The two
 //! domain factorisations, forward and backward sweeps run on two threads; faer's own
-//! parallelism works only inside supernodes and measured slower on two cores.
+//! parallelism works only inside supernodes and measured slower on two cores. The domains'
+//! factors are single precision (half the memory and time; the engine refines the solution in
+//! double); the separator is formed and factored in double, so that a mechanism's pivot, which
+//! lands there last, stands out of the rounding.
 
 use crate::error::BuiltinError;
-use crate::kernels::{numeric_llt, pinned_pivot, supernodal_symbolic, PIVOT_TOL};
+use crate::kernels::{numeric_llt, pinned_pivot, supernodal_symbolic};
 use crate::layout::Layout;
 use crate::ordering::Dissection;
 use faer::dyn_stack::{MemBuffer, MemStack};
@@ -24,6 +27,10 @@ use faer::{Accum, Mat, MatMut, MatRef, Par};
 
 /// Below this many reduced DOFs one sequential factorisation is about as fast.
 pub const MIN_DOF: usize = 20_000;
+/// Relative pivot (l²) below which a single-precision factor is refused and the double-precision
+/// one decides; sound shell models measured ≥ 6·10⁻⁴. Rounding can lift a mechanism above it:
+/// the engine tests small pivots by inverse iteration.
+const MIN_PIVOT_F32: f64 = 1e-5;
 /// Largest separator (DOFs) worth its dense Schur complement.
 const MAX_SEPARATOR_DOF: usize = 6000;
 
@@ -36,6 +43,8 @@ pub struct SplitFactor {
     /// After `numeric`, its lower triangle holds L_S.
     schur: Mat<f64>,
     dense_mem: MemBuffer,
+    /// Smallest pivot (l²) of the last factorisation anywhere and its DOF (reduced numbering).
+    weakest: (f64, u32),
 }
 
 struct Domain {
@@ -46,9 +55,9 @@ struct Domain {
     row_idx: Vec<u32>,
     /// Position in K's values of each entry of this domain's matrix.
     src: Vec<u32>,
-    values: Vec<f64>,
+    values: Vec<f32>,
     symbolic: SymbolicCholesky<u32>,
-    l_values: Vec<f64>,
+    l_values: Vec<f32>,
     mem: MemBuffer,
     mem_bytes: usize,
     /// faer's parallelism inside this domain's supernodes (threads beyond the two domains).
@@ -56,6 +65,8 @@ struct Domain {
     /// TTᵀ of the trailing separator block (lower triangle).
     gram: Mat<f64>,
     trailing: Mat<f64>,
+    /// Smallest interior pivot (l²) of the last factorisation and its DOF (reduced numbering).
+    weakest: (f64, u32),
 }
 
 impl SplitFactor {
@@ -100,7 +111,7 @@ impl SplitFactor {
         };
         let dense_mem =
             MemBuffer::try_new(cholesky_in_place_scratch::<f64>(ns, Par::Seq, Default::default())).map_err(|_| oom("the separator"))?;
-        Ok(Some(SplitFactor { domains: [d0, d1], sep, c_entries, schur: Mat::zeros(ns, ns), dense_mem }))
+        Ok(Some(SplitFactor { domains: [d0, d1], sep, c_entries, schur: Mat::zeros(ns, ns), dense_mem, weakest: (f64::INFINITY, 0) }))
     }
 
     pub fn l_len(&self) -> usize {
@@ -111,7 +122,7 @@ impl SplitFactor {
         let s2 = self.sep.len().pow(2);
         self.domains
             .iter()
-            .map(|d| 8 * (d.l_values.len() + d.values.len() + 2 * s2) + 4 * (d.src.len() + d.row_idx.len()) + d.mem_bytes)
+            .map(|d| 4 * (d.l_values.len() + d.values.len() + d.src.len() + d.row_idx.len()) + 16 * s2 + d.mem_bytes)
             .sum::<usize>()
             + 8 * s2
             + 12 * self.c_entries.len()
@@ -142,15 +153,25 @@ impl SplitFactor {
         if cholesky_in_place(self.schur.as_mut(), LltRegularization::default(), Par::Seq, stack, Default::default()).is_err() {
             return false;
         }
-        (0..s).all(|j| self.schur[(j, j)].powi(2) >= PIVOT_TOL)
+        let sep_weakest = (0..s).map(|j| (self.schur[(j, j)].powi(2), self.sep[j])).min_by(|a, b| a.0.total_cmp(&b.0));
+        self.weakest = [self.domains[0].weakest, self.domains[1].weakest, sep_weakest.unwrap_or((f64::INFINITY, 0))]
+            .into_iter()
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .unwrap_or((f64::INFINITY, 0));
+        self.weakest.0 >= MIN_PIVOT_F32
     }
 
-    /// Solves in place with the last numeric factorisation.
+    /// The smallest pivot (l²) of the last factorisation and its DOF (reduced numbering).
+    pub fn weakest(&self) -> (f64, u32) {
+        self.weakest
+    }
+
+    /// Solves in place with the last numeric factorisation (to single precision).
     pub fn solve(&mut self, rhs: &mut [f64]) {
         let s = self.sep.len();
         let [d0, d1] = &self.domains;
-        let gather = |d: &Domain| -> Vec<f64> {
-            let mut x: Vec<f64> = d.dofs[..d.interior].iter().map(|&g| rhs[g as usize]).collect();
+        let gather = |d: &Domain| -> Vec<f32> {
+            let mut x: Vec<f32> = d.dofs[..d.interior].iter().map(|&g| rhs[g as usize] as f32).collect();
             x.resize(d.dofs.len(), 0.0);
             d.forward_interior(&mut x);
             x
@@ -161,12 +182,14 @@ impl SplitFactor {
             (x0, h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
         });
         // separator: the interior sweeps left −BᵢLᵢ⁻¹bᵢ in the trailing entries
-        let mut t: Vec<f64> = (0..s).map(|j| rhs[self.sep[j] as usize] + x0[d0.interior + j] + x1[d1.interior + j]).collect();
+        let mut t: Vec<f64> =
+            (0..s).map(|j| rhs[self.sep[j] as usize] + f64::from(x0[d0.interior + j]) + f64::from(x1[d1.interior + j])).collect();
         let l = self.schur.as_ref();
         solve_lower_triangular_in_place(l, MatMut::from_column_major_slice_mut(&mut t, s, 1), Par::Seq);
         solve_upper_triangular_in_place(l.transpose(), MatMut::from_column_major_slice_mut(&mut t, s, 1), Par::Seq);
-        x0[d0.interior..].copy_from_slice(&t);
-        x1[d1.interior..].copy_from_slice(&t);
+        for (j, &v) in t.iter().enumerate() {
+            (x0[d0.interior + j], x1[d1.interior + j]) = (v as f32, v as f32);
+        }
         std::thread::scope(|sc| {
             let h = sc.spawn(|| d1.backward_interior(&mut x1));
             d0.backward_interior(&mut x0);
@@ -174,7 +197,7 @@ impl SplitFactor {
         });
         for (d, x) in [(d0, &x0), (d1, &x1)] {
             for (&g, &v) in d.dofs[..d.interior].iter().zip(x.iter()) {
-                rhs[g as usize] = v;
+                rhs[g as usize] = v as f64;
             }
         }
         for (&g, &v) in self.sep.iter().zip(&t) {
@@ -237,7 +260,7 @@ impl Domain {
         if !matches!(symbolic.raw(), SymbolicCholeskyRaw::Supernodal(_)) {
             return Ok(None);
         }
-        let req = symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default());
+        let req = symbolic.factorize_numeric_llt_scratch::<f32>(par, Default::default());
         let mem_bytes = req.unaligned_bytes_required();
         let mem = MemBuffer::try_new(req).map_err(|_| oom("the factorisation workspace"))?;
         let mut l_values = Vec::new();
@@ -268,6 +291,7 @@ impl Domain {
             par,
             gram: Mat::zeros(s, s),
             trailing: Mat::zeros(s, s),
+            weakest: (f64::INFINITY, 0),
         }))
     }
 
@@ -279,9 +303,9 @@ impl Domain {
     }
 
     /// Supernodes as (first column, columns, rows below the diagonal block, values col-major).
-    fn supernodes(&self) -> impl DoubleEndedIterator<Item = (usize, usize, &[u32], &[f64])> {
+    fn supernodes(&self) -> impl DoubleEndedIterator<Item = (usize, usize, &[u32], &[f32])> {
         let sym = self.supernodal();
-        let llt = SupernodalLltRef::<u32, f64>::new(sym, &self.l_values);
+        let llt = SupernodalLltRef::<u32, f32>::new(sym, &self.l_values);
         let vptr = sym.col_ptr_for_val();
         (0..sym.n_supernodes()).map(move |s| {
             let node = llt.supernode(s);
@@ -293,7 +317,7 @@ impl Domain {
     /// Factorises this domain's matrix and forms TTᵀ; `false` on a tiny or pinned pivot.
     fn numeric(&mut self, k_values: &[f64]) -> bool {
         for (v, &p) in self.values.iter_mut().zip(&self.src) {
-            *v = k_values[p as usize];
+            *v = k_values[p as usize] as f32;
         }
         let pattern = (self.col_ptr.as_slice(), self.row_idx.as_slice(), self.values.as_slice());
         if numeric_llt(&self.symbolic, &mut self.l_values, pattern, self.par, &mut self.mem).is_err() {
@@ -302,23 +326,29 @@ impl Domain {
         let k = self.interior;
         let mut trailing = std::mem::replace(&mut self.trailing, Mat::new());
         let mut pivots_ok = true;
+        let mut weakest = (f64::INFINITY, 0);
         for (start, nc, pattern, vals) in self.supernodes() {
             let nr = nc + pattern.len();
             for c in 0..nc {
-                let l = vals[c * nr + c];
-                pivots_ok &= !pinned_pivot(l) && l.is_finite();
+                let l = vals[c * nr + c] as f64;
+                if start + c < k && l * l < weakest.0 {
+                    weakest = (l * l, self.dofs[start + c]);
+                }
+                pivots_ok &= !pinned_pivot(l) && l.is_finite() && l * l >= MIN_PIVOT_F32;
             }
             for c in k.max(start)..start + nc {
                 let col = &vals[(c - start) * nr..(c - start + 1) * nr];
                 let j = c - k;
                 for r in c - start..nc {
-                    trailing[(start + r - k, j)] = col[r];
+                    trailing[(start + r - k, j)] = f64::from(col[r]);
                 }
                 for (q, &row) in pattern.iter().enumerate() {
-                    trailing[(row as usize - k, j)] = col[nc + q];
+                    trailing[(row as usize - k, j)] = f64::from(col[nc + q]);
                 }
             }
         }
+        tracing::debug!(min_pivot = weakest.0, "domain numeric LLT (single precision)");
+        self.weakest = weakest;
         if !pivots_ok {
             self.trailing = trailing;
             return false;
@@ -340,7 +370,7 @@ impl Domain {
     }
 
     /// Forward sweep over the interior columns only; leaves −B·L⁻¹b in the separator entries.
-    fn forward_interior(&self, x: &mut [f64]) {
+    fn forward_interior(&self, x: &mut [f32]) {
         let k = self.interior;
         let mut below = Vec::new();
         for (start, nc, pattern, vals) in self.supernodes() {
@@ -374,7 +404,7 @@ impl Domain {
     }
 
     /// Backward sweep over the interior columns, the separator entries already solved.
-    fn backward_interior(&self, x: &mut [f64]) {
+    fn backward_interior(&self, x: &mut [f32]) {
         let k = self.interior;
         let mut below = Vec::new();
         for (start, nc, pattern, vals) in self.supernodes().rev() {

@@ -1,6 +1,6 @@
-//! The two-domain factorisation (two threads) against the single one: same displacements on a
-//! curved sheet with rotated normal BCs and constraints that cross the cut, and a mechanism is
-//! still located and reported.
+//! The two-domain factorisation (two threads, single precision, refined) against the single
+//! one: same displacements on a curved sheet with rotated normal BCs and constraints that cross
+//! the cut, and a mechanism, which rounding hides from the pivots, is still located and reported.
 #![allow(clippy::needless_range_loop)]
 
 use twinmorph_builtin::case::{NodeBc, StaticCase};
@@ -64,6 +64,8 @@ fn two_domains_give_the_single_factorisation_s_displacements() {
     let d = max_rel_diff(&split.u, &single.u);
     eprintln!("max |Δu| / max |u| = {d:.2e}, backward error {:.1e}", split.stats.residual);
     assert!(d < 1e-9, "two-domain and single factorisations differ by {d:.2e}");
+    // the domains are factored in single precision: refinement brings the solution to double
+    assert!(split.stats.refinement_steps > 0 && split.stats.residual < 1e-13);
     // four threads: two domains, each with parallel supernode kernels
     let four = Engine::new(4).solve(&m, &case).unwrap();
     assert!(four.stats.two_domain);
@@ -83,6 +85,7 @@ fn two_domains_give_the_single_factorisation_s_displacements() {
     }
     let again = two.solve(&m, &case2).unwrap();
     assert!(again.stats.symbolic_reused && again.stats.two_domain);
+    assert!(again.stats.factor_reused, "the same matrix (only the prescribed values changed) is not factored again");
     let half: Vec<[f64; 6]> = split.u.iter().map(|u| u.map(|v| 0.5 * v)).collect();
     assert!(max_rel_diff(&again.u, &half) < 1e-9, "linear in the prescribed values");
 }
