@@ -3,6 +3,7 @@
 
 use crate::polyline::Polyline;
 use crate::rigid::{kabsch, RigidMotion};
+use crate::segment_grid::SegmentGrid;
 use twinmorph_geom::vec::{dist, dot, scale, sub};
 
 /// The two curves compared after the pose that lets the most FE curve length agree.
@@ -30,6 +31,7 @@ const SHIFTED_POSE_SHARE: f64 = 0.9;
 /// everywhere to be taken. Offsets are measured within the surface, so a bent or sprung edge
 /// (moved along the normal) still agrees.
 pub fn edge_agreement(fe: &Polyline, normals: &[[f64; 3]], scan: &Polyline, tol: f64) -> Agreement {
+    let scan = &SegmentGrid::new(*scan);
     let trimmed = icp(fe, normals, scan, tol, RigidMotion::IDENTITY, true);
     let shifted = icp(fe, normals, scan, tol, icp(fe, normals, scan, tol, RigidMotion::IDENTITY, false), true);
     let a = measure(fe, normals, scan, tol, &trimmed);
@@ -42,14 +44,14 @@ pub fn edge_agreement(fe: &Polyline, normals: &[[f64; 3]], scan: &Polyline, tol:
 }
 
 /// In-surface offset of `p` (unit normal `n`) to the curve.
-fn offset(curve: &Polyline, p: [f64; 3], n: [f64; 3]) -> ([f64; 3], f64) {
+fn offset(curve: &SegmentGrid, p: [f64; 3], n: [f64; 3]) -> ([f64; 3], f64) {
     let q = curve.closest_point(p);
     let d = sub(q, p);
     let tangential = sub(d, scale(n, dot(d, n)));
     (q, dot(tangential, tangential).sqrt())
 }
 
-fn icp(fe: &Polyline, normals: &[[f64; 3]], scan: &Polyline, tol: f64, start: RigidMotion, trim: bool) -> RigidMotion {
+fn icp(fe: &Polyline, normals: &[[f64; 3]], scan: &SegmentGrid, tol: f64, start: RigidMotion, trim: bool) -> RigidMotion {
     let mut pose = start;
     for _ in 0..30 {
         let pairs: Vec<([f64; 3], [f64; 3], f64)> = fe
@@ -74,26 +76,23 @@ fn icp(fe: &Polyline, normals: &[[f64; 3]], scan: &Polyline, tol: f64, start: Ri
     pose
 }
 
-fn measure(fe: &Polyline, normals: &[[f64; 3]], scan: &Polyline, tol: f64, pose: &RigidMotion) -> Agreement {
+fn measure(fe: &Polyline, normals: &[[f64; 3]], scan: &SegmentGrid, tol: f64, pose: &RigidMotion) -> Agreement {
     let posed: Vec<[f64; 3]> = fe.points.iter().map(|&x| pose.apply(x)).collect();
     let posed_normals: Vec<[f64; 3]> = normals.iter().map(|&n| pose.rotate(n)).collect();
     let fe_offsets: Vec<f64> = posed.iter().zip(&posed_normals).map(|(&p, &n)| offset(scan, p, n).1).collect();
     let fe_share = length_share(&posed, fe.closed, &fe_offsets, tol);
-    let posed_curve = Polyline::new(&posed, fe.closed);
-    let scan_offsets: Vec<f64> = scan
+    let posed_curve = SegmentGrid::new(Polyline::new(&posed, fe.closed));
+    let scan_line = scan.line();
+    let scan_offsets: Vec<f64> = scan_line
         .points
         .iter()
         .map(|&s| {
-            let k = nearest(&posed, s);
+            let k = posed_curve.nearest_vertex(s);
             offset(&posed_curve, s, posed_normals[k]).1
         })
         .collect();
-    let scan_share = length_share(scan.points, scan.closed, &scan_offsets, tol);
+    let scan_share = length_share(scan_line.points, scan_line.closed, &scan_offsets, tol);
     Agreement { fe_offsets, fe_share, scan_share, pose: (pose.translation_length(), pose.angle_degrees()) }
-}
-
-fn nearest(points: &[[f64; 3]], p: [f64; 3]) -> usize {
-    (0..points.len()).min_by(|&a, &b| dist(points[a], p).total_cmp(&dist(points[b], p))).unwrap_or(0)
 }
 
 /// Share of a curve's length whose points have an offset within `tol` (each segment counts by

@@ -150,6 +150,7 @@ pub mod perimeter;
 pub mod polyline;
 pub mod rigid;
 pub mod rps;
+pub mod segment_grid;
 pub mod slip;
 
 pub use agreement::{edge_agreement, Agreement};
