@@ -158,7 +158,7 @@ impl SplitFactor {
             .into_iter()
             .min_by(|a, b| a.0.total_cmp(&b.0))
             .unwrap_or((f64::INFINITY, 0));
-        self.weakest.0 >= MIN_PIVOT_F32
+        self.weakest.0 >= MIN_PIVOT_F32 && (0..s).all(|j| self.schur[(j, j)].is_finite())
     }
 
     /// The smallest pivot (l²) of the last factorisation and its DOF (reduced numbering).
