@@ -102,7 +102,7 @@ pub enum PointToModel {
 pub fn per_point(points: &[[f64; 3]], coords: &[[f64; 3]], faces: &[Vec<u32>], regions: &[Region], h: f64) -> Vec<PointToModel> {
     let Some(fe) = TriMesh::new(coords.to_vec(), triangles(faces)) else { return vec![PointToModel::Beside; points.len()] };
     let outline = ScanOutline::of(coords.len(), &fe.faces);
-    let bvh = BvhIndex::build(&fe);
+    let bvh = BvhIndex::build_for(&fe, points.len());
     let hits = bvh.closest_batch(points, &QueryOrder::morton(points), &QueryOptions::default(), None, true);
     points
         .iter()

@@ -103,6 +103,17 @@ impl BvhIndex {
         BvhIndex::build_with_params(mesh, BvhBuildParams::medium_build())
     }
 
+    /// Builds for `queries` closest-point queries: with fewer queries than a tenth of the
+    /// triangles (a subsample), obvhs' fastest preset, whose build time is what such a pass
+    /// costs; otherwise as [`BvhIndex::build`]. The answers are the same either way.
+    pub fn build_for(mesh: &TriMesh, queries: usize) -> BvhIndex {
+        if queries.saturating_mul(10) < mesh.faces.len() {
+            BvhIndex::build_with_params(mesh, BvhBuildParams::fastest_build())
+        } else {
+            BvhIndex::build(mesh)
+        }
+    }
+
     /// Builds with explicit obvhs parameters (`pre_split` is forced off: one slot per triangle).
     pub fn build_with_params(mesh: &TriMesh, mut params: BvhBuildParams) -> BvhIndex {
         params.pre_split = false;
