@@ -373,8 +373,7 @@ fn near_null(a: &Scaled, factor: &mut Factor, dof: u32) -> bool {
         return true;
     }
     v.iter_mut().for_each(|x| *x /= norm);
-    let mut av = vec![0.0; n];
-    sym_matvec(a, &v, &mut av);
+    let av = products(a, &v, false).0;
     let quotient = dot(&v, &av);
     tracing::debug!(quotient, "direction of the weakest single-precision pivot");
     quotient < NULL_QUOTIENT
@@ -398,10 +397,9 @@ fn pcg(a: &Scaled, factor: &mut Factor, b: &[f64], max_steps: usize) -> (Vec<f64
     factor.solve(&mut z);
     let mut p = z.clone();
     let mut rz = dot(&r, &z);
-    let mut q = vec![0.0; b.len()];
     let mut steps = 0;
     while steps < max_steps {
-        sym_matvec(a, &p, &mut q);
+        let q = products(a, &p, false).0;
         let pq = dot(&p, &q);
         if !(pq > 0.0) {
             break;
@@ -441,12 +439,6 @@ struct Scaled<'a> {
     layout: &'a Layout,
     values: &'a [f64],
     threads: usize,
-}
-
-/// y = A·x of the symmetric lower-stored A.
-fn sym_matvec(a: &Scaled, x: &[f64], y: &mut [f64]) {
-    let (ax, _) = products(a, x, false);
-    y.copy_from_slice(&ax);
 }
 
 /// A·x and, when asked, |A|·|x| of the symmetric lower-stored A; two threads on two column
