@@ -540,6 +540,28 @@ fn a_narrow_strip_under_a_scan_cropped_all_round_converges() {
     assert!(report["stop"] == "converged" && iterations <= 6 && max <= 0.01, "{iterations} iterations, max {max}: {}", report["stop"]);
 }
 
+/// An assembly scanned from outside, morphed with every shell measured (no `--measured`):
+/// the inner rail lies behind the skin, so it takes no BCs and follows the welds. Before,
+/// its nodes took the skin's scan points 1.5–30 mm away and the morph stagnated at 10 mm.
+#[test]
+fn an_inner_sheet_behind_the_scanned_skin_is_not_measured() {
+    let dir = tempfile::tempdir().unwrap();
+    let case = dir.path().join("case");
+    let g = bin().args(["generate", "assembly", "--element-size", "6", "-o"]).arg(&case).output().unwrap();
+    assert!(g.status.success(), "{}", String::from_utf8_lossy(&g.stderr));
+    let out = dir.path().join("out");
+    let (code, err) = morph_exit(&["--solver", "builtin"], &case.join("model.inp"), &case.join("scan.stl"), &out);
+    assert_eq!(code, Some(0), "{err}");
+    let report = json_file(&out.join("report.json"));
+    let warned = report["warnings"].as_array().unwrap().iter().any(|w| w.as_str().unwrap().contains("behind another sheet"));
+    assert!(warned, "{}", report["warnings"]);
+    let (iterations, max) = morph_figures(&report);
+    let floor = json_file(&case.join("floor.json"))["scan_to_model"]["over_model"]["max"].as_f64().unwrap();
+    let stm = report["scan_to_model"]["max"].as_f64().unwrap();
+    assert!(iterations <= 6 && max <= 0.01, "{iterations} iterations, node-to-scan max {max}");
+    assert!(stm <= floor + 0.02, "scan-to-model {stm} against the floor {floor}");
+}
+
 /// `--scan-vtu`: the scan with its scan-to-model field against the written model, whose
 /// largest finite value is the report's scan-to-model max.
 #[test]

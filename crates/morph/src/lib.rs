@@ -14,6 +14,7 @@ pub mod report;
 pub mod restraint;
 pub mod scan_to_model;
 pub mod setup;
+pub mod sheets;
 pub mod step;
 
 pub use params::MorphParams;

@@ -32,6 +32,8 @@ pub struct Problem<'a> {
     pub warnings: Vec<String>,
     /// Findings worth a log line but not a warning (elements numbered against their neighbours).
     pub notes: Vec<String>,
+    /// The shell components of a model of several: a node behind another sheet is not covered.
+    pub sheets: Option<crate::sheets::Sheets>,
 }
 
 /// The scan's outline: its boundary vertices and edges (`(min, max)` vertex pairs).
@@ -114,6 +116,7 @@ impl Problem<'_> {
             .enumerate()
             .map(|(i, h)| if self.measured[i] { h.as_ref().map(|h| self.scan_outline.scan_match(faces, h)) } else { None })
             .collect();
+        let matches = self.without_hidden(coords, matches);
         let samples: Vec<(f64, f64)> = matches
             .iter()
             .enumerate()
@@ -121,6 +124,19 @@ impl Problem<'_> {
             .collect();
         let folds = (0..coords.len()).map(|i| self.fold_point(coords, geometry, &matches, i, coverage_distance)).collect();
         Matches { stats: DistanceStats::from_samples(&samples), matches, folds }
+    }
+
+    /// `matches` with the nodes now hidden behind another sheet taken out: they are not covered.
+    fn without_hidden(&self, coords: &[[f64; 3]], mut matches: Vec<Option<ScanMatch>>) -> Vec<Option<ScanMatch>> {
+        let Some(sheets) = &self.sheets else { return matches };
+        let seen: Vec<(u32, [f64; 3], f64)> =
+            matches.iter().enumerate().filter_map(|(i, m)| m.map(|m| (i as u32, m.point, m.distance))).collect();
+        for (s, hidden) in seen.iter().zip(sheets.hidden(coords, &seen)) {
+            if hidden {
+                matches[s.0 as usize] = None;
+            }
+        }
+        matches
     }
 
     /// The scan's fold next to fold node `i`: where the scan planes at its two partners' matches

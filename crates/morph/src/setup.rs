@@ -5,7 +5,7 @@ use crate::mesh_info;
 use crate::params::PerimeterParams;
 use crate::problem::{Problem, ScanOutline};
 use twinmorph_fe::FeModel;
-use twinmorph_geom::{BvhIndex, Face, FeSurface};
+use twinmorph_geom::{BvhIndex, ClosestPoint, Face, FeSurface, QueryOptions, QueryOrder};
 
 /// Everything fixed for a morph of `model` onto the scan behind `scan`: the surface, the
 /// measured nodes, the scan outline, and the registered perimeter targets (Algorithm 1
@@ -18,8 +18,23 @@ pub fn problem<'a>(model: &'a FeModel, measured_elements: &[bool], scan: &'a Bvh
     let mut reg = crate::perimeters::register(&model.coords, &measured_faces, &mesh.vertices, &mesh.faces, element_size, perimeters);
     // a node a constraint moves follows the solution: it takes no BC of its own
     let followers = model.follower_nodes();
-    let measured: Vec<bool> = s.measured.iter().zip(&followers).map(|(m, f)| *m && !f).collect();
-    reg.targets.retain(|&(i, _)| !followers[i as usize]);
+    let mut measured: Vec<bool> = s.measured.iter().zip(&followers).map(|(m, f)| *m && !f).collect();
+    let mut warnings = s.warnings;
+    let sheets = crate::sheets::Sheets::of(&s.faces, model.coords.len());
+    if let Some(sheets) = &sheets {
+        let hidden = hidden_at_start(&model.coords, &measured, sheets, scan);
+        for &i in &hidden {
+            measured[i as usize] = false;
+        }
+        if !hidden.is_empty() {
+            warnings.push(format!(
+                "{} measured nodes lie behind another sheet of the model as the scan sees it (their closest scan point is nearer to another sheet): not measured, they follow the FE solution; --measured names the sets that face the scan",
+                hidden.len()
+            ));
+        }
+    }
+    // followers and hidden nodes take no perimeter target either
+    reg.targets.retain(|&(i, _)| !followers[i as usize] && (measured[i as usize] || !s.measured[i as usize]));
     Problem {
         model,
         faces: s.faces,
@@ -29,9 +44,29 @@ pub fn problem<'a>(model: &'a FeModel, measured_elements: &[bool], scan: &'a Bvh
         scan_outline: s.scan_outline,
         perimeter_targets: reg.targets,
         perimeter_summary: reg.summary,
-        warnings: s.warnings,
+        warnings,
         notes: s.notes,
+        sheets,
     }
+}
+
+/// The measured nodes of the nominal model hidden behind another sheet, and every measured
+/// node of a sheet hidden for the most part: where the scan runs between two sheets (a flange
+/// under its skin) the distances cannot tell them apart, and the sheet decides.
+fn hidden_at_start(coords: &[[f64; 3]], measured: &[bool], sheets: &crate::sheets::Sheets, scan: &BvhIndex) -> Vec<u32> {
+    let queried: Vec<u32> = (0..coords.len() as u32).filter(|&i| measured[i as usize]).collect();
+    let at: Vec<[f64; 3]> = queried.iter().map(|&i| coords[i as usize]).collect();
+    let hits = scan.closest_batch(&at, &QueryOrder::morton(&at), &QueryOptions::default(), None, true);
+    let seen: Vec<(u32, [f64; 3], f64)> = queried.iter().zip(&hits).filter_map(|(&i, h)| h.map(|h| (i, h.point, h.distance))).collect();
+    let hidden = sheets.hidden(coords, &seen);
+    let mut tally: std::collections::HashMap<u32, (usize, usize)> = std::collections::HashMap::new();
+    for (s, &h) in seen.iter().zip(&hidden) {
+        let t = tally.entry(sheets.sheet_of(s.0)).or_default();
+        t.0 += usize::from(h);
+        t.1 += 1;
+    }
+    let mostly_hidden = |i: u32| tally.get(&sheets.sheet_of(i)).is_some_and(|&(h, n)| 2 * h > n);
+    seen.iter().zip(hidden).filter(|(s, h)| *h || mostly_hidden(s.0)).map(|(s, _)| s.0).collect()
 }
 
 /// Scan components under this share of the scan's area are debris candidates …
