@@ -562,6 +562,24 @@ fn an_inner_sheet_behind_the_scanned_skin_is_not_measured() {
     assert!(stm <= floor + 0.02, "scan-to-model {stm} against the floor {floor}");
 }
 
+/// A noisy, cropped, holed and spiked bead panel in a frame of its own. On a bead flank a
+/// patch of nodes flipped about the scan by ±0.22 mm each iteration, and the aligned morph
+/// stagnated at a max of 0.226 mm. While a node oscillates its value is halved now.
+#[test]
+fn an_oscillating_patch_is_damped_and_the_aligned_morph_converges() {
+    let dir = tempfile::tempdir().unwrap();
+    let damage = ["--noise", "0.02", "--crop-all", "10", "--hole-count", "3", "--outliers", "0.005", "--debris", "5", "--seed", "5"];
+    let (model, _, moved_scan, _) =
+        part_in_own_frame(dir.path(), "bead-panel", &damage, [-3.1988, 9.5372, 32.6583], [158.632, 133.872, -68.412]);
+    let out = dir.path().join("out");
+    let (code, err) = morph_exit(&["--align", "bestfit"], &model, &moved_scan, &out);
+    assert_eq!(code, Some(0), "{err}");
+    let report = json_file(&out.join("report.json"));
+    let (iterations, max) = morph_figures(&report);
+    let damped: u64 = report["iterations"].as_array().unwrap().iter().map(|it| it["oscillating"].as_u64().unwrap()).sum();
+    assert!(iterations <= 8 && max <= 0.01 && damped > 0, "{iterations} iterations, max {max}, {damped} BCs damped");
+}
+
 /// `--scan-vtu`: the scan with its scan-to-model field against the written model, whose
 /// largest finite value is the report's scan-to-model max.
 #[test]

@@ -1,6 +1,6 @@
 //! Checkpoints of a morph: after each finished iteration, its exact f64 coordinates (binary,
-//! little endian), the best iteration's, and the records so far; `--resume` continues from
-//! the last one. The inputs' hash is stored so that a resume with changed inputs is refused.
+//! little endian), the best iteration's, the last BC distances, and the records so far;
+//! `--resume` continues from the last one. The inputs' hash is stored so that a resume with changed inputs is refused.
 
 use crate::atomic::write_atomic;
 use serde::{Deserialize, Serialize};
@@ -44,24 +44,24 @@ struct State {
     suspect_perimeters: bool,
     #[serde(default)]
     suspect_far_normals: bool,
+    /// [`MorphState::previous`], two f64 per node; none before the first iteration.
+    #[serde(default)]
+    previous_file: Option<String>,
 }
 
-fn to_bytes(c: &[[f64; 3]]) -> Vec<u8> {
+fn to_bytes<const K: usize>(c: &[[f64; K]]) -> Vec<u8> {
     c.iter().flat_map(|p| p.iter().flat_map(|x| x.to_le_bytes())).collect()
 }
 
-fn from_bytes(b: &[u8], n: usize, path: &Path) -> Result<Vec<[f64; 3]>, CheckpointError> {
-    if b.len() != n * 24 {
+fn from_bytes<const K: usize>(b: &[u8], n: usize, path: &Path) -> Result<Vec<[f64; K]>, CheckpointError> {
+    if b.len() != n * 8 * K {
         return Err(CheckpointError::Corrupt {
             path: path.into(),
-            message: format!("{} bytes, expected {} for {n} nodes", b.len(), n * 24),
+            message: format!("{} bytes, expected {} for {n} nodes", b.len(), n * 8 * K),
         });
     }
-    Ok(b.chunks_exact(24)
-        .map(|c| {
-            let f = |k: usize| f64::from_le_bytes(c[k * 8..k * 8 + 8].try_into().unwrap_or([0; 8]));
-            [f(0), f(1), f(2)]
-        })
+    Ok(b.chunks_exact(8 * K)
+        .map(|c| std::array::from_fn(|k| f64::from_le_bytes(c[k * 8..k * 8 + 8].try_into().unwrap_or([0; 8]))))
         .collect())
 }
 
@@ -79,6 +79,10 @@ impl Checkpoint {
         let best_file = format!("best_{it:03}.bin");
         write_atomic(&dir.join(&coords_file), &to_bytes(&state.coords)).map_err(werr(&dir.join(&coords_file)))?;
         write_atomic(&dir.join(&best_file), &to_bytes(&state.best.coords)).map_err(werr(&dir.join(&best_file)))?;
+        let previous_file = (!state.previous.is_empty()).then(|| format!("previous_{it:03}.bin"));
+        if let Some(name) = &previous_file {
+            write_atomic(&dir.join(name), &to_bytes(&state.previous)).map_err(werr(&dir.join(name)))?;
+        }
         let saved = State {
             input_hash: input_hash.to_string(),
             iteration: it,
@@ -91,6 +95,7 @@ impl Checkpoint {
             records: state.records.clone(),
             suspect_perimeters: state.suspects.perimeters,
             suspect_far_normals: state.suspects.far_normals,
+            previous_file: previous_file.clone(),
         };
         let json = serde_json::to_vec_pretty(&saved)
             .map_err(|e| CheckpointError::Write { path: dir.join("state.json"), source: std::io::Error::other(e) })?;
@@ -98,7 +103,7 @@ impl Checkpoint {
         if let Ok(entries) = std::fs::read_dir(dir) {
             for e in entries.flatten() {
                 let name = e.file_name().to_string_lossy().to_string();
-                if name.ends_with(".bin") && name != coords_file && name != best_file {
+                if name.ends_with(".bin") && name != coords_file && name != best_file && Some(&name) != previous_file.as_ref() {
                     let _ = std::fs::remove_file(e.path());
                 }
             }
@@ -132,14 +137,25 @@ impl Checkpoint {
         if state.input_hash != input_hash || state.nodes != nodes {
             return Err(CheckpointError::InputsChanged { dir: dir.into() });
         }
-        let coords = |name: &str| {
+        fn array<const K: usize>(
+            name: &str,
+            nodes: usize,
+            dir: &Path,
+            read: &impl Fn(&str) -> Result<Vec<u8>, String>,
+        ) -> Result<Vec<[f64; K]>, CheckpointError> {
             let p = dir.join(name);
             let b = read(name).map_err(|message| CheckpointError::Corrupt { path: p.clone(), message })?;
             from_bytes(&b, nodes, &p)
-        };
+        }
+        let coords = |name: &str| array::<3>(name, nodes, dir, &read);
         let best = Best { iteration: state.best_iteration, rms: state.best_rms, coords: coords(&state.best_file)? };
         let suspects = Suspects { perimeters: state.suspect_perimeters, far_normals: state.suspect_far_normals };
-        let morph = MorphState { coords: coords(&state.coords_file)?, records: state.records, active: state.active, best, suspects };
+        let previous = match &state.previous_file {
+            Some(name) => array::<2>(name, nodes, dir, &read)?,
+            None => Vec::new(),
+        };
+        let morph =
+            MorphState { coords: coords(&state.coords_file)?, records: state.records, active: state.active, best, suspects, previous };
         Ok(Checkpoint { input_hash: state.input_hash, state: morph })
     }
 }
@@ -158,11 +174,13 @@ mod tests {
             active: vec![true],
             best: Best { iteration: 0, rms: 1.5, coords: c.clone() },
             suspects: Suspects::default(),
+            previous: vec![[0.25, -1.0 / 3.0], [0.0, f64::MIN_POSITIVE]],
         };
         Checkpoint::save(dir.path(), "abc", &state).unwrap();
         let back = Checkpoint::load(dir.path(), "abc", 2).unwrap().unwrap();
         let bits = |v: &[[f64; 3]]| v.iter().flat_map(|p| p.map(f64::to_bits)).collect::<Vec<_>>();
         assert_eq!(bits(&back.state.coords), bits(&c));
+        assert_eq!(back.state.previous, state.previous);
         assert!(matches!(Checkpoint::load(dir.path(), "xyz", 2), Err(CheckpointError::InputsChanged { .. })));
         assert!(Checkpoint::load(&dir.path().join("none"), "abc", 2).unwrap().is_none());
     }

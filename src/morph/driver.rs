@@ -133,7 +133,7 @@ pub async fn run<S: Solver>(
         on_iteration(opts, &morph.fields(&plan, &coords, &geometry, &current).view(iteration, &coords, &geometry.normals))?;
         record.output_seconds = t_out.elapsed().as_secs_f64();
         record.total_seconds = t_iter.elapsed().as_secs_f64();
-        morph.advance(&mut state, coords, record);
+        morph.advance(&mut state, &plan, coords, record);
         Checkpoint::save(&ckpt_dir, &opts.input_hash, &state)?;
     }
     pb.finish_and_clear();

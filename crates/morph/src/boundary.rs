@@ -72,6 +72,22 @@ pub struct BoundaryInputs<'a> {
     pub perimeter: &'a [(u32, [f64; 3])],
     /// Median element edge length (resolves the weight function's `scale: null`).
     pub element_size: f64,
+    /// The distance b of each node's normal BC in the last two iterations, newest first (0
+    /// where it had none); empty before the second iteration.
+    pub previous: &'a [[f64; 2]],
+}
+
+/// A node whose distance changed sign at each of its last two normal BCs, keeping more than
+/// this share of it, oscillates about the scan (a two-cycle of a noisy patch on a flank) …
+pub const OSCILLATION_SHARE: f64 = 0.5;
+/// … when the distance exceeds this (mm): converged nodes may flip about the scan …
+pub const OSCILLATION_MIN: f64 = 0.01;
+/// … and its value is multiplied by this.
+pub const OSCILLATION_DAMPING: f64 = 0.5;
+
+fn oscillates(previous: &[[f64; 2]], i: usize, b: f64) -> bool {
+    let Some(&[p, pp]) = previous.get(i) else { return false };
+    b * p < 0.0 && p * pp < 0.0 && b.abs() > OSCILLATION_SHARE * p.abs() && b.abs() > OSCILLATION_MIN
 }
 
 /// Is a match outside the scan's coverage? Its closest point is on the scan outline and the
@@ -95,6 +111,10 @@ pub struct Boundary {
     pub roles: Vec<NodeRole>,
     /// Weighted prescribed normal value per node (0 where none).
     pub values: Vec<f64>,
+    /// The distance b of each normal BC (0 where none): the next iterations' `previous`.
+    pub distances: Vec<f64>,
+    /// Normal BCs damped because their node oscillates about the scan.
+    pub oscillating: usize,
 }
 
 /// Build the load case of one iteration.
@@ -102,6 +122,8 @@ pub fn build(inp: &BoundaryInputs<'_>, stage: &StageValues) -> Boundary {
     let n = inp.geometry.coords.len();
     let mut roles = vec![NodeRole::NotMeasured; n];
     let mut values = vec![0.0; n];
+    let mut distances = vec![0.0; n];
+    let mut oscillating = 0;
     let mut load = LoadCase::default();
     let mut has_vector = vec![false; n];
     for &(i, v) in inp.perimeter {
@@ -155,14 +177,19 @@ pub fn build(inp: &BoundaryInputs<'_>, stage: &StageValues) -> Boundary {
                 roles[i as usize] = NodeRole::Coarsened;
                 continue;
             }
-            let value = if c == 0 && stage.hold_class_a { 0.0 } else { stage.weight.weight(b, inp.element_size) * b };
+            let mut value = if c == 0 && stage.hold_class_a { 0.0 } else { stage.weight.weight(b, inp.element_size) * b };
+            if oscillates(inp.previous, i as usize, b) {
+                value *= OSCILLATION_DAMPING;
+                oscillating += 1;
+            }
             roles[i as usize] = role_of[c];
             values[i as usize] = value;
+            distances[i as usize] = b;
             load.prescribed.push((i, Prescribed::Normal { normal: inp.geometry.normals[i as usize], value }));
         }
     }
     load.prescribed.sort_by_key(|p| p.0);
-    Boundary { load, roles, values }
+    Boundary { load, roles, values, distances, oscillating }
 }
 
 /// The matched normal distance b of measured node `i` through the filters (search distance,
@@ -292,10 +319,46 @@ mod tests {
             blocked: &vec![false; n],
             perimeter,
             element_size: 1.0,
+            previous: &[],
         };
         let mut st = MorphParams::default().initial;
         edit(&mut st);
         build(&inp, &st)
+    }
+
+    #[test]
+    fn a_node_that_flipped_about_the_scan_twice_gets_half_its_value() {
+        let (c, m) = plate(0.5);
+        let n = c.len();
+        let normals = vec![[0.0, 0.0, 1.0]; n];
+        let h = vec![1.0; n];
+        // now +0.5 everywhere. Node 1 went +0.6, -0.55: a two-cycle. Node 2 flipped once, and
+        // node 3 flipped twice but shrinks fast.
+        let mut previous = vec![[0.0; 2]; n];
+        previous[1] = [-0.55, 0.6];
+        previous[2] = [-0.55, -0.6];
+        previous[3] = [-1.2, 1.0];
+        let (measured, blocked, folds) = (vec![true; n], vec![false; n], vec![None; n]);
+        let inp = BoundaryInputs {
+            geometry: NodeGeometry { coords: &c, normals: &normals, max_edge: &h, mean_edge: &h },
+            matches: &m,
+            folds: &folds,
+            measured: &measured,
+            blocked: &blocked,
+            perimeter: &[],
+            element_size: 1.0,
+            previous: &previous,
+        };
+        let mut st = MorphParams::default().initial;
+        st.class_b.n = 1;
+        let b = build(&inp, &st);
+        let w = 0.5 + 0.5 / (1.0 + 0.25);
+        assert_eq!(b.oscillating, 1);
+        assert!((b.values[1] - OSCILLATION_DAMPING * w * 0.5).abs() < 1e-12, "{}", b.values[1]);
+        for i in [0, 2, 3] {
+            assert!((b.values[i] - w * 0.5).abs() < 1e-12, "node {i}: {}", b.values[i]);
+        }
+        assert!(b.distances.iter().all(|&d| d == 0.5));
     }
 
     #[test]

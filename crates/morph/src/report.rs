@@ -112,6 +112,9 @@ pub struct IterationRecord {
     /// Times the boundary values were damped because the solve hurt element quality.
     pub damped_retries: usize,
     pub damping_factor: f64,
+    /// Normal BCs halved because their node oscillated about the scan over the last iterations.
+    #[serde(default)]
+    pub oscillating: usize,
     /// Only the perimeters were prescribed (large lateral shift still to be made).
     #[serde(default)]
     pub perimeters_only: bool,

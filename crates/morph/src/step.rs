@@ -63,6 +63,8 @@ pub struct MorphState {
     pub active: Vec<bool>,
     pub best: Best,
     pub suspects: Suspects,
+    /// The distance b of each node's normal BC in the last two iterations, newest first.
+    pub previous: Vec<[f64; 2]>,
 }
 
 /// Share of the fixed set that may lose coverage in one iteration before it is rolled back.
@@ -201,7 +203,14 @@ impl<'p, 'a> Morph<'p, 'a> {
     pub fn start(&self) -> MorphState {
         let coords = self.problem.model.coords.clone();
         let best = Best { iteration: 0, rms: self.nominal.stats.rms, coords: coords.clone() };
-        MorphState { coords, records: Vec::new(), active: vec![false; self.params.relax.len()], best, suspects: Suspects::default() }
+        MorphState {
+            coords,
+            records: Vec::new(),
+            active: vec![false; self.params.relax.len()],
+            best,
+            suspects: Suspects::default(),
+            previous: Vec::new(),
+        }
     }
 
     /// Can `state` (from a checkpoint) continue this morph? Says why not.
@@ -283,6 +292,7 @@ impl<'p, 'a> Morph<'p, 'a> {
             blocked: &blocked,
             perimeter: &perimeter,
             element_size: self.element_size,
+            previous: &state.previous,
         };
         let mut boundary = boundary::build(&inputs, &stage);
         let restrained = crate::restraint::ensure_restrained(problem.model, coords, &mut boundary.load)
@@ -384,6 +394,7 @@ impl<'p, 'a> Morph<'p, 'a> {
             quality_failures: solved.attempt.failures,
             inverted: solved.attempt.inverted,
             damped_retries: solved.retries,
+            oscillating: plan.boundary.oscillating,
             damping_factor: solved.damping,
             perimeters_only: plan.perimeters_only,
             max_prescribed: plan.boundary.load.max_magnitude() * solved.damping,
@@ -463,10 +474,13 @@ impl<'p, 'a> Morph<'p, 'a> {
         IterationFields { signed_distance: signed, roles, values: vec![0.0; coords.len()] }
     }
 
-    /// Take a finished iteration into the state: its coordinates, the best iteration, and the
-    /// relaxing stages that its result switches on (they stay on).
-    pub fn advance(&self, state: &mut MorphState, coords: Vec<[f64; 3]>, record: IterationRecord) {
+    /// Take a finished iteration into the state: its coordinates, the best iteration, the
+    /// relaxing stages that its result switches on (they stay on), and its BCs' distances.
+    pub fn advance(&self, state: &mut MorphState, plan: &IterationPlan, coords: Vec<[f64; 3]>, record: IterationRecord) {
         state.coords = coords;
+        let older = |i: usize| state.previous.get(i).map_or(0.0, |p| p[0]);
+        let previous = plan.boundary.distances.iter().enumerate().map(|(i, &b)| [b, older(i)]).collect();
+        state.previous = previous;
         if record.fixed.rms < state.best.rms {
             state.best = Best { iteration: record.iteration, rms: record.fixed.rms, coords: state.coords.clone() };
         }
@@ -648,6 +662,7 @@ mod tests {
             quality_failures: 0,
             inverted: 0,
             damped_retries: 0,
+            oscillating: 0,
             damping_factor: 1.0,
             perimeters_only: false,
             max_prescribed: 0.0,

@@ -86,7 +86,7 @@ fn the_fixed_set_judges_and_a_worse_iteration_is_suspected_then_rejected() {
         state.suspects = suspects;
         assert!(morph.suspect(&state, &plan, &record).is_none(), "nothing left to suspect");
 
-        morph.advance(&mut state, solved.attempt.coords.clone(), record);
+        morph.advance(&mut state, &plan, solved.attempt.coords.clone(), record);
         let report = morph.report(&state, "test");
         assert_eq!(report.best_iteration, 0);
         assert!(report.rejected.as_deref().is_some_and(|r| r.contains("no iteration came closer")), "{:?}", report.rejected);
