@@ -215,7 +215,7 @@ impl Default for PerimeterParams {
             cpd_beta: 1.5,
             cpd_lambda: 2.0,
             cpd_max_iterations: 150,
-            weighted: false,
+            weighted: true,
             perimeters_first: true,
         }
     }
