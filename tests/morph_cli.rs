@@ -580,6 +580,28 @@ fn an_oscillating_patch_is_damped_and_the_aligned_morph_converges() {
     assert!(iterations <= 8 && max <= 0.01 && damped > 0, "{iterations} iterations, max {max}, {damped} BCs damped");
 }
 
+/// The small sharp bracket with all the damage at once: 82 of its 207 nodes are covered at the
+/// start, and its first iteration is rolled back. Its class (c) BCs used to be dropped for the
+/// rest of the morph, which left every node more than 1 mm off for good: stagnated at 2.27 mm
+/// (0.99 aligned, in its own frame). They come in by 1 mm steps now.
+#[test]
+fn far_nodes_come_in_by_steps_after_a_rolled_back_iteration() {
+    let dir = tempfile::tempdir().unwrap();
+    let damage = ["--noise", "0.02", "--crop-all", "10", "--hole-count", "3", "--outliers", "0.005", "--debris", "5", "--seed", "11"];
+    let (model, home_scan, moved_scan, _) =
+        part_in_own_frame(dir.path(), "sharp-bracket", &damage, [-14.9717, 19.1263, 21.5906], [-45.771, 160.518, 61.127]);
+    for (align, scan) in [("none", &home_scan), ("bestfit", &moved_scan)] {
+        let out = dir.path().join(format!("out-{align}"));
+        let (code, err) = morph_exit(&["--align", align], &model, scan, &out);
+        assert_eq!(code, Some(0), "--align {align}: {err}");
+        let report = json_file(&out.join("report.json"));
+        let (iterations, max) = morph_figures(&report);
+        let rolled = report["iterations"][0]["rolled_back"].to_string();
+        assert!(rolled.contains("limited to 1 mm steps"), "--align {align}: {rolled}");
+        assert!(iterations <= 8 && max <= 0.01, "--align {align}: {iterations} iterations, max {max}");
+    }
+}
+
 /// `--scan-vtu`: the scan with its scan-to-model field against the written model, whose
 /// largest finite value is the report's scan-to-model max.
 #[test]

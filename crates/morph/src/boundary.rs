@@ -75,6 +75,9 @@ pub struct BoundaryInputs<'a> {
     /// The distance b of each node's normal BC in the last two iterations, newest first (0
     /// where it had none); empty before the second iteration.
     pub previous: &'a [[f64; 2]],
+    /// Largest value (mm) a class (c) normal BC may take: set once far moves have made the
+    /// fit worse, so far nodes come in by steps instead of not at all.
+    pub far_step: Option<f64>,
 }
 
 /// A node whose distance changed sign at each of its last two normal BCs, keeping more than
@@ -178,6 +181,9 @@ pub fn build(inp: &BoundaryInputs<'_>, stage: &StageValues) -> Boundary {
                 continue;
             }
             let mut value = if c == 0 && stage.hold_class_a { 0.0 } else { stage.weight.weight(b, inp.element_size) * b };
+            if let (2, Some(cap)) = (c, inp.far_step) {
+                value = value.clamp(-cap, cap);
+            }
             if oscillates(inp.previous, i as usize, b) {
                 value *= OSCILLATION_DAMPING;
                 oscillating += 1;
@@ -320,6 +326,7 @@ mod tests {
             perimeter,
             element_size: 1.0,
             previous: &[],
+            far_step: None,
         };
         let mut st = MorphParams::default().initial;
         edit(&mut st);
@@ -348,6 +355,7 @@ mod tests {
             perimeter: &[],
             element_size: 1.0,
             previous: &previous,
+            far_step: None,
         };
         let mut st = MorphParams::default().initial;
         st.class_b.n = 1;

@@ -46,8 +46,9 @@ pub struct Best {
     pub coords: Vec<[f64; 3]>,
 }
 
-/// Boundary conditions taken out for the rest of the morph after an iteration with them made
-/// the fixed set worse: first the perimeter vectors, then the class (c) normal BCs.
+/// Boundary conditions held back for the rest of the morph after an iteration with them made
+/// the fixed set worse: first the perimeter vectors go, then the class (c) normal BCs move by
+/// steps of at most the class (b) bound (dropped whole, the far nodes never came in).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Suspects {
     pub perimeters: bool,
@@ -275,10 +276,8 @@ impl<'p, 'a> Morph<'p, 'a> {
     pub fn plan(&self, state: &MorphState, geometry: &Geometry, current: &Matches) -> IterationPlan {
         let problem = self.problem;
         let coords = &state.coords;
-        let (stage_index, mut stage) = self.stage(&state.active);
-        if state.suspects.far_normals {
-            stage.search_distance = stage.search_distance.min(stage.class_b.upper.unwrap_or(f64::INFINITY));
-        }
+        let (stage_index, stage) = self.stage(&state.active);
+        let far_step = state.suspects.far_normals.then(|| stage.class_b.upper.unwrap_or(f64::INFINITY));
         let blocked = self.blocked_rows(coords, geometry, current, &stage);
         let perimeter = if state.suspects.perimeters { Vec::new() } else { self.perimeter_vectors(coords, &stage) };
         let perimeters_only = self.params.perimeters.perimeters_first
@@ -293,6 +292,7 @@ impl<'p, 'a> Morph<'p, 'a> {
             perimeter: &perimeter,
             element_size: self.element_size,
             previous: &state.previous,
+            far_step,
         };
         let mut boundary = boundary::build(&inputs, &stage);
         let restrained = crate::restraint::ensure_restrained(problem.model, coords, &mut boundary.load)
@@ -438,16 +438,17 @@ impl<'p, 'a> Morph<'p, 'a> {
         let mut next = state.suspects;
         let had_perimeters = plan.boundary.roles.contains(&NodeRole::PerimeterVector);
         let had_far = plan.boundary.roles.contains(&NodeRole::NormalClassC);
-        let dropped = if had_perimeters && !next.perimeters {
+        let redo = if had_perimeters && !next.perimeters {
             next.perimeters = true;
-            "the perimeter vector BCs"
+            "without the perimeter vector BCs".to_string()
         } else if had_far && !next.far_normals {
             next.far_normals = true;
-            "the class (c) normal BCs"
+            let step = plan.stage.class_b.upper.unwrap_or(f64::INFINITY);
+            format!("with the class (c) normal BCs limited to {step} mm steps")
         } else {
             return None;
         };
-        Some((next, format!("{why}: redone without {dropped}")))
+        Some((next, format!("{why}: redone {redo}")))
     }
 
     /// The per-node fields after an iteration.

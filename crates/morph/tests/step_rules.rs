@@ -81,10 +81,19 @@ fn the_fixed_set_judges_and_a_worse_iteration_is_suspected_then_rejected() {
         let record = morph.record(&plan, &solved, &g, &after);
         assert!((record.fixed.rms - 4.0).abs() < 1e-9, "{:?}", record.fixed);
         let (suspects, why) = morph.suspect(&state, &plan, &record).expect("a worse fixed set is suspected");
-        assert!(suspects.far_normals && !suspects.perimeters, "no perimeter vectors here: the class (c) BCs go");
-        assert!(why.contains("rose from 2.0000 to 4.0000"), "{why}");
+        assert!(suspects.far_normals && !suspects.perimeters, "no perimeter vectors here: the class (c) BCs are held back");
+        assert!(why.contains("rose from 2.0000 to 4.0000") && why.contains("limited to 1 mm steps"), "{why}");
         state.suspects = suspects;
         assert!(morph.suspect(&state, &plan, &record).is_none(), "nothing left to suspect");
+        // redone, the far nodes still get their BCs, by steps of the class (b) bound: dropped
+        // whole, they would never come in
+        let redo = morph.plan(&state, &geometry, &morph.nominal);
+        let far: Vec<f64> = (0..redo.boundary.roles.len())
+            .filter(|&i| redo.boundary.roles[i] == twinmorph_morph::boundary::NodeRole::NormalClassC)
+            .map(|i| redo.boundary.values[i])
+            .collect();
+        assert!(!far.is_empty(), "the far nodes keep BCs");
+        assert!(far.iter().all(|v| (v.abs() - 1.0).abs() < 1e-12), "each moves by a 1 mm step: {far:?}");
 
         morph.advance(&mut state, &plan, solved.attempt.coords.clone(), record);
         let report = morph.report(&state, "test");
