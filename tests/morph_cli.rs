@@ -338,8 +338,9 @@ fn couplings_rigid_bodies_springs_and_pins_morph_and_ccx_refuses_what_it_cannot_
 
 /// The bead panel with a plastic material and a rigid grip above it, as CAE exports grips: a
 /// box corner of three 4 × 4 mm faces of 0.5 mm S4 elements, 1 mm thick with `OFFSET=0.5`, on a
-/// `*RIGID BODY` whose rotations live on a `ROT NODE`.
-fn deck_with_rigid_grip(dir: &Path) -> PathBuf {
+/// `*RIGID BODY` whose rotations live on a `ROT NODE`. `warp` (mm) lifts and lowers the inner
+/// nodes of its bottom face in a checkerboard, so that its quads are warped.
+fn deck_with_rigid_grip(dir: &Path, warp: f64) -> PathBuf {
     let n = 8i64;
     let mut ids = std::collections::BTreeMap::new();
     let id = |p: [i64; 3], ids: &mut std::collections::BTreeMap<[i64; 3], i64>| {
@@ -359,7 +360,10 @@ fn deck_with_rigid_grip(dir: &Path) -> PathBuf {
         quads.iter().enumerate().map(|(k, q)| format!("{}, {}", 3001 + k, q.map(|p| id(p, &mut ids).to_string()).join(", "))).collect();
     let nodes: Vec<String> = ids
         .iter()
-        .map(|(p, i)| format!("{i}, {}, {}, {}", 0.5 * p[0] as f64 - 20.0, 0.5 * p[1] as f64 - 10.0, 0.5 * p[2] as f64 + 80.0))
+        .map(|(p, i)| {
+            let lift = if p[2] == 0 && p[0] > 0 && p[1] > 0 { warp * if (p[0] + p[1]) % 2 == 0 { 1.0 } else { -1.0 } } else { 0.0 };
+            format!("{i}, {}, {}, {}", 0.5 * p[0] as f64 - 20.0, 0.5 * p[1] as f64 - 10.0, 0.5 * p[2] as f64 + 80.0 + lift)
+        })
         .collect();
     let grip = format!(
         "*NODE, NSET=GRIPN\n{}\n*NODE\n2901, -18., -8., 82.\n2902, -18., -8., 82.\n*ELEMENT, TYPE=S4, ELSET=GRIP\n{}\n\
@@ -381,7 +385,7 @@ fn a_plastic_deck_with_a_rigid_box_grip_morphs_with_ccx() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    let model = deck_with_rigid_grip(dir.path());
+    let model = deck_with_rigid_grip(dir.path(), 0.0);
     let out = dir.path().join("out");
     let (code, err) = morph_exit(&["--solver", "calculix"], &model, &sample("scan.stl"), &out);
     assert_eq!(code, Some(0), "{err}");
@@ -394,6 +398,25 @@ fn a_plastic_deck_with_a_rigid_box_grip_morphs_with_ccx() {
     // the grip stays where it was: held at its reference and rotation nodes
     let morphed = std::fs::read_to_string(out.join("morphed.inp")).unwrap();
     assert!(morphed.contains("\n2001, -20, -10, 80\n") && morphed.contains("*PLASTIC"), "{}", &morphed[..400]);
+}
+
+/// A warped grip face, 0.5 mm quads of a 1 mm sheet: along the averaged (or the corners' own)
+/// normals its solids would turn inside out, and ccx stops on them ("nonpositive jacobian", as
+/// on 2 grip shells of the public bottle deck); along each element's face normal they do not.
+/// Such a grip was refused for ccx before the first iteration; it morphs now.
+#[test]
+fn a_warped_thick_grip_morphs_with_ccx() {
+    if !ccx_available() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let model = deck_with_rigid_grip(dir.path(), 0.12);
+    let out = dir.path().join("out");
+    let (code, err) = morph_exit(&["--solver", "calculix"], &model, &sample("scan.stl"), &out);
+    assert_eq!(code, Some(0), "{err}");
+    let report = json_file(&out.join("report.json"));
+    let (iterations, max) = morph_figures(&report);
+    assert!(iterations <= 6 && max < 0.01, "{iterations} iterations, max {max}");
 }
 
 /// A flat 160 × 80 mm plate of 16 × 8 S8R elements (mid-side nodes, no centre nodes).

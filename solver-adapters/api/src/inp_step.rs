@@ -4,7 +4,7 @@
 use crate::{FeModel, Prescribed, SolveError, SolveJob};
 use std::collections::HashSet;
 use std::fmt::Write as _;
-use twinmorph_geom::vec::{cross, norm, sub};
+use twinmorph_geom::vec::{add, cross, norm, sub};
 
 /// Node set printed by the morph step; every node of the model, in dense order.
 pub const PRINT_NSET: &str = "TWINMORPH_NODES";
@@ -199,12 +199,11 @@ fn write_normals(w: &mut String, model: &FeModel, coords: &[[f64; 3]], normals: 
     for e in model.elements.iter().filter(|e| e.family.is_shell()) {
         // mid-side nodes get ccx's own normal, which follows the corners'
         let corners = e.nodes.len().min(e.family.corners());
-        for k in 0..corners {
+        if let Some(&node) = e.nodes[..corners].iter().find(|&&v| normals.get(v as usize).is_none()) {
+            return Err(SolveError::ModelRefused(format!("element {} names node index {node} outside the model", e.id)));
+        }
+        for (k, written) in element_normals(model, e, coords, normals).into_iter().enumerate() {
             let node = e.nodes[k];
-            let Some(&n) = normals.get(node as usize) else {
-                return Err(SolveError::ModelRefused(format!("element {} names node index {node} outside the model", e.id)));
-            };
-            let written = written_normal(model, e, coords, k, n);
             if !any {
                 let _ = writeln!(w, "*NORMAL");
                 any = true;
@@ -239,19 +238,43 @@ pub fn inverted_expansions(model: &FeModel, coords: &[[f64; 3]], normals: &[[f64
         if e.nodes.iter().any(|&v| normals.get(v as usize).is_none_or(|&n| norm(n) == 0.0)) {
             continue;
         }
-        let layers: Vec<([f64; 3], f64, [f64; 3])> = (0..e.nodes.len())
-            .map(|k| {
-                let v = e.nodes[k];
-                let t = shell_section(model, e, v).map_or(0.0, |s| s.0);
-                (coords[v as usize], t, written_normal(model, e, coords, k, normals[v as usize]))
-            })
-            .collect();
-        // OFFSET o puts the reference surface o·t above the mid-surface, as ccx reads it
-        if !expansion_positive(&layers, -(0.5 + offset), 0.5 - offset) {
+        if !expands_positive(model, e, coords, offset, &element_normals(model, e, coords, normals)) {
             out.push(e.id);
         }
     }
     out
+}
+
+/// The normals written for a first-order shell element's corners: each corner's
+/// [`written_normal`], or, where those would expand it inverted (a small, warped element of a
+/// thick sheet), the element's own face normal at every corner (ccx then makes knots there).
+fn element_normals(model: &FeModel, e: &crate::Element, coords: &[[f64; 3]], normals: &[[f64; 3]]) -> Vec<[f64; 3]> {
+    let corners = e.nodes.len().min(e.family.corners());
+    let written: Vec<[f64; 3]> = (0..corners).map(|k| written_normal(model, e, coords, k, normals[e.nodes[k] as usize])).collect();
+    let offset = shell_section(model, e, e.nodes[0]).map_or(0.0, |s| s.1);
+    if corners != e.nodes.len() || expands_positive(model, e, coords, offset, &written) {
+        return written;
+    }
+    let face = (0..corners).map(|k| corner_normal(coords, &e.nodes[..corners], k)).fold([0.0; 3], add);
+    let l = norm(face);
+    if l == 0.0 {
+        return written;
+    }
+    vec![face.map(|c| c / l); corners]
+}
+
+/// Is the element's solid, expanded along `written` (one unit normal per corner), positive?
+fn expands_positive(model: &FeModel, e: &crate::Element, coords: &[[f64; 3]], offset: f64, written: &[[f64; 3]]) -> bool {
+    let layers: Vec<([f64; 3], f64, [f64; 3])> = written
+        .iter()
+        .enumerate()
+        .map(|(k, &n)| {
+            let v = e.nodes[k];
+            (coords[v as usize], shell_section(model, e, v).map_or(0.0, |s| s.0), n)
+        })
+        .collect();
+    // OFFSET o puts the reference surface o·t above the mid-surface, as ccx reads it
+    expansion_positive(&layers, -(0.5 + offset), 0.5 - offset)
 }
 
 /// Is the solid x + s·t·n, s ∈ [lo, hi], over a triangle or quad positive at its 2-point
@@ -399,24 +422,35 @@ mod tests {
         assert_eq!(fold_normals(1.0), vec![format!("1, 2, 0., 0., {}", num(1.0)), format!("2, 2, {}, 0., 0.", num(-1.0))]);
     }
 
+    /// One S4 of thickness `t` (OFFSET 0.5) on `coords`, and its corner normals.
+    fn one_quad(coords: Vec<[f64; 3]>, t: f64) -> (FeModel, Vec<[f64; 3]>) {
+        let mut m = FeModel { node_ids: (1..=4).collect(), coords, ..Default::default() };
+        m.properties.push(crate::Property::Shell { thickness: t, material: None, offset: 0.5, opaque: false, elset: "E".into() });
+        m.elements.push(crate::Element {
+            id: 9,
+            type_name: "S4".into(),
+            family: crate::ElementFamily::Shell4,
+            nodes: vec![0, 1, 2, 3],
+            property: Some(0),
+        });
+        let normals = (0..4).map(|k| corner_normal(&m.coords, &m.elements[0].nodes, k)).collect();
+        (m, normals)
+    }
+
     #[test]
-    fn a_warped_quad_expands_inverted_only_when_thick() {
-        let warped = |t: f64| {
-            let coords = vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.4], [1.0, 1.0, 0.0], [0.0, 1.0, 0.4]];
-            let mut m = FeModel { node_ids: (1..=4).collect(), coords, ..Default::default() };
-            m.properties.push(crate::Property::Shell { thickness: t, material: None, offset: 0.5, opaque: false, elset: "E".into() });
-            m.elements.push(crate::Element {
-                id: 9,
-                type_name: "S4".into(),
-                family: crate::ElementFamily::Shell4,
-                nodes: vec![0, 1, 2, 3],
-                property: Some(0),
-            });
-            let normals: Vec<[f64; 3]> = (0..4).map(|k| corner_normal(&m.coords, &m.elements[0].nodes, k)).collect();
-            inverted_expansions(&m, &m.coords, &normals)
-        };
-        assert_eq!(warped(0.05), Vec::<i64>::new());
-        assert_eq!(warped(3.0), vec![9]);
+    fn a_thick_warped_quad_expands_along_its_face_normal() {
+        let warped = vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.4], [1.0, 1.0, 0.0], [0.0, 1.0, 0.4]];
+        // thin: each corner keeps its own normal
+        let (m, normals) = one_quad(warped.clone(), 0.05);
+        assert_eq!(inverted_expansions(&m, &m.coords, &normals), Vec::<i64>::new());
+        assert!(element_normals(&m, &m.elements[0], &m.coords, &normals).iter().all(|n| n[2] < 0.99));
+        // thick: the corner normals would fold its solid over (a grip of the public bottle
+        // deck, 0.6 mm elements of a 1 mm sheet); the face normal at every corner does not
+        let (m, normals) = one_quad(warped, 3.0);
+        let corners: Vec<[f64; 3]> = (0..4).map(|k| written_normal(&m, &m.elements[0], &m.coords, k, normals[k])).collect();
+        assert!(!expands_positive(&m, &m.elements[0], &m.coords, 0.5, &corners));
+        assert_eq!(element_normals(&m, &m.elements[0], &m.coords, &normals), vec![[0.0, 0.0, 1.0]; 4]);
+        assert_eq!(inverted_expansions(&m, &m.coords, &normals), Vec::<i64>::new());
     }
 
     #[test]
