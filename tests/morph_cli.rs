@@ -379,44 +379,33 @@ fn deck_with_rigid_grip(dir: &Path, warp: f64) -> PathBuf {
     p
 }
 
+/// Both grips morph with ccx: the plain box corner, and one whose bottom face is warped. Along
+/// the averaged (or the corners' own) normals the warped face's 0.5 mm quads of a 1 mm sheet
+/// would turn inside out, and ccx stops on them ("nonpositive jacobian", as on 2 grip shells
+/// of the public bottle deck); they are expanded along each element's face normal now, and such
+/// a grip was refused for ccx before the first iteration.
 #[test]
 fn a_plastic_deck_with_a_rigid_box_grip_morphs_with_ccx() {
     if !ccx_available() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    let model = deck_with_rigid_grip(dir.path(), 0.0);
-    let out = dir.path().join("out");
-    let (code, err) = morph_exit(&["--solver", "calculix"], &model, &sample("scan.stl"), &out);
-    assert_eq!(code, Some(0), "{err}");
-    assert!(err.contains("*PLASTIC (x1) left out"), "{err}");
-    let job = std::fs::read_to_string(out.join("solver/iter_001/iter_001.inp")).unwrap();
-    assert!(!job.contains("*PLASTIC") && job.contains("ROT NODE=2902"));
-    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
-    let its = report["iterations"].as_array().unwrap();
-    assert!(its.len() <= 6 && its[its.len() - 1]["after"]["max"].as_f64().unwrap() < 0.01, "{report}");
-    // the grip stays where it was: held at its reference and rotation nodes
-    let morphed = std::fs::read_to_string(out.join("morphed.inp")).unwrap();
-    assert!(morphed.contains("\n2001, -20, -10, 80\n") && morphed.contains("*PLASTIC"), "{}", &morphed[..400]);
-}
-
-/// A warped grip face, 0.5 mm quads of a 1 mm sheet: along the averaged (or the corners' own)
-/// normals its solids would turn inside out, and ccx stops on them ("nonpositive jacobian", as
-/// on 2 grip shells of the public bottle deck); along each element's face normal they do not.
-/// Such a grip was refused for ccx before the first iteration; it morphs now.
-#[test]
-fn a_warped_thick_grip_morphs_with_ccx() {
-    if !ccx_available() {
-        return;
+    for warp in [0.0, 0.12] {
+        let case = dir.path().join(format!("warp-{warp}"));
+        std::fs::create_dir_all(&case).unwrap();
+        let model = deck_with_rigid_grip(&case, warp);
+        let out = case.join("out");
+        let (code, err) = morph_exit(&["--solver", "calculix"], &model, &sample("scan.stl"), &out);
+        assert_eq!(code, Some(0), "warp {warp}: {err}");
+        assert!(err.contains("*PLASTIC (x1) left out"), "{err}");
+        let job = std::fs::read_to_string(out.join("solver/iter_001/iter_001.inp")).unwrap();
+        assert!(!job.contains("*PLASTIC") && job.contains("ROT NODE=2902"));
+        let (iterations, max) = morph_figures(&json_file(&out.join("report.json")));
+        assert!(iterations <= 6 && max < 0.01, "warp {warp}: {iterations} iterations, max {max}");
+        // the grip stays where it was: held at its reference and rotation nodes
+        let morphed = std::fs::read_to_string(out.join("morphed.inp")).unwrap();
+        assert!(morphed.contains("\n2001, -20, -10, 80\n") && morphed.contains("*PLASTIC"), "{}", &morphed[..400]);
     }
-    let dir = tempfile::tempdir().unwrap();
-    let model = deck_with_rigid_grip(dir.path(), 0.12);
-    let out = dir.path().join("out");
-    let (code, err) = morph_exit(&["--solver", "calculix"], &model, &sample("scan.stl"), &out);
-    assert_eq!(code, Some(0), "{err}");
-    let report = json_file(&out.join("report.json"));
-    let (iterations, max) = morph_figures(&report);
-    assert!(iterations <= 6 && max < 0.01, "{iterations} iterations, max {max}");
 }
 
 /// A flat 160 × 80 mm plate of 16 × 8 S8R elements (mid-side nodes, no centre nodes).
