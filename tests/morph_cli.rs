@@ -595,7 +595,10 @@ fn an_oscillating_patch_is_damped_and_the_aligned_morph_converges() {
 /// The small sharp bracket with all the damage at once: 82 of its 207 nodes are covered at the
 /// start, and its first iteration is rolled back. Its class (c) BCs used to be dropped for the
 /// rest of the morph, which left every node more than 1 mm off for good: stagnated at 2.27 mm
-/// (0.99 aligned, in its own frame). They come in by 1 mm steps now.
+/// (0.99 aligned, in its own frame). They come in by 1 mm steps now. Fitted in place (not
+/// turned by 179°, see the tie rule), the aligned morph is redone once more: the free rim of
+/// its small covered patch (the rows removed next to the outline) swung about, and the fit
+/// got worse each iteration until the result was rejected; the rows take BCs now.
 #[test]
 fn far_nodes_come_in_by_steps_after_a_rolled_back_iteration() {
     let dir = tempfile::tempdir().unwrap();
@@ -610,6 +613,7 @@ fn far_nodes_come_in_by_steps_after_a_rolled_back_iteration() {
         let (iterations, max) = morph_figures(&report);
         let rolled = report["iterations"][0]["rolled_back"].to_string();
         assert!(rolled.contains("limited to 1 mm steps"), "--align {align}: {rolled}");
+        assert_eq!(align == "bestfit", rolled.contains("removed rows too"), "--align {align}: {rolled}");
         assert!(iterations <= 8 && max <= 0.01, "--align {align}: {iterations} iterations, max {max}");
     }
 }
@@ -790,6 +794,32 @@ fn align_bestfit_morphs_a_scan_in_its_own_frame_as_well_as_one_in_the_model_fram
             assert!(angle < 0.5 && offset < 1.0, "{kind} {damage:?}: fit off by {angle:.3}° / {offset:.3} mm");
         }
     }
+}
+
+/// A cropped, holed L bracket at home (the bent bracket with all damage, seed 11) fits turned
+/// by 179° about as well as in place. Its crop lines met 8 % of the part's outline turned and
+/// none in place, and that accident settled the tie for the turned pose. It is fitted in place
+/// now (the tie goes to the least move), and still named ambiguous.
+#[test]
+fn a_cropped_bracket_at_home_is_fitted_in_place_not_turned() {
+    let dir = tempfile::tempdir().unwrap();
+    let damage = ["--noise", "0.02", "--crop-all", "10", "--hole-count", "3", "--outliers", "0.005", "--debris", "5", "--seed", "11"];
+    let o = bin().args(["generate", "bent-bracket", "-o"]).arg(dir.path()).args(damage).output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let fitted = dir.path().join("aligned.stl");
+    let o = bin()
+        .arg("align")
+        .arg(dir.path().join("model.inp"))
+        .arg(dir.path().join("scan.stl"))
+        .arg("-o")
+        .arg(&fitted)
+        .arg("--json")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let fit: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let angle = motion(&fit["matrix"]).angle_degrees();
+    assert!(angle < 5.0 && fit["ambiguous"] == true, "fitted turned by {angle:.2}°: {fit}");
 }
 
 /// Node coordinates of a deck's `*NODE` blocks by id.

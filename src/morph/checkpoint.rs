@@ -44,6 +44,8 @@ struct State {
     suspect_perimeters: bool,
     #[serde(default)]
     suspect_far_normals: bool,
+    #[serde(default)]
+    suspect_removed_rows: bool,
     /// [`MorphState::previous`], two f64 per node; none before the first iteration.
     #[serde(default)]
     previous_file: Option<String>,
@@ -95,6 +97,7 @@ impl Checkpoint {
             records: state.records.clone(),
             suspect_perimeters: state.suspects.perimeters,
             suspect_far_normals: state.suspects.far_normals,
+            suspect_removed_rows: state.suspects.removed_rows,
             previous_file: previous_file.clone(),
         };
         let json = serde_json::to_vec_pretty(&saved)
@@ -149,7 +152,11 @@ impl Checkpoint {
         }
         let coords = |name: &str| array::<3>(name, nodes, dir, &read);
         let best = Best { iteration: state.best_iteration, rms: state.best_rms, coords: coords(&state.best_file)? };
-        let suspects = Suspects { perimeters: state.suspect_perimeters, far_normals: state.suspect_far_normals };
+        let suspects = Suspects {
+            perimeters: state.suspect_perimeters,
+            far_normals: state.suspect_far_normals,
+            removed_rows: state.suspect_removed_rows,
+        };
         let previous = match &state.previous_file {
             Some(name) => array::<2>(name, nodes, dir, &read)?,
             None => Vec::new(),

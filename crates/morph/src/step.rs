@@ -46,13 +46,15 @@ pub struct Best {
     pub coords: Vec<[f64; 3]>,
 }
 
-/// Boundary conditions held back for the rest of the morph after an iteration with them made
-/// the fixed set worse: first the perimeter vectors go, then the class (c) normal BCs move by
-/// steps of at most the class (b) bound (dropped whole, the far nodes never came in).
+/// What is changed for the rest of the morph after an iteration made the fixed set worse:
+/// first the perimeter vectors go, then the class (c) normal BCs move by steps of at most the
+/// class (b) bound (dropped whole, the far nodes never came in), then, when the fit got worse,
+/// the removed rows take BCs too (the free rim of a small covered patch swings it about).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Suspects {
     pub perimeters: bool,
     pub far_normals: bool,
+    pub removed_rows: bool,
 }
 
 /// What changes from iteration to iteration; a checkpoint saves exactly this.
@@ -276,8 +278,11 @@ impl<'p, 'a> Morph<'p, 'a> {
     pub fn plan(&self, state: &MorphState, geometry: &Geometry, current: &Matches) -> IterationPlan {
         let problem = self.problem;
         let coords = &state.coords;
-        let (stage_index, stage) = self.stage(&state.active);
+        let (stage_index, mut stage) = self.stage(&state.active);
         let far_step = state.suspects.far_normals.then(|| stage.class_b.upper.unwrap_or(f64::INFINITY));
+        if state.suspects.removed_rows {
+            (stage.remove_rows, stage.outline_rows) = (0, 0);
+        }
         let blocked = self.blocked_rows(coords, geometry, current, &stage);
         let perimeter = if state.suspects.perimeters { Vec::new() } else { self.perimeter_vectors(coords, &stage) };
         let perimeters_only = self.params.perimeters.perimeters_first
@@ -428,7 +433,8 @@ impl<'p, 'a> Morph<'p, 'a> {
     pub fn suspect(&self, state: &MorphState, plan: &IterationPlan, record: &IterationRecord) -> Option<(Suspects, String)> {
         let before = state.records.last().map_or(self.nominal.stats.rms, |r| r.fixed.rms);
         let fixed = self.fixed.iter().filter(|f| **f).count();
-        let why = if record.fixed.rms > before * (1.0 + MAX_RMS_RISE) {
+        let rose = record.fixed.rms > before * (1.0 + MAX_RMS_RISE);
+        let why = if rose {
             format!("RMS over the fixed set rose from {before:.4} to {:.4} mm", record.fixed.rms)
         } else if record.fixed_lost as f64 > MAX_LOST_SHARE * fixed as f64 {
             format!("{} of the {fixed} nodes covered at the start lost coverage", record.fixed_lost)
@@ -438,6 +444,8 @@ impl<'p, 'a> Morph<'p, 'a> {
         let mut next = state.suspects;
         let had_perimeters = plan.boundary.roles.contains(&NodeRole::PerimeterVector);
         let had_far = plan.boundary.roles.contains(&NodeRole::NormalClassC);
+        // a free rim swings about and spoils the fit; it does not slide off the scan
+        let had_rows = rose && plan.boundary.roles.contains(&NodeRole::FilteredRows);
         let redo = if had_perimeters && !next.perimeters {
             next.perimeters = true;
             "without the perimeter vector BCs".to_string()
@@ -445,6 +453,9 @@ impl<'p, 'a> Morph<'p, 'a> {
             next.far_normals = true;
             let step = plan.stage.class_b.upper.unwrap_or(f64::INFINITY);
             format!("with the class (c) normal BCs limited to {step} mm steps")
+        } else if had_rows && !next.removed_rows {
+            next.removed_rows = true;
+            "with BCs in the removed rows too".to_string()
         } else {
             return None;
         };

@@ -84,6 +84,15 @@ fn the_fixed_set_judges_and_a_worse_iteration_is_suspected_then_rejected() {
         assert!(suspects.far_normals && !suspects.perimeters, "no perimeter vectors here: the class (c) BCs are held back");
         assert!(why.contains("rose from 2.0000 to 4.0000") && why.contains("limited to 1 mm steps"), "{why}");
         state.suspects = suspects;
+        // next, the removed rows next to the plate's outline take BCs too
+        assert!(plan.boundary.roles.contains(&twinmorph_morph::boundary::NodeRole::FilteredRows));
+        let (rows, why) = morph.suspect(&state, &plan, &record).expect("then the removed rows");
+        assert!(rows.removed_rows && rows.far_normals && why.contains("removed rows too"), "{why}");
+        let mut relaxed = state.clone();
+        relaxed.suspects = rows;
+        let planned = morph.plan(&relaxed, &geometry, &morph.nominal);
+        assert!(!planned.boundary.roles.contains(&twinmorph_morph::boundary::NodeRole::FilteredRows), "no row is removed now");
+        state.suspects = rows;
         assert!(morph.suspect(&state, &plan, &record).is_none(), "nothing left to suspect");
         // redone, the far nodes still get their BCs, by steps of the class (b) bound: dropped
         // whole, they would never come in

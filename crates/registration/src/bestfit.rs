@@ -120,14 +120,24 @@ fn settle_tie(fit: &Fit<'_>, candidates: &mut Vec<FitCandidate>) {
     let (model_outline, scan_outline) = (outline(fit.model.mesh()), outline(fit.scan.mesh()));
     let scale = SCORE_SCALE * fit.p.tolerance;
     let shares: Vec<f64> = candidates[..tied].iter().map(|c| outline_share(&model_outline, &scan_outline, &c.motion, scale)).collect();
-    let best_share = shares.iter().copied().fold(0.0, f64::max);
-    let moved = |c: &FitCandidate| c.motion.distance_over(&RigidMotion::IDENTITY, fit.centre, fit.radius);
-    let k = (0..tied)
-        .filter(|&k| shares[k] >= best_share - 0.02)
-        .min_by(|&a, &b| moved(&candidates[a]).total_cmp(&moved(&candidates[b])))
-        .unwrap_or(0);
-    let chosen = candidates.remove(k);
+    let moved: Vec<f64> =
+        candidates[..tied].iter().map(|c| c.motion.distance_over(&RigidMotion::IDENTITY, fit.centre, fit.radius)).collect();
+    let chosen = candidates.remove(tie_choice(&shares, &moved));
     candidates.insert(0, chosen);
+}
+
+/// Below this share of the model's outline, the scan's outline meets it by accident (a crop
+/// line across a flange of a turned pose), not along a real edge: a cropped L bracket at home
+/// met 8 % of it turned by 179° and none in place, and the tie went to the turned pose.
+const MIN_OUTLINE_SHARE: f64 = 0.25;
+
+/// Which of the tied poses to take, from the share of the model's outline that each meets and
+/// how far each moves the scan: the most outline (within 2 %, from at least
+/// [`MIN_OUTLINE_SHARE`]), then the least move.
+fn tie_choice(shares: &[f64], moved: &[f64]) -> usize {
+    let met: Vec<f64> = shares.iter().map(|&s| if s >= MIN_OUTLINE_SHARE { s } else { 0.0 }).collect();
+    let best = met.iter().copied().fold(0.0, f64::max);
+    (0..met.len()).filter(|&k| met[k] >= best - 0.02).min_by(|&a, &b| moved[a].total_cmp(&moved[b])).unwrap_or(0)
 }
 
 /// A mesh's boundary edges as segments.
@@ -419,6 +429,16 @@ mod tests {
 
     fn moved(mesh: &TriMesh, m: &RigidMotion) -> TriMesh {
         TriMesh::new(mesh.vertices.iter().map(|&p| m.apply(p)).collect(), mesh.faces.clone()).unwrap()
+    }
+
+    #[test]
+    fn a_tie_goes_to_a_real_edge_then_to_the_least_move() {
+        // the outline met along a real edge wins over a smaller move …
+        assert_eq!(tie_choice(&[0.1, 0.8], &[1.0, 90.0]), 1);
+        // … within 2 % of the most met, the least move wins …
+        assert_eq!(tie_choice(&[0.79, 0.8], &[1.0, 90.0]), 0);
+        // … and an accidental meeting (a crop line across a turned flange) counts for nothing
+        assert_eq!(tie_choice(&[0.084, 0.0, 0.084], &[97.0, 2.3, 93.0]), 1);
     }
 
     #[test]
