@@ -1,6 +1,7 @@
 //! `twinmorph solve` (built-in solver) against ccx on the public deck corpus: every deck the
-//! built-in solver takes and ccx runs agrees within 2 % of the largest displacement of its
-//! first static step, or is listed with its measured cause in tests/corpus/solve-vs-ccx.tsv.
+//! built-in solver takes and ccx runs (decks with parts written flat) agrees within 2 % of the
+//! largest displacement of its first static step, or is listed with its measured cause in
+//! tests/corpus/solve-vs-ccx.tsv.
 //! Needs `TWINMORPH_DECK_CORPUS` (tests/corpus/README.md) and ccx; without them it says so.
 
 mod common;
@@ -35,13 +36,11 @@ fn displacements(dat: &Path) -> BTreeMap<i64, [f64; 3]> {
 }
 
 /// A copy of the deck (beside it, so includes resolve) whose first step prints every node's U;
-/// `None` for decks with parts (their node labels are not the global ones) or without a step.
+/// a deck with parts is written flat first, so that both solvers print its global labels.
+/// `None` for a deck without a step.
 fn with_node_print(deck: &Path) -> Option<PathBuf> {
     let loaded = twinmorph::deck::LoadedDeck::load(deck, &twinmorph::deck::ParseOptions::default()).ok()?;
-    if loaded.has_parts() {
-        return None;
-    }
-    let text = std::fs::read_to_string(deck).ok()?;
+    let text = if loaded.has_parts() { loaded.flattened_deck().0 } else { std::fs::read_to_string(deck).ok()? };
     let upper = text.to_ascii_uppercase();
     let step = upper.find("\n*STEP")?;
     let end = step + upper[step..].find("\n*END STEP")?;

@@ -340,13 +340,27 @@ fn builtin_can_solve(loaded: &LoadedDeck, model: &FeModel) -> anyhow::Result<Ste
     Ok(steps)
 }
 
+/// Abaqus' print control, which ccx does not read (it warns, and the adapter then takes the
+/// deck as not read as written): left out of the deck ccx gets, with a warning.
+const CCX_LEAVES_OUT: &[&str] = &["PREPRINT"];
+
 /// Run the whole deck (includes inlined) with ccx in a scratch directory; its `.dat` becomes the output.
 fn solve_calculix(loaded: &LoadedDeck, path: &std::path::Path, threads: usize, nodes: usize) -> Result<Outcome, CliError> {
     let files = loaded.write_files();
-    let text = if files.len() == 1 && !loaded.has_parts() {
+    let counts = &loaded.model.keyword_counts;
+    let left_out: Vec<&str> = CCX_LEAVES_OUT.iter().copied().filter(|k| counts.get(*k).is_some_and(|&n| n > 0)).collect();
+    let text = if files.len() == 1 && !loaded.has_parts() && left_out.is_empty() {
         String::from_utf8_lossy(&files[0].1).into_owned()
     } else {
-        let (text, omitted) = loaded.flattened_deck();
+        for k in &left_out {
+            let deck = &loaded.deck;
+            let first = deck.statements().into_iter().find(|st| deck.block(*st).keyword.name == *k);
+            let at = first.map(|st| format!("{}: ", deck.location(st.file, deck.block(st).line))).unwrap_or_default();
+            let name = loaded.model.keyword_name(k);
+            eprintln!("warning: {at}*{name} (x{}) left out of the deck ccx gets: ccx does not read it", counts[*k]);
+        }
+        let (mut text, omitted) = loaded.flat_model_deck_leaving_out(&left_out);
+        text.push_str(&twinmorph_deck::flatdeck::steps_text(&loaded.deck));
         for o in omitted {
             eprintln!("warning: {o}");
         }

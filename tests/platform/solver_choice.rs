@@ -295,6 +295,18 @@ fn with_real_ccx_and_no_abaqus_auto_picks_ccx_for_morph_and_solve() {
     let dat = std::fs::read_to_string(d.path().join("dload.dat")).unwrap();
     assert!(dat.contains("displacements (vx,vy,vz) for set ALL"), "{dat}");
 
+    // solve: Abaqus' print control, which ccx does not read, is left out of ccx's deck (it
+    // stopped the run as a deck not read as written) and the results are the same.
+    let deck = d.path().join("preprint.inp");
+    std::fs::write(&deck, format!("*PREPRINT, ECHO=NO, MODEL=NO, HISTORY=NO, CONTACT=NO\n{}", dload_deck())).unwrap();
+    let mut c = twinmorph(&bin_dir, Path::new("unused"));
+    real(&mut c);
+    let o = c.arg("solve").arg(&deck).args(["--solver", "calculix"]).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(err.contains("preprint.inp:1: *PREPRINT (x1) left out of the deck ccx gets"), "{err}");
+    assert_eq!(std::fs::read_to_string(d.path().join("preprint.dat")).unwrap(), dat);
+
     // solve: the built-in solver takes the deck ccx refuses, read in its own dialect.
     let deck = d.path().join("coupled.inp");
     std::fs::write(&deck, coupled_deck()).unwrap();
