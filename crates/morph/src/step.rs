@@ -428,7 +428,7 @@ impl<'p, 'a> Morph<'p, 'a> {
         (DistanceStats::from_samples(&samples), lost)
     }
 
-    /// Is this attempt to be rolled back, and redone without which BCs? `None`: keep it. The
+    /// Is this attempt to be rolled back, and redone how ([`Suspects`])? `None`: keep it. The
     /// fixed set's RMS must not rise and no more than [`MAX_LOST_SHARE`] of it lose coverage.
     pub fn suspect(&self, state: &MorphState, plan: &IterationPlan, record: &IterationRecord) -> Option<(Suspects, String)> {
         let before = state.records.last().map_or(self.nominal.stats.rms, |r| r.fixed.rms);

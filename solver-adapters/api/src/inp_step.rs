@@ -193,7 +193,8 @@ const MAX_EXPANSION_SHIFT: f64 = 0.25;
 
 /// `*NORMAL` for every (shell element, node) pair, each oriented like the element itself so
 /// that the expanded solid is never inverted; ccx then sees one normal per node and makes no
-/// knot, except where the averaged normal would tilt a thick element's solid over (box corners).
+/// knot, except where the averaged normal would tilt a thick element's solid over (box corners)
+/// or turn a small warped one inside out ([`element_normals`]).
 fn write_normals(w: &mut String, model: &FeModel, coords: &[[f64; 3]], normals: &[[f64; 3]]) -> Result<(), SolveError> {
     let mut any = false;
     for e in model.elements.iter().filter(|e| e.family.is_shell()) {
