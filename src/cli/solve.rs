@@ -106,6 +106,48 @@ fn bc_type(name: &str) -> Option<&'static [u8]> {
     })
 }
 
+/// The deck with each `*BOUNDARY` line that names a type (`SET, ENCASTRE`) written as the
+/// lines of its DOF ranges (`SET, 1, 6`), which ccx reads; and how many lines were so written.
+fn bc_types_as_ranges(text: &str) -> (String, usize) {
+    let (mut out, mut spelled, mut in_boundary) = (String::with_capacity(text.len()), 0, false);
+    for line in text.split_inclusive('\n') {
+        let body = line.trim_end_matches(['\r', '\n']);
+        let t = body.trim_start();
+        if t.starts_with('*') && !t.starts_with("**") {
+            let keyword: String = t.chars().take_while(|&c| c != ',').filter(|c| !c.is_whitespace()).collect();
+            in_boundary = keyword.eq_ignore_ascii_case("*BOUNDARY");
+        } else if in_boundary {
+            let fields: Vec<&str> = body.split(',').map(str::trim).collect();
+            let named = match fields.as_slice() {
+                [target, name] | [target, name, ""] => bc_type(&name.to_ascii_uppercase()).map(|dofs| (*target, dofs)),
+                _ => None,
+            };
+            if let Some((target, dofs)) = named {
+                let eol = &line[body.len()..];
+                for (first, last) in dof_runs(dofs) {
+                    out.push_str(&format!("{target}, {first}, {last}{eol}"));
+                }
+                spelled += 1;
+                continue;
+            }
+        }
+        out.push_str(line);
+    }
+    (out, spelled)
+}
+
+/// Consecutive runs of an increasing DOF list: [1, 5, 6] → (1, 1), (5, 6).
+fn dof_runs(dofs: &[u8]) -> Vec<(u8, u8)> {
+    let mut runs: Vec<(u8, u8)> = Vec::new();
+    for &d in dofs {
+        match runs.last_mut() {
+            Some(run) if run.1 + 1 == d => run.1 = d,
+            _ => runs.push((d, d)),
+        }
+    }
+    runs
+}
+
 const REFUSED_STEP_KEYWORDS: &[&str] = &[
     "DLOAD",
     "DSLOAD",
@@ -366,6 +408,12 @@ fn solve_calculix(loaded: &LoadedDeck, path: &std::path::Path, threads: usize, n
         }
         text
     };
+    let (text, spelled) = bc_types_as_ranges(&text);
+    if spelled > 0 {
+        eprintln!(
+            "note: {spelled} *BOUNDARY line(s) with a type name (ENCASTRE …) given to ccx as their DOF ranges: ccx does not read the names"
+        );
+    }
     let scratch = tempfile::Builder::new()
         .prefix("twinmorph-solve-")
         .tempdir()
@@ -473,6 +521,15 @@ fn solve_builtin(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn boundary_type_names_are_written_as_dof_ranges_for_ccx() {
+        let deck = "*NSET, NSET=A\r\n1\r\n*BOUNDARY\r\nA, ENCASTRE\r\nB, xsymm,\r\nC, 1, 3\r\n*CLOAD\r\nA, PINNED\r\n";
+        let (text, spelled) = bc_types_as_ranges(deck);
+        assert_eq!(spelled, 2);
+        assert_eq!(text, "*NSET, NSET=A\r\n1\r\n*BOUNDARY\r\nA, 1, 6\r\nB, 1, 1\r\nB, 5, 6\r\nC, 1, 3\r\n*CLOAD\r\nA, PINNED\r\n");
+        assert_eq!(dof_runs(&[2, 4, 6]), vec![(2, 2), (4, 4), (6, 6)]);
+    }
 
     fn builtin_args(deck: PathBuf) -> SolveArgs {
         SolveArgs {

@@ -295,17 +295,28 @@ fn with_real_ccx_and_no_abaqus_auto_picks_ccx_for_morph_and_solve() {
     let dat = std::fs::read_to_string(d.path().join("dload.dat")).unwrap();
     assert!(dat.contains("displacements (vx,vy,vz) for set ALL"), "{dat}");
 
-    // solve: Abaqus' print control, which ccx does not read, is left out of ccx's deck (it
-    // stopped the run as a deck not read as written) and the results are the same.
-    let deck = d.path().join("preprint.inp");
-    std::fs::write(&deck, format!("*PREPRINT, ECHO=NO, MODEL=NO, HISTORY=NO, CONTACT=NO\n{}", dload_deck())).unwrap();
-    let mut c = twinmorph(&bin_dir, Path::new("unused"));
-    real(&mut c);
-    let o = c.arg("solve").arg(&deck).args(["--solver", "calculix"]).output().unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(0), "{err}");
-    assert!(err.contains("preprint.inp:1: *PREPRINT (x1) left out of the deck ccx gets"), "{err}");
-    assert_eq!(std::fs::read_to_string(d.path().join("preprint.dat")).unwrap(), dat);
+    // solve: what ccx does not read in an Abaqus deck is given to it so that it does (it had
+    // stopped the run as a deck not read as written): print control is left out, and a BC type
+    // name is written as its DOF range. The results are the same.
+    let cases = [
+        (
+            "preprint",
+            format!("*PREPRINT, ECHO=NO, MODEL=NO, HISTORY=NO, CONTACT=NO\n{}", dload_deck()),
+            "preprint.inp:1: *PREPRINT (x1) left out of the deck ccx gets",
+        ),
+        ("encastre", dload_deck().replace("FIXED, 1, 6, 0", "FIXED, ENCASTRE"), "1 *BOUNDARY line(s) with a type name"),
+    ];
+    for (name, text, said) in cases {
+        let deck = d.path().join(format!("{name}.inp"));
+        std::fs::write(&deck, text).unwrap();
+        let mut c = twinmorph(&bin_dir, Path::new("unused"));
+        real(&mut c);
+        let o = c.arg("solve").arg(&deck).args(["--solver", "calculix"]).output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(0), "{err}");
+        assert!(err.contains(said), "{err}");
+        assert_eq!(std::fs::read_to_string(d.path().join(format!("{name}.dat"))).unwrap(), dat, "{name}");
+    }
 
     // solve: the built-in solver takes the deck ccx refuses, read in its own dialect.
     let deck = d.path().join("coupled.inp");
