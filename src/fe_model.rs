@@ -61,6 +61,12 @@ pub const MODEL_LOADS: &[&str] = &["BOUNDARY", "CLOAD", "DLOAD", "DSLOAD"];
 /// Kept in the model deck (their options nest under them) but inert once no pair uses them.
 const INERT_WITHOUT_CONTACT: &[&str] = &["SURFACEINTERACTION"];
 
+/// (file, line) of the first statement of keyword `k` (squeezed upper case) in the deck.
+pub fn first_site(deck: &LoadedDeck, k: &str) -> Option<(usize, usize)> {
+    let st = deck.deck.statements().into_iter().find(|st| deck.deck.block(*st).keyword.name == k)?;
+    Some((st.file, deck.deck.block(st).line))
+}
+
 /// Takes what the morph leaves out ([`MORPH_LEAVES_OUT`], the deck's own steps) off the
 /// model's unsupported features, and says so: one warning per keyword, at its first line.
 pub fn leave_out_for_morph(deck: &LoadedDeck, fe: &mut FeModel) -> Vec<String> {
@@ -68,11 +74,7 @@ pub fn leave_out_for_morph(deck: &LoadedDeck, fe: &mut FeModel) -> Vec<String> {
     let mut said = Vec::new();
     for k in MORPH_LEAVES_OUT.iter().chain(&["STEP"]) {
         let Some(&count) = model.keyword_counts.get(*k).filter(|&&n| n > 0) else { continue };
-        let first = || {
-            let st = deck.deck.statements().into_iter().find(|st| deck.deck.block(*st).keyword.name == *k)?;
-            Some((st.file, deck.deck.block(st).line))
-        };
-        let site = model.unmodelled_sites.get(*k).map(|s| (s.file, s.line)).or_else(first);
+        let site = model.unmodelled_sites.get(*k).map(|s| (s.file, s.line)).or_else(|| first_site(deck, k));
         let at = site.map(|(file, line)| format!("{}: ", deck.deck.location(file, line))).unwrap_or_default();
         let what = if *k == "STEP" { "the deck's own steps".to_string() } else { format!("*{}", model.keyword_name(k)) };
         said.push(format!("{at}{what} (x{count}) left out of the morph's load case; kept in the written deck"));

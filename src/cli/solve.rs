@@ -395,9 +395,8 @@ fn solve_calculix(loaded: &LoadedDeck, path: &std::path::Path, threads: usize, n
         String::from_utf8_lossy(&files[0].1).into_owned()
     } else {
         for k in &left_out {
-            let deck = &loaded.deck;
-            let first = deck.statements().into_iter().find(|st| deck.block(*st).keyword.name == *k);
-            let at = first.map(|st| format!("{}: ", deck.location(st.file, deck.block(st).line))).unwrap_or_default();
+            let site = crate::fe_model::first_site(loaded, k);
+            let at = site.map(|(file, line)| format!("{}: ", loaded.deck.location(file, line))).unwrap_or_default();
             let name = loaded.model.keyword_name(k);
             eprintln!("warning: {at}*{name} (x{}) left out of the deck ccx gets: ccx does not read it", counts[*k]);
         }
