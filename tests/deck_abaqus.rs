@@ -1,6 +1,8 @@
 //! The Abaqus samples: a CAE export with *Part/*Instance/*Assembly and *Tie (rivetopt), the
 //! nested-include WAVES set (missing generated mesh include), nodes inside an *Instance.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use twinmorph::deck::{Dialect, ErrorKind, LoadedDeck, ParseOptions};
 
@@ -115,4 +117,93 @@ fn waves_with_a_mesh_round_trips_every_file() {
     let re = LoadedDeck::from_bytes(Path::new("flat.inp"), flat.as_bytes(), &ParseOptions::default()).unwrap();
     assert_eq!(re.coords(), d.coords());
     assert_eq!(re.flat.elements[0].nodes, vec![1, 2, 3, 4]);
+}
+
+/// The nodes and S4 elements of a 4 × 2 plate of 10 mm cells, ids from `node0 + 1` and
+/// `elem0 + 1`, moved by `dx` in x.
+fn plate(node0: usize, elem0: usize, dx: f64) -> String {
+    let mut s = String::from("*NODE\n");
+    for j in 0..3 {
+        for i in 0..5 {
+            s.push_str(&format!("{}, {}, {}., 0.\n", node0 + j * 5 + i + 1, dx + 10.0 * i as f64, 10 * j));
+        }
+    }
+    s.push_str(&format!("*ELEMENT, TYPE=S4, ELSET=ALL{elem0}\n"));
+    for j in 0..2 {
+        for i in 0..4 {
+            let a = node0 + j * 5 + i + 1;
+            s.push_str(&format!("{}, {}, {}, {}, {}\n", elem0 + j * 4 + i + 1, a, a + 1, a + 6, a + 5));
+        }
+    }
+    s
+}
+
+/// The U rows (node, ux, uy, uz) of a `.dat`.
+fn displacements(dat: &Path) -> Vec<(i64, [f64; 3])> {
+    let text = std::fs::read_to_string(dat).unwrap_or_else(|e| panic!("{}: {e}", dat.display()));
+    text.lines()
+        .filter_map(|l| {
+            let f: Vec<f64> = l.split_whitespace().map(|x| x.parse().ok()).collect::<Option<_>>()?;
+            (f.len() == 4).then(|| (f[0] as i64, [f[1], f[2], f[3]]))
+        })
+        .collect()
+}
+
+/// Labels written `INSTANCE.LABEL` (assembly-level springs and sets, loads and BCs in the
+/// step) name the instances' nodes: `twinmorph solve` of the part deck gives what the same
+/// model written flat by hand gives, with the built-in solver and with ccx.
+#[test]
+fn instance_qualified_labels_solve_as_the_model_written_flat() {
+    let every: Vec<String> = (1..=15).map(|n| format!("P1.{n}")).chain((1..=15).map(|n| format!("P2.{n}"))).collect();
+    let parts = format!(
+        "*HEADING\ntwo plates on springs\n*PART, NAME=PLATE\n{}*SHELL SECTION, ELSET=ALL0, MATERIAL=STEEL\n1.0\n*END PART\n\
+*ASSEMBLY, NAME=A\n*INSTANCE, NAME=P1, PART=PLATE\n*END INSTANCE\n*INSTANCE, NAME=P2, PART=PLATE\n50., 0., 0.\n*END INSTANCE\n\
+*ELEMENT, TYPE=SPRINGA, ELSET=LINKS\n1, P1.5, P2.1\n2, P1.15, p2.11\n3, P1.10, P2.6\n*SPRING, ELSET=LINKS\n\n500.\n\
+*NSET, NSET=CLAMP\nP1.1, P1.6, P1.11\n*NSET, NSET=EVERY\n{}\n*END ASSEMBLY\n*MATERIAL, NAME=STEEL\n*ELASTIC\n210000., 0.3\n",
+        plate(0, 0, 0.0),
+        every.join(", ")
+    );
+    let by_hand = format!(
+        "{}{}*ELEMENT, TYPE=SPRINGA, ELSET=LINKS\n101, 5, 16\n102, 15, 26\n103, 10, 21\n*SPRING, ELSET=LINKS\n\n500.\n\
+*SHELL SECTION, ELSET=ALL0, MATERIAL=STEEL\n1.0\n*SHELL SECTION, ELSET=ALL8, MATERIAL=STEEL\n1.0\n\
+*NSET, NSET=CLAMP\n1, 6, 11\n*NSET, NSET=EVERY, GENERATE\n1, 30, 1\n*MATERIAL, NAME=STEEL\n*ELASTIC\n210000., 0.3\n",
+        plate(0, 0, 0.0),
+        plate(15, 8, 50.0)
+    );
+    let step = |right_edge: &str, load: &str, tip: &str| {
+        format!(
+            "*STEP\n*STATIC\n*BOUNDARY\nCLAMP, 1, 6\n{right_edge}, 2, 6\n*CLOAD\n{load}, 1, 100.\n{tip}, 3, 2.\n\
+*NODE PRINT, NSET=EVERY\nU\n*END STEP\n"
+        )
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let write = |name: &str, text: String| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    };
+    let qualified = write("parts.inp", format!("{parts}{}", step("P2.5", "P2.15", "P2.10")));
+    let flat = write("flat.inp", format!("{by_hand}{}", step("20", "30", "25")));
+    let solve = |deck: &Path, solver: &str| {
+        let o = common::bin().arg("solve").arg(deck).args(["--solver", solver]).output().unwrap();
+        assert_eq!(o.status.code(), Some(0), "{solver} {}: {}", deck.display(), String::from_utf8_lossy(&o.stderr));
+        displacements(&deck.with_extension("dat"))
+    };
+    let mut solvers = vec!["builtin"];
+    if common::ccx_available() {
+        solvers.push("calculix");
+    }
+    for solver in solvers {
+        let reference = solve(&flat, solver);
+        let ours = solve(&qualified, solver);
+        assert_eq!(ours.len(), 30, "{solver}");
+        let largest = reference.iter().map(|(_, u)| u.iter().map(|x| x * x).sum::<f64>().sqrt()).fold(0.0, f64::max);
+        // the springs carry the load into the clamped plate
+        assert!(reference.iter().any(|(id, u)| *id == 5 && u[0].abs() > 1e-3 * largest), "{solver}: {reference:?}");
+        for ((a, u), (b, v)) in ours.iter().zip(&reference) {
+            assert_eq!(a, b);
+            let diff = (0..3).map(|k| (u[k] - v[k]).powi(2)).sum::<f64>().sqrt();
+            assert!(diff <= 1e-9 * largest.max(1.0), "{solver} node {a}: {u:?} against {v:?}");
+        }
+    }
 }

@@ -425,7 +425,11 @@ fn write_morphed_deck(
 ) -> Result<(), CliError> {
     let files = if deck.has_parts() && args.flatten {
         deck.set_flat_coordinates(&node_coords(model, coords)).map_err(|e| CliError::Input(anyhow!("{e}")))?;
-        vec![(root_out.to_path_buf(), deck.flattened_deck().0.into_bytes())]
+        let (text, omitted) = deck.flattened_deck();
+        for o in omitted {
+            tracing::warn!("flattened deck: {o}");
+        }
+        vec![(root_out.to_path_buf(), text.into_bytes())]
     } else {
         deck.set_dense_coordinates_rounded(coords, DECK_DIGITS)
             .map_err(|e| CliError::Input(anyhow!("{e} (use --flatten to write the deck flattened)")))?;

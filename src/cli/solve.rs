@@ -70,6 +70,11 @@ impl Resolver<'_> {
                 let set = self.sets.get(name).ok_or_else(|| anyhow!("{}: node set {name} is not defined", self.at(src)))?;
                 set.iter().map(|id| dense(id).ok_or_else(|| anyhow!("{}: node {id} of set {name} is not defined", self.at(src)))).collect()
             }
+            // a deck without that instance may name a set so (ccx set names may hold a dot)
+            NodeRef::InstanceId(inst, label) => match self.deck.flat.instance_id(inst, *label, true) {
+                Some(g) => Ok(vec![dense(&g).ok_or_else(|| anyhow!("{}: node {label} of instance {inst} is not defined", self.at(src)))?]),
+                None => self.nodes(&NodeRef::Set(format!("{inst}.{label}")), src),
+            },
         }
     }
 
@@ -400,8 +405,10 @@ fn solve_calculix(loaded: &LoadedDeck, path: &std::path::Path, threads: usize, n
             let name = loaded.model.keyword_name(k);
             eprintln!("warning: {at}*{name} (x{}) left out of the deck ccx gets: ccx does not read it", counts[*k]);
         }
-        let (mut text, omitted) = loaded.flat_model_deck_leaving_out(&left_out);
-        text.push_str(&twinmorph_deck::flatdeck::steps_text(&loaded.deck));
+        let (mut text, mut omitted) = loaded.flat_model_deck_leaving_out(&left_out);
+        let (steps, unresolved) = loaded.steps_text();
+        text.push_str(&steps);
+        omitted.extend(unresolved);
         for o in omitted {
             eprintln!("warning: {o}");
         }

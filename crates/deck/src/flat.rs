@@ -106,7 +106,19 @@ pub struct FlatModel {
     pub nodal_thickness: Vec<(i64, f64)>,
     /// (node offset, element offset) per instance.
     pub instance_offsets: Vec<(i64, i64)>,
+    /// Upper-cased instance names, in the order of `instance_offsets`.
+    pub instance_names: Vec<String>,
     pub warnings: Vec<Warning>,
+}
+
+impl FlatModel {
+    /// The global id of label `label` of instance `instance` (upper-cased): a node's
+    /// (`nodes`) or an element's. `None` if there is no such instance.
+    pub fn instance_id(&self, instance: &str, label: i64, nodes: bool) -> Option<i64> {
+        let k = self.instance_names.iter().position(|n| n == instance)?;
+        let (n, e) = self.instance_offsets[k];
+        Some(label + if nodes { n } else { e })
+    }
 }
 
 struct Scope<'m> {
@@ -136,6 +148,7 @@ pub fn flatten(deck: &Deck, model: &Model) -> Result<FlatModel, DeckError> {
         let part = &model.parts[pi];
         let prefix = format!("{}.", inst.name);
         flat.instance_offsets.push((noff, eoff));
+        flat.instance_names.push(inst.name.clone());
         let max_n = part.mesh.nodes.iter().chain(&inst.mesh.nodes).map(|n| n.id).max().unwrap_or(0);
         let max_e = part.mesh.elements.iter().chain(&inst.mesh.elements).map(|e| e.id).max().unwrap_or(0);
         let sc = |mesh, part| Scope {
@@ -211,16 +224,27 @@ pub fn flatten(deck: &Deck, model: &Model) -> Result<FlatModel, DeckError> {
         for e in &sc.mesh.elements {
             let zero_ok = elements::allows_node_zero(&e.type_name);
             let mut nodes = Vec::with_capacity(e.nodes.len());
-            for &n in &e.nodes {
+            for (k, &n) in e.nodes.iter().enumerate() {
                 if n == 0 && zero_ok {
                     nodes.push(0);
                     continue;
                 }
-                let g = n + sc.node_off;
-                if !flat.node_index.contains_key(&g) {
-                    return Err(DeckError::at(deck.location(e.src.file, e.src.line), ErrorKind::UndefinedNode { element: e.id, node: n }));
+                let g = match e.instance_nodes.iter().find(|(p, _)| *p == k) {
+                    Some((_, inst)) => flat.instance_id(inst, n, true),
+                    None => Some(n + sc.node_off),
+                };
+                match g.filter(|g| flat.node_index.contains_key(g)) {
+                    Some(g) => nodes.push(g),
+                    None => {
+                        let kind = match e.instance_nodes.iter().find(|(p, _)| *p == k) {
+                            Some((_, inst)) => {
+                                ErrorKind::Invalid(format!("element {} names node {n} of instance {inst}, which is not defined", e.id))
+                            }
+                            None => ErrorKind::UndefinedNode { element: e.id, node: n },
+                        };
+                        return Err(DeckError::at(deck.location(e.src.file, e.src.line), kind));
+                    }
                 }
-                nodes.push(g);
             }
             let id = e.id + sc.elem_off;
             let element = FlatElement { id, type_name: e.type_name.clone(), nodes, src: e.src };
@@ -328,6 +352,7 @@ pub fn flatten(deck: &Deck, model: &Model) -> Result<FlatModel, DeckError> {
             let ids = match &t.item {
                 SetItem::Id(i) => vec![i + sc.node_off],
                 SetItem::Name(n) => lookup(&flat.nsets, &sc.prefix, n).cloned().unwrap_or_default(),
+                SetItem::InstanceId(inst, i) => flat.instance_id(inst, *i, true).into_iter().collect(),
             };
             flat.nodal_thickness.extend(ids.into_iter().map(|i| (i, t.thickness)));
         }
@@ -411,6 +436,10 @@ fn flat_coupling(
         }),
         Some(SetItem::Name(n)) => one_node(flat, sc, n).or_else(|| {
             unresolved.push(format!("{what} {n} is not a node set of one node"));
+            None
+        }),
+        Some(SetItem::InstanceId(inst, i)) => flat.instance_id(inst, *i, true).filter(|g| flat.node_index.contains_key(g)).or_else(|| {
+            unresolved.push(format!("{what} {inst}.{i} is not a defined node"));
             None
         }),
     };
@@ -498,6 +527,7 @@ fn flat_surface(flat: &FlatModel, sc: &Scope<'_>, s: &SurfaceDef, elem_index: &H
                 let map = if s.node_based { &flat.nsets } else { &flat.elsets };
                 lookup(map, &sc.prefix, n).cloned().unwrap_or_default()
             }
+            SetItem::InstanceId(inst, i) => flat.instance_id(inst, *i, s.node_based).into_iter().collect(),
         };
         for id in ids {
             if s.node_based {
@@ -548,6 +578,13 @@ fn resolve_set(
     for item in &s.items {
         match item {
             SetItem::Id(i) => ids.push(i + off),
+            SetItem::InstanceId(i, label) => match flat.instance_id(i, *label, nodes) {
+                Some(g) => ids.push(g),
+                None => flat.warnings.push(Warning {
+                    location: Some(deck.location(s.src.file, s.src.line)),
+                    message: format!("set {} names {i}.{label}, and {i} is not a defined instance", s.name),
+                }),
+            },
             SetItem::Name(n) => {
                 let map = if nodes { &flat.nsets } else { &flat.elsets };
                 match lookup(map, &prefix, n) {

@@ -112,25 +112,127 @@ pub fn inline_without_steps(deck: &Deck, leave_out: &[&str]) -> String {
     let map: HashMap<(usize, usize), usize> = deck.includes.iter().map(|i| ((i.from, i.block), i.to)).collect();
     let mut out = String::new();
     let mut in_step = false;
-    emit_file(deck, 0, &map, &mut in_step, &mut out, 0, Emit { steps: false, leave_out });
+    emit_file(deck, 0, &map, &mut in_step, &mut out, 0, Emit { steps: false, leave_out, relabel: None });
     out
 }
 
 /// The `*STEP … *END STEP` blocks of the deck, includes inside them inlined (data lines an
 /// included file adds to a step block too), in order.
 pub fn steps_text(deck: &Deck) -> String {
+    steps_text_emitted(deck, None)
+}
+
+/// [`steps_text`] of a deck with parts written flat: node and element labels written
+/// `INSTANCE.LABEL` are put on the flat model's global ids. Labels that name no node or
+/// element of the flat model stay as written and are listed in the second value.
+pub fn flat_steps_text(deck: &Deck, flat: &FlatModel) -> (String, Vec<String>) {
+    let relabel = Relabel::new(flat);
+    let text = steps_text_emitted(deck, Some(&relabel));
+    (text, relabel.unresolved.into_inner())
+}
+
+fn steps_text_emitted(deck: &Deck, relabel: Option<&Relabel<'_>>) -> String {
     let map: HashMap<(usize, usize), usize> = deck.includes.iter().map(|i| ((i.from, i.block), i.to)).collect();
     let mut out = String::new();
     let mut in_step = false;
-    emit_file(deck, 0, &map, &mut in_step, &mut out, 0, Emit { steps: true, leave_out: &[] });
+    emit_file(deck, 0, &map, &mut in_step, &mut out, 0, Emit { steps: true, leave_out: &[], relabel });
     out
 }
 
-/// What [`emit_file`] writes: the step blocks or the rest, less the `leave_out` keywords.
+/// What [`emit_file`] writes: the step blocks or the rest, less the `leave_out` keywords,
+/// with instance-qualified labels put on global ids where `relabel` is given.
 #[derive(Clone, Copy)]
 struct Emit<'a> {
     steps: bool,
     leave_out: &'a [&'a str],
+    relabel: Option<&'a Relabel<'a>>,
+}
+
+/// Which data fields of a keyword's lines name nodes or elements by label.
+#[derive(Clone, Copy, PartialEq)]
+enum Labels {
+    FirstNode,
+    FirstElement,
+    AllNodes,
+    AllElements,
+}
+
+fn labels_of(b: &Block) -> Option<Labels> {
+    Some(match b.keyword.name.as_str() {
+        "BOUNDARY" | "CLOAD" | "TEMPERATURE" | "CFLUX" => Labels::FirstNode,
+        "DLOAD" | "DFLUX" => Labels::FirstElement,
+        "NSET" if !b.keyword.has("GENERATE") => Labels::AllNodes,
+        "ELSET" if !b.keyword.has("GENERATE") => Labels::AllElements,
+        _ => return None,
+    })
+}
+
+/// Instance-qualified labels (`Part-1-1.40`) outside parts, put on the flat model's ids.
+struct Relabel<'a> {
+    flat: &'a FlatModel,
+    elements: HashSet<i64>,
+    unresolved: std::cell::RefCell<Vec<String>>,
+}
+
+impl<'a> Relabel<'a> {
+    fn new(flat: &'a FlatModel) -> Self {
+        let elements = flat.elements.iter().map(|e| e.id).collect();
+        Relabel { flat, elements, unresolved: Default::default() }
+    }
+
+    fn global(&self, field: &str, nodes: bool) -> Option<Result<i64, String>> {
+        let (inst, label) = crate::lex::instance_label(field)?;
+        let g = self.flat.instance_id(&inst, label, nodes);
+        let defined = |g: &i64| if nodes { self.flat.node_index.contains_key(g) } else { self.elements.contains(g) };
+        let what = if nodes { "node" } else { "element" };
+        Some(
+            g.filter(defined)
+                .ok_or_else(|| format!("{} names {what} {label} of instance {inst}, which the flat model does not hold", field.trim())),
+        )
+    }
+
+    /// The line with its labels replaced, or `None` where nothing changes.
+    fn line(&self, text: &str, labels: Labels, at: impl Fn() -> String) -> Option<String> {
+        let nodes = matches!(labels, Labels::FirstNode | Labels::AllNodes);
+        let all = matches!(labels, Labels::AllNodes | Labels::AllElements);
+        let mut changed = false;
+        let fields: Vec<String> = text
+            .split(',')
+            .enumerate()
+            .map(|(k, f)| match (k == 0 || all).then(|| self.global(f, nodes)).flatten() {
+                Some(Ok(g)) => {
+                    changed = true;
+                    let lead = &f[..f.len() - f.trim_start().len()];
+                    let trail = &f[f.trim_end().len()..];
+                    format!("{lead}{g}{trail}")
+                }
+                Some(Err(msg)) => {
+                    self.unresolved.borrow_mut().push(format!("{}: {msg}; left as written", at()));
+                    f.to_string()
+                }
+                None => f.to_string(),
+            })
+            .collect();
+        changed.then(|| fields.join(","))
+    }
+}
+
+/// The lines `r` of block `b` of file `fi`, relabelled where `relabel` is given.
+fn emit_block(out: &mut String, deck: &Deck, fi: usize, b: &Block, r: std::ops::Range<usize>, relabel: Option<&Relabel<'_>>) {
+    let f = &deck.files[fi];
+    let Some((relabel, labels)) = relabel.zip(labels_of(b)) else {
+        return emit_lines(out, f, r);
+    };
+    for i in r {
+        let l = &f.lines[i];
+        let new = (l.kind == crate::syntax::LineKind::Data)
+            .then(|| relabel.line(l.as_str(), labels, || deck.location(fi, i).to_string()))
+            .flatten();
+        match new {
+            Some(t) => push_line(out, t.as_bytes()),
+            None => push_line(out, &l.text),
+        }
+    }
 }
 
 fn emit_lines(out: &mut String, f: &SourceFile, r: std::ops::Range<usize>) {
@@ -183,7 +285,7 @@ fn emit_file(
             _ => {}
         }
         if *in_step == steps && !emit.leave_out.contains(&b.keyword.name.as_str()) {
-            emit_lines(out, f, r);
+            emit_block(out, deck, fi, b, r, emit.relabel);
         }
     }
 }
@@ -321,14 +423,14 @@ pub fn generate_flat(deck: &Deck, flat: &FlatModel, leave_out: &[&str]) -> (Stri
         omitted.push(format!("*{kw} x{count} (first at {first})"));
     }
     // Top-level blocks outside parts, the assembly and steps (materials, ...).
+    let relabel = Relabel::new(flat);
     for &(s, scope) in &scoped {
         let b = deck.block(s);
         if scope == Scope::TopLevel && b.keyword.name != "HEADING" && !leave_out.contains(&b.keyword.name.as_str()) {
-            for l in &deck.files[s.file].lines[block_range(&deck.files[s.file], s.block)] {
-                push_line(&mut out, &l.text);
-            }
+            emit_block(&mut out, deck, s.file, b, block_range(&deck.files[s.file], s.block), Some(&relabel));
         }
     }
+    omitted.extend(relabel.unresolved.into_inner());
     if !omitted.is_empty() {
         let mut head = String::from("** Not carried over to the flat deck:\n");
         for o in &omitted {

@@ -152,9 +152,29 @@ pub fn looks_integer(field: &str) -> bool {
     matches!(integer(field), Ok(("", _)))
 }
 
+/// An Abaqus instance-qualified label `INSTANCE.LABEL` (`Part-1-1.40`): the upper-cased
+/// instance name and the label. A set name such as `Part-1-1.Set-2` is none.
+pub fn instance_label(field: &str) -> Option<(String, i64)> {
+    let (inst, label) = field.trim().rsplit_once('.')?;
+    let inst = squeeze(inst);
+    if !inst.starts_with(|c: char| c.is_ascii_alphabetic()) || !looks_integer(label.trim()) {
+        return None;
+    }
+    Some((inst.to_ascii_uppercase(), label.trim().parse().ok()?))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn instance_labels_are_told_from_set_names_and_numbers() {
+        assert_eq!(instance_label(" Part-1-1.40 "), Some(("PART-1-1".into(), 40)));
+        assert_eq!(instance_label("wing_structure-1.1"), Some(("WING_STRUCTURE-1".into(), 1)));
+        for not in ["Part-1-1.Set-2", "1.5", ".5", "Part-1-1.", "EDGE", "-1.2"] {
+            assert_eq!(instance_label(not), None, "{not}");
+        }
+    }
 
     #[test]
     fn lines_keep_endings() {

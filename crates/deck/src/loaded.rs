@@ -128,9 +128,21 @@ impl LoadedDeck {
     /// is written after a morph (its part-local coordinates cannot be edited per instance);
     /// apply the new coordinates with [`Self::set_flat_coordinates`] first.
     pub fn flattened_deck(&self) -> (String, Vec<String>) {
-        let (mut text, omitted) = self.flat_model_deck();
-        text.push_str(&flatdeck::steps_text(&self.deck));
+        let (mut text, mut omitted) = self.flat_model_deck();
+        let (steps, unresolved) = self.steps_text();
+        text.push_str(&steps);
+        omitted.extend(unresolved);
         (text, omitted)
+    }
+
+    /// The steps as written (includes inlined), for a deck with parts on the flat model's
+    /// ids, with the labels that could not be put on them ([`flatdeck::flat_steps_text`]).
+    pub fn steps_text(&self) -> (String, Vec<String>) {
+        if self.has_parts() {
+            flatdeck::flat_steps_text(&self.deck, &self.flat)
+        } else {
+            (flatdeck::steps_text(&self.deck), Vec::new())
+        }
     }
 
     /// Set global coordinates in the flat view only (deck lines untouched), for decks that

@@ -121,3 +121,18 @@ fn empty_fields_are_zero_and_editable() {
     let out = String::from_utf8(d.write_files()[0].1.clone()).unwrap();
     assert_eq!(out, "*NODE\n1, 1.5, 0.25, 2.\n2,,1., -3.\n3, 0., 1., 0.\n*ELEMENT, TYPE=S3\n1, 1, 2, 3\n");
 }
+
+#[test]
+fn instance_qualified_labels_in_steps_are_written_on_global_ids() {
+    let two = PARTS.replace("*Assembly, name=A\n", "*Assembly, name=A\n*Instance, name=I0, part=P\n*End Instance\n");
+    let steps =
+        "*Step\n*Static\n*Cload\nI1.2, 3, 1.\n i1.3 ,1, 2.\nI1.7, 1, 1.\nI9.1, 2, 1.\nI1.EDGE, 1, 2.\n*Dload\nI1.1, P, 0.5\n*End Step\n";
+    let d = from(&(two + steps), Dialect::Abaqus);
+    let (flat, omitted) = d.flattened_deck();
+    // I0 holds nodes 1–3 and element 1, so I1's node 2 is 5 and its element 1 is 2
+    let tail = &flat[flat.find("*Step").unwrap()..];
+    assert!(tail.contains("\n5, 3, 1.\n 6 ,1, 2.\nI1.7, 1, 1.\nI9.1, 2, 1.\nI1.EDGE, 1, 2.\n*Dload\n2, P, 0.5\n"), "{tail}");
+    assert_eq!(omitted.len(), 2, "{omitted:?}");
+    assert!(omitted[0].starts_with("t.inp:") && omitted[0].contains("I1.7 names node 7 of instance I1"), "{omitted:?}");
+    assert!(omitted[1].contains("I9.1 names node 1 of instance I9, which the flat model does not hold; left as written"), "{omitted:?}");
+}

@@ -507,8 +507,16 @@ impl<'d> Builder<'d> {
         for r in recs {
             let eid = id(deck, r.src, r.fields.first().copied().unwrap_or(""), "element")?;
             let mut nodes = Vec::with_capacity(r.fields.len().saturating_sub(1));
+            let mut instance_nodes = Vec::new();
             for f in r.fields[1..].iter().filter(|f| !f.is_empty()) {
-                let n = int(deck, r.src, f, "node id")?;
+                let qualified = lex::instance_label(f).filter(|_| self.scope == Scope::Top);
+                let n = match qualified {
+                    Some((inst, label)) => {
+                        instance_nodes.push((nodes.len(), inst));
+                        label
+                    }
+                    None => int(deck, r.src, f, "node id")?,
+                };
                 if !(n == 0 && zero_ok) && (n <= 0 || n > records::MAX_ID) {
                     return Err(err(deck, r.src, ErrorKind::IdOutOfRange { what: "node", id: n }));
                 }
@@ -532,7 +540,7 @@ impl<'d> Builder<'d> {
             } else {
                 *self.model.unknown_element_types.entry(t.to_string()).or_default() += 1;
             }
-            let def = ElementDef { id: eid, type_name: t.to_string(), nodes, src: r.src };
+            let def = ElementDef { id: eid, type_name: t.to_string(), nodes, instance_nodes, src: r.src };
             match self.seen_elements.get(&(key, eid)).copied() {
                 Some((first, i)) => {
                     self.warn_redefined("element", eid, r.src, first);

@@ -35,6 +35,9 @@ pub struct ElementDef {
     /// Upper-cased type name.
     pub type_name: String,
     pub nodes: Vec<i64>,
+    /// Nodes written as `INSTANCE.LABEL` (assembly-level elements): (position in `nodes`,
+    /// upper-cased instance); `nodes` holds the instance's own label there.
+    pub instance_nodes: Vec<(usize, String)>,
     pub src: Src,
 }
 
@@ -43,6 +46,8 @@ pub struct ElementDef {
 pub enum SetItem {
     Id(i64),
     Name(String),
+    /// `INSTANCE.LABEL` at the assembly level: the upper-cased instance and its own label.
+    InstanceId(String, i64),
 }
 
 #[derive(Debug, Clone, PartialEq)]

@@ -96,9 +96,7 @@ pub fn real(deck: &Deck, src: Src, field: &str, what: &str) -> Result<f64, DeckE
 }
 
 pub fn int(deck: &Deck, src: Src, field: &str, what: &str) -> Result<i64, DeckError> {
-    if let Some((inst, label)) =
-        field.trim().rsplit_once('.').filter(|(i, l)| i.starts_with(|c: char| c.is_ascii_alphabetic()) && lex::looks_integer(l))
-    {
+    if let Some((inst, label)) = lex::instance_label(field) {
         let msg = format!(
             "`{}` names {what} {label} of instance {inst}: instance-qualified labels are not supported",
             clip(field.trim(), QUOTE_MAX)
@@ -161,6 +159,8 @@ pub fn set_items(deck: &Deck, recs: &[Rec<'_>], generate: bool, what: &'static s
             for f in r.fields.iter().filter(|f| !f.is_empty()) {
                 if lex::looks_integer(f) {
                     items.push(SetItem::Id(id(deck, r.src, f, what)?));
+                } else if let Some((inst, label)) = lex::instance_label(f) {
+                    items.push(SetItem::InstanceId(inst, label));
                 } else if could_be_label(f) {
                     items.push(SetItem::Name(lex::squeeze(f).to_ascii_uppercase()));
                 } else {

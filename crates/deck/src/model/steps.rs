@@ -12,6 +12,8 @@ use crate::Deck;
 pub enum NodeRef {
     Id(i64),
     Set(String),
+    /// `INSTANCE.LABEL`: the upper-cased instance and its own node label.
+    InstanceId(String, i64),
 }
 
 /// The DOFs of a `*BOUNDARY` record: a range `first..=last`, or a type name (`ENCASTRE` …).
@@ -96,6 +98,9 @@ fn node_ref(deck: &Deck, r: &Rec<'_>) -> Result<NodeRef, DeckError> {
     }
     if f.starts_with(|c: char| c.is_ascii_digit() || c == '-' || c == '+') {
         return Ok(NodeRef::Id(int(deck, r.src, f, "node id")?));
+    }
+    if let Some((inst, label)) = crate::lex::instance_label(f) {
+        return Ok(NodeRef::InstanceId(inst, label));
     }
     Ok(NodeRef::Set(f.to_ascii_uppercase()))
 }
