@@ -113,30 +113,34 @@ fn bc_type(name: &str) -> Option<&'static [u8]> {
 
 /// The deck with each `*BOUNDARY` line that names a type (`SET, ENCASTRE`) written as the
 /// lines of its DOF ranges (`SET, 1, 6`), which ccx reads; and how many lines were so written.
+/// The text is read as ccx reads it, by the deck's own reader.
 fn bc_types_as_ranges(text: &str) -> (String, usize) {
-    let (mut out, mut spelled, mut in_boundary) = (String::with_capacity(text.len()), 0, false);
-    for line in text.split_inclusive('\n') {
-        let body = line.trim_end_matches(['\r', '\n']);
-        let t = body.trim_start();
-        if t.starts_with('*') && !t.starts_with("**") {
-            let keyword: String = t.chars().take_while(|&c| c != ',').filter(|c| !c.is_whitespace()).collect();
-            in_boundary = keyword.eq_ignore_ascii_case("*BOUNDARY");
-        } else if in_boundary {
-            let fields: Vec<&str> = body.split(',').map(str::trim).collect();
-            let named = match fields.as_slice() {
-                [target, name] | [target, name, ""] => bc_type(&name.to_ascii_uppercase()).map(|dofs| (*target, dofs)),
-                _ => None,
-            };
-            if let Some((target, dofs)) = named {
-                let eol = &line[body.len()..];
+    let opts = twinmorph_deck::ParseOptions { dialect: twinmorph_deck::Dialect::Calculix, ..Default::default() };
+    let Ok((file, _)) = twinmorph_deck::parse::parse_source(std::path::Path::new("ccx.inp"), text.as_bytes(), &opts) else {
+        return (text.to_string(), 0);
+    };
+    let boundary: std::collections::HashSet<usize> =
+        file.blocks.iter().filter(|b| b.keyword.name == "BOUNDARY").flat_map(|b| b.data.iter().copied()).collect();
+    let (mut out, mut spelled) = (String::with_capacity(text.len()), 0);
+    for (i, line) in file.lines.iter().enumerate() {
+        let eol = String::from_utf8_lossy(line.ending.as_bytes());
+        let fields: Vec<&str> = line.as_str().split(',').map(str::trim).collect();
+        let named = match fields.as_slice() {
+            [target, name] | [target, name, ""] if boundary.contains(&i) => bc_type(&name.to_ascii_uppercase()).map(|dofs| (*target, dofs)),
+            _ => None,
+        };
+        match named {
+            Some((target, dofs)) => {
                 for (first, last) in dof_runs(dofs) {
                     out.push_str(&format!("{target}, {first}, {last}{eol}"));
                 }
                 spelled += 1;
-                continue;
+            }
+            None => {
+                out.push_str(&String::from_utf8_lossy(&line.text));
+                out.push_str(&eol);
             }
         }
-        out.push_str(line);
     }
     (out, spelled)
 }
@@ -530,10 +534,13 @@ mod tests {
 
     #[test]
     fn boundary_type_names_are_written_as_dof_ranges_for_ccx() {
-        let deck = "*NSET, NSET=A\r\n1\r\n*BOUNDARY\r\nA, ENCASTRE\r\nB, xsymm,\r\nC, 1, 3\r\n*CLOAD\r\nA, PINNED\r\n";
+        let deck = "*NSET, NSET=A\r\n1\r\n*BOUNDARY\r\nA, ENCASTRE\r\nB, xsymm,\r\nC, 1, 3\r\n*CLOAD\r\nA, PINNED\r\n  *boundary\r\n** A, PINNED\r\nD, PINNED";
         let (text, spelled) = bc_types_as_ranges(deck);
-        assert_eq!(spelled, 2);
-        assert_eq!(text, "*NSET, NSET=A\r\n1\r\n*BOUNDARY\r\nA, 1, 6\r\nB, 1, 1\r\nB, 5, 6\r\nC, 1, 3\r\n*CLOAD\r\nA, PINNED\r\n");
+        assert_eq!(spelled, 3);
+        assert_eq!(
+            text,
+            "*NSET, NSET=A\r\n1\r\n*BOUNDARY\r\nA, 1, 6\r\nB, 1, 1\r\nB, 5, 6\r\nC, 1, 3\r\n*CLOAD\r\nA, PINNED\r\n  *boundary\r\n** A, PINNED\r\nD, 1, 3"
+        );
         assert_eq!(dof_runs(&[2, 4, 6]), vec![(2, 2), (4, 4), (6, 6)]);
     }
 
