@@ -103,6 +103,8 @@ pub struct FlatModel {
     pub mpcs: Vec<(String, Vec<i64>)>,
     pub ties: Vec<FlatTie>,
     pub couplings: Vec<FlatCoupling>,
+    /// Surfaces by name, qualified like sets (`INST.NAME`).
+    pub surfaces: BTreeMap<String, FlatSurface>,
     pub nodal_thickness: Vec<(i64, f64)>,
     /// (node offset, element offset) per instance.
     pub instance_offsets: Vec<(i64, i64)>,
@@ -272,7 +274,6 @@ pub fn flatten(deck: &Deck, model: &Model) -> Result<FlatModel, DeckError> {
         }
     }
     // Pass 3: sections, surfaces, constraints.
-    let mut surfaces: HashMap<String, FlatSurface> = HashMap::new();
     let elem_index: HashMap<i64, usize> = flat.elements.iter().enumerate().map(|(i, e)| (e.id, i)).collect();
     for sc in &scopes {
         for s in &sc.mesh.sections {
@@ -287,9 +288,9 @@ pub fn flatten(deck: &Deck, model: &Model) -> Result<FlatModel, DeckError> {
             let surface = flat_surface(&flat, sc, s, &elem_index);
             let key = qualify(&sc.prefix, &s.name);
             if let Some(a) = &asm_prefix {
-                surfaces.insert(format!("{a}{key}"), surface.clone());
+                flat.surfaces.insert(format!("{a}{key}"), surface.clone());
             }
-            surfaces.insert(key, surface);
+            flat.surfaces.insert(key, surface);
         }
         for t in &sc.mesh.ties {
             let mut tie = FlatTie {
@@ -303,7 +304,7 @@ pub fn flatten(deck: &Deck, model: &Model) -> Result<FlatModel, DeckError> {
                 src: t.src,
             };
             for (slave, master) in &t.pairs {
-                let get = |n: &str| surfaces.get(&qualify(&sc.prefix, n)).or_else(|| surfaces.get(n));
+                let get = |n: &str| flat.surfaces.get(&qualify(&sc.prefix, n)).or_else(|| flat.surfaces.get(n));
                 match (get(slave), get(master)) {
                     (Some(s), Some(m)) => {
                         let mut nodes: Vec<i64> = s.faces.iter().flatten().copied().collect();
@@ -330,7 +331,7 @@ pub fn flatten(deck: &Deck, model: &Model) -> Result<FlatModel, DeckError> {
             }
         }
         for c in &sc.mesh.couplings {
-            let fc = flat_coupling(&flat, sc, c, &surfaces, &elem_index);
+            let fc = flat_coupling(&flat, sc, c, &elem_index);
             if fc.unresolved.is_empty() && fc.reference.is_none() && fc.nodes.is_empty() && fc.pinned.is_empty() {
                 let what = if c.kind == CouplingKind::RigidBody { "*RIGID BODY" } else { "*COUPLING" };
                 let message = format!("{what} names no node (no reference node, no members); it constrains nothing and is left out");
@@ -420,13 +421,7 @@ fn uneven_node_weights(mesh: &Mesh, members: &[CouplingMembers]) -> Option<Strin
     })
 }
 
-fn flat_coupling(
-    flat: &FlatModel,
-    sc: &Scope<'_>,
-    c: &CouplingDef,
-    surfaces: &HashMap<String, FlatSurface>,
-    elem_index: &HashMap<i64, usize>,
-) -> FlatCoupling {
+fn flat_coupling(flat: &FlatModel, sc: &Scope<'_>, c: &CouplingDef, elem_index: &HashMap<i64, usize>) -> FlatCoupling {
     let mut unresolved = Vec::new();
     let node = |item: &Option<SetItem>, what: &str, unresolved: &mut Vec<String>| match item {
         None => None,
@@ -454,7 +449,7 @@ fn flat_coupling(
     let (mut nodes, mut pinned, mut node_surface, mut faces) = (Vec::new(), Vec::new(), false, Vec::new());
     for m in &c.members {
         match m {
-            CouplingMembers::Surface(s) => match surfaces.get(&qualify(&sc.prefix, s)).or_else(|| surfaces.get(s)) {
+            CouplingMembers::Surface(s) => match flat.surfaces.get(&qualify(&sc.prefix, s)).or_else(|| flat.surfaces.get(s)) {
                 Some(surface) => {
                     node_surface |= surface.node_based;
                     nodes.extend(surface.faces.iter().flatten().copied());
@@ -511,15 +506,18 @@ fn flat_coupling(
 
 /// A surface on global ids: each member's nodes (one node, or one element face), and for an
 /// element-based surface its (element, face label) pairs.
-#[derive(Debug, Clone)]
-struct FlatSurface {
-    node_based: bool,
-    faces: Vec<Vec<i64>>,
-    elements: Vec<(i64, String)>,
+#[derive(Debug, Clone, PartialEq)]
+pub struct FlatSurface {
+    pub node_based: bool,
+    pub faces: Vec<Vec<i64>>,
+    pub elements: Vec<(i64, String)>,
+    /// Members that name no node, or no element face of the flat model.
+    pub missed: usize,
+    pub src: Src,
 }
 
 fn flat_surface(flat: &FlatModel, sc: &Scope<'_>, s: &SurfaceDef, elem_index: &HashMap<i64, usize>) -> FlatSurface {
-    let mut surface = FlatSurface { node_based: s.node_based, faces: Vec::new(), elements: Vec::new() };
+    let mut surface = FlatSurface { node_based: s.node_based, faces: Vec::new(), elements: Vec::new(), missed: 0, src: s.src };
     for (item, label) in &s.items {
         let ids: Vec<i64> = match item {
             SetItem::Id(i) => vec![i + if s.node_based { sc.node_off } else { sc.elem_off }],
@@ -529,15 +527,21 @@ fn flat_surface(flat: &FlatModel, sc: &Scope<'_>, s: &SurfaceDef, elem_index: &H
             }
             SetItem::InstanceId(inst, i) => flat.instance_id(inst, *i, s.node_based).into_iter().collect(),
         };
+        if ids.is_empty() {
+            surface.missed += 1;
+        }
         for id in ids {
             if s.node_based {
                 surface.faces.push(vec![id]);
-            } else if let Some(&ei) = elem_index.get(&id) {
-                let e = &flat.elements[ei];
-                if let Some(f) = elements::face(&e.type_name, label) {
+                continue;
+            }
+            let face = elem_index.get(&id).and_then(|&ei| Some((&flat.elements[ei], elements::face(&flat.elements[ei].type_name, label)?)));
+            match face {
+                Some((e, f)) => {
                     surface.faces.push(f.iter().filter_map(|&k| e.nodes.get(k).copied()).collect());
                     surface.elements.push((id, label.clone()));
                 }
+                None => surface.missed += 1,
             }
         }
     }

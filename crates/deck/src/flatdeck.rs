@@ -97,6 +97,34 @@ fn write_ties(deck: &Deck, flat: &FlatModel, out: &mut String, omitted: &mut Vec
     }
 }
 
+/// Surfaces on global ids under their flat names. One whose members do not all resolve is
+/// not written (a load on part of it would be silently wrong) and is listed in `omitted`.
+fn write_surfaces(deck: &Deck, flat: &FlatModel, out: &mut String, omitted: &mut Vec<String>) {
+    // a surface of the assembly has a second, assembly-qualified name: list it by the shorter
+    let mut lost: std::collections::BTreeMap<(usize, usize), &str> = Default::default();
+    for (name, s) in &flat.surfaces {
+        if s.missed > 0 || s.faces.is_empty() {
+            let e = lost.entry((s.src.file, s.src.line)).or_insert(name);
+            if name.len() < e.len() {
+                *e = name;
+            }
+        } else if s.node_based {
+            let _ = writeln!(out, "*SURFACE, NAME={name}, TYPE=NODE");
+            for f in &s.faces {
+                let _ = writeln!(out, "{}", f[0]);
+            }
+        } else {
+            write_element_surface(out, name, &s.elements);
+        }
+    }
+    for ((file, line), name) in lost {
+        let s = &flat.surfaces[name];
+        let what = if s.node_based { "node" } else { "element face" };
+        let at = deck.location(file, line);
+        omitted.push(format!("*SURFACE {name}: {} member(s) name no {what} of the flat model (at {at})", s.missed.max(1)));
+    }
+}
+
 fn write_element_surface(out: &mut String, name: &str, faces: &[(i64, String)]) {
     let _ = writeln!(out, "*SURFACE, NAME={name}, TYPE=ELEMENT");
     for (e, label) in faces {
@@ -350,6 +378,7 @@ pub fn generate_flat(deck: &Deck, flat: &FlatModel, leave_out: &[&str]) -> (Stri
         let _ = writeln!(out, "*ELSET, ELSET={name}");
         write_ids(&mut out, ids.iter().copied());
     }
+    write_surfaces(deck, flat, &mut out, &mut omitted);
     let order = deck.read_order();
     let data_of: HashMap<(usize, usize), &[DataLine]> =
         order.blocks.iter().map(|lb| ((lb.stmt.file, deck.block(lb.stmt).line), lb.data.as_slice())).collect();
@@ -396,6 +425,7 @@ pub fn generate_flat(deck: &Deck, flat: &FlatModel, leave_out: &[&str]) -> (Stri
         "MPC",
         "NORMAL",
         "TIE",
+        "SURFACE",
         "RIGIDBODY",
         "COUPLING",
         "KINEMATIC",

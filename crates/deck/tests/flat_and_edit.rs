@@ -102,14 +102,17 @@ fn shared_part_is_written_flattened_on_request() {
 
 #[test]
 fn part_deck_flat_deck_lists_what_it_leaves_out() {
-    let text = PARTS.replace("*End Assembly", "*Surface, type=NODE, name=S\nFIX\n*Tie, name=T\nS, S\n*End Assembly");
+    let surfaces = "*Surface, type=NODE, name=S\nFIX\n*Surface, name=TOP\nI1.1, SPOS\n*Surface, name=BAD\nI1.E, SPOS\nNOSUCH, S1\n";
+    let text = PARTS.replace("*End Assembly", &format!("{surfaces}*Tie, name=T\nS, S\n*End Assembly"));
     let d = from(&text, Dialect::Abaqus);
     let (flat, omitted) = d.flat_model_deck();
     assert_eq!(omitted.len(), 2, "{omitted:?}");
-    assert!(omitted.iter().any(|o| o.starts_with("*SURFACE x1 (first at t.inp:")), "{omitted:?}");
+    // surfaces are written on global ids, unless a member is lost
+    assert!(flat.contains("\n*SURFACE, NAME=S, TYPE=NODE\n3\n*SURFACE, NAME=TOP, TYPE=ELEMENT\n1, SPOS\n"), "{flat}");
+    assert!(omitted[0].starts_with("*SURFACE BAD: 1 member(s) name no element face of the flat model (at t.inp:"), "{omitted:?}");
     // a tie is written again on global ids, but this one's master is a node surface
-    assert!(omitted.iter().any(|o| o.starts_with("*TIE T without master element faces (at t.inp:")), "{omitted:?}");
-    assert!(flat.contains("** Not carried over to the flat deck:\n**   *TIE T") && flat.contains("\n**   *SURFACE x1"), "{flat}");
+    assert!(omitted[1].starts_with("*TIE T without master element faces (at t.inp:"), "{omitted:?}");
+    assert!(flat.contains("** Not carried over to the flat deck:\n**   *SURFACE BAD") && flat.contains("\n**   *TIE T"), "{flat}");
 }
 
 #[test]

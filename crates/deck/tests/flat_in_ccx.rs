@@ -151,3 +151,47 @@ fn a_tie_in_the_assembly_and_springs_in_a_part_run_in_ccx_as_without_parts() {
         assert!(diff <= 1e-9 * largest.max(1.0), "node {a}: {u:?} against {v:?}");
     }
 }
+
+/// A part's element surface and instance-qualified labels reach ccx on global ids: a pressure
+/// on one instance's surface and a force on the other's node, in the step as written, give
+/// what the same model written without parts gives.
+#[test]
+fn a_part_surface_and_qualified_labels_in_the_step_run_in_ccx_as_without_parts() {
+    if !ccx_available() {
+        return;
+    }
+    let part = plate_block(0, 0, 0.0).replace("ALL0", "ALL").replace("SPR0", "SPR");
+    let deck = format!(
+        "*HEADING\ntwo plates\n*PART, NAME=PLATE\n{part}*SPRING, ELSET=SPR\n\n50.\n*SURFACE, NAME=TOP, TYPE=ELEMENT\nALL, SPOS\n\
+*SHELL SECTION, ELSET=ALL, MATERIAL=STEEL\n1.0\n*END PART\n*ASSEMBLY, NAME=A\n*INSTANCE, NAME=P1, PART=PLATE\n*END INSTANCE\n\
+*INSTANCE, NAME=P2, PART=PLATE\n40., 0., 0.\n*END INSTANCE\n*NSET, NSET=HELD\nP1.1, P1.6, P1.11, P2.1, P2.6, P2.11\n\
+*NSET, NSET=EVERY, INSTANCE=P1, GENERATE\n1, 15, 1\n*NSET, NSET=EVERY, INSTANCE=P2, GENERATE\n1, 15, 1\n*END ASSEMBLY\n\
+*MATERIAL, NAME=STEEL\n*ELASTIC\n210000., 0.3\n*STEP\n*STATIC\n*BOUNDARY\nHELD, 1, 6\n*DSLOAD\nP1.TOP, P, 0.01\n\
+*CLOAD\nP2.15, 3, 2.\n*NODE PRINT, NSET=EVERY\nU\n*END STEP\n"
+    );
+    let by_hand = format!(
+        "{}{}*SPRING, ELSET=SPR0\n\n50.\n*SPRING, ELSET=SPR20\n\n50.\n\
+*SHELL SECTION, ELSET=ALL0, MATERIAL=STEEL\n1.0\n*SHELL SECTION, ELSET=ALL20, MATERIAL=STEEL\n1.0\n\
+*SURFACE, NAME=T1, TYPE=ELEMENT\nALL0, SPOS\n*NSET, NSET=HELD\n1, 6, 11, 16, 21, 26\n*NSET, NSET=EVERY, GENERATE\n1, 30, 1\n\
+*MATERIAL, NAME=STEEL\n*ELASTIC\n210000., 0.3\n*STEP\n*STATIC\n*BOUNDARY\nHELD, 1, 6\n*DSLOAD\nT1, P, 0.01\n\
+*CLOAD\n30, 3, 2.\n*NODE PRINT, NSET=EVERY\nU\n*END STEP\n",
+        plate_block(0, 0, 0.0),
+        plate_block(15, 20, 40.0)
+    );
+    let d = LoadedDeck::from_bytes(std::path::Path::new("parts.inp"), deck.as_bytes(), &ParseOptions::default()).unwrap();
+    let (flat, omitted) = d.flattened_deck();
+    assert!(omitted.is_empty(), "{omitted:?}");
+    let dir = tempfile::tempdir().unwrap();
+    let ours = ccx_displacements(dir.path(), "flat", &flat);
+    let reference = ccx_displacements(dir.path(), "by_hand", &by_hand);
+    assert_eq!(ours.len(), 30);
+    let largest = reference.iter().map(|(_, u)| u.iter().map(|x| x * x).sum::<f64>().sqrt()).fold(0.0, f64::max);
+    // both loads act: the pressed plate and the pushed one move
+    assert!(reference.iter().any(|(id, u)| *id == 15 && u[2].abs() > 1e-3 * largest), "{reference:?}");
+    assert!(reference.iter().any(|(id, u)| *id == 30 && u[2].abs() > 1e-3 * largest), "{reference:?}");
+    for ((a, u), (b, v)) in ours.iter().zip(&reference) {
+        assert_eq!(a, b);
+        let diff = (0..3).map(|k| (u[k] - v[k]).powi(2)).sum::<f64>().sqrt();
+        assert!(diff <= 1e-9 * largest.max(1.0), "node {a}: {u:?} against {v:?}");
+    }
+}

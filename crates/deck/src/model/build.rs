@@ -312,9 +312,10 @@ impl<'d> Builder<'d> {
                     .iter()
                     .filter_map(|r| {
                         let f0 = *r.fields.first()?;
-                        let item = match lex::parse_int(f0) {
-                            Ok(v) => SetItem::Id(v),
-                            Err(_) => SetItem::Name(lex::squeeze(f0).to_ascii_uppercase()),
+                        let item = match (lex::parse_int(f0), lex::instance_label(f0)) {
+                            (Ok(v), _) => SetItem::Id(v),
+                            (_, Some((inst, label))) => SetItem::InstanceId(inst, label),
+                            _ => SetItem::Name(lex::squeeze(f0).to_ascii_uppercase()),
                         };
                         Some((item, r.fields.get(1).map(|s| lex::squeeze(s).to_ascii_uppercase()).unwrap_or_default()))
                     })
