@@ -33,6 +33,10 @@ pub struct SolveArgs {
     pub solver: SolverArg,
     #[command(flatten)]
     pub preference: super::solvers::SolverPreference,
+    /// Wall-clock limit of the ccx run, seconds (default: scaled with the model size; see
+    /// README "Timeouts").
+    #[arg(long, allow_hyphen_values = true)]
+    pub timeout: Option<f64>,
 }
 
 /// Accumulated prescribed DOFs and loads of one step (dense node, DOF 0..6 → value).
@@ -299,6 +303,8 @@ fn to_case(model: &FeModel, steps: &Steps, s: &StepData) -> anyhow::Result<Stati
 
 pub fn run(args: SolveArgs) -> Result<Outcome, CliError> {
     let threads = super::limits::thread_count(args.threads)?;
+    // a bad --timeout is a usage error whichever solver then runs
+    super::limits::solve_timeout(args.timeout, 0)?;
     let candidates = candidates(&args, threads)?;
     let path = args.output.clone().unwrap_or_else(|| args.deck.with_extension("dat"));
     // each solver judges the deck as read in its own dialect (the built-in solver's: detected)
@@ -320,7 +326,7 @@ pub fn run(args: SolveArgs) -> Result<Outcome, CliError> {
         eprintln!("warning: {w}");
     }
     match kind {
-        SolverKind::Calculix => solve_calculix(&l.deck, &path, threads, l.model.coords.len()),
+        SolverKind::Calculix => solve_calculix(&l.deck, &path, threads, args.timeout, l.model.coords.len()),
         _ => {
             let steps = builtin_can_solve(&l.deck, &l.model).map_err(CliError::Input)?;
             solve_builtin(&args, &l.deck, &l.model, &steps, &path, threads)
@@ -396,7 +402,13 @@ fn builtin_can_solve(loaded: &LoadedDeck, model: &FeModel) -> anyhow::Result<Ste
 const CCX_LEAVES_OUT: &[&str] = &["PREPRINT"];
 
 /// Run the whole deck (includes inlined) with ccx in a scratch directory; its `.dat` becomes the output.
-fn solve_calculix(loaded: &LoadedDeck, path: &std::path::Path, threads: usize, nodes: usize) -> Result<Outcome, CliError> {
+fn solve_calculix(
+    loaded: &LoadedDeck,
+    path: &std::path::Path,
+    threads: usize,
+    timeout: Option<f64>,
+    nodes: usize,
+) -> Result<Outcome, CliError> {
     let files = loaded.write_files();
     let counts = &loaded.model.keyword_counts;
     let left_out: Vec<&str> = CCX_LEAVES_OUT.iter().copied().filter(|k| counts.get(*k).is_some_and(|&n| n > 0)).collect();
@@ -428,7 +440,7 @@ fn solve_calculix(loaded: &LoadedDeck, path: &std::path::Path, threads: usize, n
         .prefix("twinmorph-solve-")
         .tempdir()
         .map_err(|e| CliError::Output(anyhow!("cannot make a scratch directory: {e}")))?;
-    let limits = twinmorph_solver_api::Limits { threads, timeout: super::limits::solve_timeout(None, nodes)?, ..Default::default() };
+    let limits = twinmorph_solver_api::Limits { threads, timeout: super::limits::solve_timeout(timeout, nodes)?, ..Default::default() };
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()
@@ -552,6 +564,7 @@ mod tests {
             dialect: Default::default(),
             solver: SolverArg::Builtin,
             preference: Default::default(),
+            timeout: None,
         }
     }
 
@@ -651,6 +664,18 @@ mod tests {
                 // the *EQUATION u3 + 0.1 u1 = 0.25 holds to output precision
                 assert!((got[2] + 0.1 * got[0] - 0.25).abs() < 1e-6);
             }
+        }
+    }
+
+    #[test]
+    fn a_bad_timeout_is_a_usage_error_with_either_solver() {
+        let dir = tempfile::tempdir().unwrap();
+        let deck = dir.path().join("tiny.inp");
+        std::fs::write(&deck, TINY).unwrap();
+        for solver in [SolverArg::Builtin, SolverArg::Calculix] {
+            let e = run(SolveArgs { timeout: Some(-1.0), solver, ..builtin_args(deck.clone()) }).unwrap_err();
+            assert_eq!(e.exit_code(), 2, "{e}");
+            assert!(e.to_string().contains("--timeout must be > 0"), "{e}");
         }
     }
 
