@@ -261,14 +261,16 @@ fn included_node_file_is_written_beside_the_morphed_deck() {
     assert!(assert_only_coordinates_changed(&nodes_in, &nodes_out) > 1000);
 }
 
-/// The bead panel with a contact pair of its two faces, a friction interaction and an amplitude.
+/// The bead panel with a contact pair of its two faces, a friction interaction and an
+/// amplitude, its shells offset to their negative face as Abaqus spells it.
 fn deck_with_contact(dir: &Path) -> PathBuf {
     let nominal = std::fs::read_to_string(sample("model.inp")).unwrap();
     let contact = "*PREPRINT, ECHO=NO, MODEL=NO, HISTORY=NO, CONTACT=NO\n*SURFACE, NAME=SA, TYPE=ELEMENT\nPART, SPOS\n*SURFACE, NAME=SB, TYPE=ELEMENT\nPART, SNEG\n\
 *SURFACE INTERACTION, NAME=SI\n*SURFACE BEHAVIOR, PRESSURE-OVERCLOSURE=HARD\n*FRICTION\n0.2\n\
 *CONTACT PAIR, INTERACTION=SI, TYPE=SURFACE TO SURFACE\nSA, SB\n*AMPLITUDE, NAME=A1\n0., 0., 1., 1.\n";
     let p = dir.join("contact.inp");
-    std::fs::write(&p, nominal.replacen("*STEP\n", &format!("{contact}*STEP\n"), 1)).unwrap();
+    let offset = nominal.replacen("MATERIAL=STEEL\n", "MATERIAL=STEEL, OFFSET=SNEG\n", 1);
+    std::fs::write(&p, offset.replacen("*STEP\n", &format!("{contact}*STEP\n"), 1)).unwrap();
     p
 }
 
@@ -296,6 +298,8 @@ fn contact_pairs_and_amplitudes_are_left_out_of_the_load_case_with_one_warning_e
     assert!(!job.contains("CONTACT PAIR") && !job.contains("*AMPLITUDE") && job.contains("*SURFACE INTERACTION"));
     // Abaqus' print control, which every CAE export has, would make ccx warn that it cannot read it
     assert!(!job.contains("*PREPRINT") && err.contains("*PREPRINT (x1) left out"), "{err}");
+    // ccx reads a shell offset only as a number
+    assert!(job.contains("MATERIAL=STEEL, OFFSET=-0.5\n") && err.contains("OFFSET=SPOS/SNEG/SMID given to ccx"), "{err}");
 }
 
 /// The bead panel with a kinematic coupling, a ccx-style rigid body, a distributing coupling,

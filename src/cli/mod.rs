@@ -41,6 +41,7 @@ pub enum Command {
 
 pub mod align;
 pub mod batch;
+mod ccx_text;
 pub mod check;
 pub mod compare;
 pub mod generate;

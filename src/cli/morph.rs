@@ -202,12 +202,14 @@ pub fn run(args: MorphArgs) -> Result<Outcome, CliError> {
         };
         match solver {
             SolverKind::Builtin => job.run(twinmorph_builtin::BuiltinSolver::new()).await,
-            SolverKind::Calculix => job.run(twinmorph_calculix::CalculixSolver::new().with_jobs(external_jobs(&args, &deck, &model))).await,
+            SolverKind::Calculix => {
+                job.run(twinmorph_calculix::CalculixSolver::new().with_jobs(external_jobs(&args, &deck, &model, true))).await
+            }
             SolverKind::Abaqus => {
                 let options = twinmorph_abaqus::AbaqusOptions { mp_mode: args.abaqus_mp_mode.clone(), memory: args.abaqus_memory.clone() };
                 job.run(twinmorph_abaqus::AbaqusSolver {
                     options,
-                    ..twinmorph_abaqus::AbaqusSolver::new().with_jobs(external_jobs(&args, &deck, &model))
+                    ..twinmorph_abaqus::AbaqusSolver::new().with_jobs(external_jobs(&args, &deck, &model, false))
                 })
                 .await
             }
@@ -507,14 +509,26 @@ fn deck_precision(c: [f64; 3]) -> [f64; 3] {
 
 /// Where an external solver runs its jobs (`OUT/solver/iter_NNN`), and the flat model
 /// definition it writes there: the deck's model data at the job's coordinates, rounded as
-/// in the morphed deck, without what the morph leaves out.
-fn external_jobs(args: &MorphArgs, deck: &twinmorph_deck::LoadedDeck, model: &twinmorph_solver_api::FeModel) -> ExternalJobs {
+/// in the morphed deck, without what the morph leaves out; spelled as ccx reads it `for_ccx`.
+fn external_jobs(
+    args: &MorphArgs,
+    deck: &twinmorph_deck::LoadedDeck,
+    model: &twinmorph_solver_api::FeModel,
+    for_ccx: bool,
+) -> ExternalJobs {
     let deck = std::sync::Arc::new(deck.clone());
     let ids = model.node_ids.clone();
     let leave_out: Vec<&str> = crate::fe_model::MORPH_LEAVES_OUT.iter().chain(crate::fe_model::MODEL_LOADS).copied().collect();
+    let noted = std::sync::Once::new();
     let model_deck = move |coords: &[[f64; 3]]| {
         let pairs: Vec<(i64, [f64; 3])> = ids.iter().copied().zip(coords.iter().map(|&c| deck_precision(c))).collect();
-        deck.flat_model_deck_with(&pairs, &leave_out).map(|d| d.0).map_err(|e| e.to_string())
+        let text = deck.flat_model_deck_with(&pairs, &leave_out).map(|d| d.0).map_err(|e| e.to_string())?;
+        if !for_ccx {
+            return Ok(text);
+        }
+        let (text, notes) = super::ccx_text::for_ccx(&text);
+        noted.call_once(|| notes.iter().for_each(|n| tracing::warn!("{n}")));
+        Ok(text)
     };
     ExternalJobs { dir: args.output.join("solver"), model_deck: std::sync::Arc::new(model_deck) }
 }

@@ -100,67 +100,6 @@ impl Resolver<'_> {
     }
 }
 
-/// DOF range of a `*BOUNDARY` type name.
-fn bc_type(name: &str) -> Option<&'static [u8]> {
-    Some(match name {
-        "ENCASTRE" => &[1, 2, 3, 4, 5, 6],
-        "PINNED" => &[1, 2, 3],
-        "XSYMM" => &[1, 5, 6],
-        "YSYMM" => &[2, 4, 6],
-        "ZSYMM" => &[3, 4, 5],
-        "XASYMM" => &[2, 3, 4],
-        "YASYMM" => &[1, 3, 5],
-        "ZASYMM" => &[1, 2, 6],
-        _ => return None,
-    })
-}
-
-/// The deck with each `*BOUNDARY` line that names a type (`SET, ENCASTRE`) written as the
-/// lines of its DOF ranges (`SET, 1, 6`), which ccx reads; and how many lines were so written.
-/// The text is read as ccx reads it, by the deck's own reader.
-fn bc_types_as_ranges(text: &str) -> (String, usize) {
-    let opts = twinmorph_deck::ParseOptions { dialect: twinmorph_deck::Dialect::Calculix, ..Default::default() };
-    let Ok((file, _)) = twinmorph_deck::parse::parse_source(std::path::Path::new("ccx.inp"), text.as_bytes(), &opts) else {
-        return (text.to_string(), 0);
-    };
-    let boundary: std::collections::HashSet<usize> =
-        file.blocks.iter().filter(|b| b.keyword.name == "BOUNDARY").flat_map(|b| b.data.iter().copied()).collect();
-    let (mut out, mut spelled) = (String::with_capacity(text.len()), 0);
-    for (i, line) in file.lines.iter().enumerate() {
-        let eol = String::from_utf8_lossy(line.ending.as_bytes());
-        let fields: Vec<&str> = line.as_str().split(',').map(str::trim).collect();
-        let named = match fields.as_slice() {
-            [target, name] | [target, name, ""] if boundary.contains(&i) => bc_type(&name.to_ascii_uppercase()).map(|dofs| (*target, dofs)),
-            _ => None,
-        };
-        match named {
-            Some((target, dofs)) => {
-                for (first, last) in dof_runs(dofs) {
-                    out.push_str(&format!("{target}, {first}, {last}{eol}"));
-                }
-                spelled += 1;
-            }
-            None => {
-                out.push_str(&String::from_utf8_lossy(&line.text));
-                out.push_str(&eol);
-            }
-        }
-    }
-    (out, spelled)
-}
-
-/// Consecutive runs of an increasing DOF list: [1, 5, 6] → (1, 1), (5, 6).
-fn dof_runs(dofs: &[u8]) -> Vec<(u8, u8)> {
-    let mut runs: Vec<(u8, u8)> = Vec::new();
-    for &d in dofs {
-        match runs.last_mut() {
-            Some(run) if run.1 + 1 == d => run.1 = d,
-            _ => runs.push((d, d)),
-        }
-    }
-    runs
-}
-
 const REFUSED_STEP_KEYWORDS: &[&str] = &[
     "DLOAD",
     "DSLOAD",
@@ -200,7 +139,9 @@ fn apply(r: &Resolver<'_>, item: &StepItem, target: &mut StepData) -> anyhow::Re
             for rec in &b.records {
                 let dofs: Vec<u8> = match &rec.dofs {
                     Dofs::Range(first, last) => (*first..=*last).collect(),
-                    Dofs::Type(name) => bc_type(name).ok_or_else(|| anyhow!("{}: unknown *BOUNDARY type {name}", r.at(rec.src)))?.to_vec(),
+                    Dofs::Type(name) => {
+                        super::ccx_text::bc_type(name).ok_or_else(|| anyhow!("{}: unknown *BOUNDARY type {name}", r.at(rec.src)))?.to_vec()
+                    }
                 };
                 let value = if matches!(rec.dofs, Dofs::Type(_)) { 0.0 } else { rec.value };
                 for n in r.nodes(&rec.target, rec.src)? {
@@ -430,11 +371,9 @@ fn solve_calculix(
         }
         text
     };
-    let (text, spelled) = bc_types_as_ranges(&text);
-    if spelled > 0 {
-        eprintln!(
-            "note: {spelled} *BOUNDARY line(s) with a type name (ENCASTRE …) given to ccx as their DOF ranges: ccx does not read the names"
-        );
+    let (text, notes) = super::ccx_text::for_ccx(&text);
+    for n in notes {
+        eprintln!("note: {n}");
     }
     let scratch = tempfile::Builder::new()
         .prefix("twinmorph-solve-")
@@ -543,18 +482,6 @@ fn solve_builtin(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn boundary_type_names_are_written_as_dof_ranges_for_ccx() {
-        let deck = "*NSET, NSET=A\r\n1\r\n*BOUNDARY\r\nA, ENCASTRE\r\nB, xsymm,\r\nC, 1, 3\r\n*CLOAD\r\nA, PINNED\r\n  *boundary\r\n** A, PINNED\r\nD, PINNED";
-        let (text, spelled) = bc_types_as_ranges(deck);
-        assert_eq!(spelled, 3);
-        assert_eq!(
-            text,
-            "*NSET, NSET=A\r\n1\r\n*BOUNDARY\r\nA, 1, 6\r\nB, 1, 1\r\nB, 5, 6\r\nC, 1, 3\r\n*CLOAD\r\nA, PINNED\r\n  *boundary\r\n** A, PINNED\r\nD, 1, 3"
-        );
-        assert_eq!(dof_runs(&[2, 4, 6]), vec![(2, 2), (4, 4), (6, 6)]);
-    }
 
     fn builtin_args(deck: PathBuf) -> SolveArgs {
         SolveArgs {

@@ -1,0 +1,148 @@
+//! The text ccx 2.20 gets: Abaqus spellings it does not read (a `*BOUNDARY` type name, a
+//! `*SHELL SECTION` offset named `SPOS`/`SNEG`/`SMID`) written as the numbers it reads.
+
+use std::collections::HashSet;
+use twinmorph_deck::syntax::{Line, SourceFile};
+
+/// DOF range of a `*BOUNDARY` type name.
+pub fn bc_type(name: &str) -> Option<&'static [u8]> {
+    Some(match name {
+        "ENCASTRE" => &[1, 2, 3, 4, 5, 6],
+        "PINNED" => &[1, 2, 3],
+        "XSYMM" => &[1, 5, 6],
+        "YSYMM" => &[2, 4, 6],
+        "ZSYMM" => &[3, 4, 5],
+        "XASYMM" => &[2, 3, 4],
+        "YASYMM" => &[1, 3, 5],
+        "ZASYMM" => &[1, 2, 6],
+        _ => return None,
+    })
+}
+
+/// The offset a named shell-section `OFFSET=` stands for, in shell thicknesses.
+fn named_offset(name: &str) -> Option<&'static str> {
+    Some(match name {
+        "SPOS" => "0.5",
+        "SNEG" => "-0.5",
+        "SMID" => "0.",
+        _ => return None,
+    })
+}
+
+/// `text` as ccx reads it, read by the deck's own reader: each `*BOUNDARY` line that names a
+/// type (`SET, ENCASTRE`) written as the lines of its DOF ranges (`SET, 1, 6`), and each named
+/// shell offset as its number. With one note per kind of change.
+pub fn for_ccx(text: &str) -> (String, Vec<String>) {
+    let opts = twinmorph_deck::ParseOptions { dialect: twinmorph_deck::Dialect::Calculix, ..Default::default() };
+    let Ok((file, _)) = twinmorph_deck::parse::parse_source(std::path::Path::new("ccx.inp"), text.as_bytes(), &opts) else {
+        return (text.to_string(), Vec::new());
+    };
+    let (boundary, offsets) = lines_to_spell(&file);
+    let (mut out, mut spelled, mut offset_lines) = (String::with_capacity(text.len()), 0, 0);
+    for (i, line) in file.lines.iter().enumerate() {
+        let eol = String::from_utf8_lossy(line.ending.as_bytes());
+        let new = if boundary.contains(&i) {
+            bc_ranges(line, &eol).inspect(|_| spelled += 1)
+        } else if offsets.contains(&i) {
+            offset_number(line.as_str()).map(|l| format!("{l}{eol}")).inspect(|_| offset_lines += 1)
+        } else {
+            None
+        };
+        match new {
+            Some(t) => out.push_str(&t),
+            None => {
+                out.push_str(&String::from_utf8_lossy(&line.text));
+                out.push_str(&eol);
+            }
+        }
+    }
+    let mut notes = Vec::new();
+    if spelled > 0 {
+        notes.push(format!(
+            "{spelled} *BOUNDARY line(s) with a type name (ENCASTRE …) given to ccx as their DOF ranges: ccx does not read the names"
+        ));
+    }
+    if offset_lines > 0 {
+        notes.push(format!("{offset_lines} *SHELL SECTION OFFSET=SPOS/SNEG/SMID given to ccx as 0.5/-0.5/0: ccx reads only numbers"));
+    }
+    (out, notes)
+}
+
+/// The data lines of `*BOUNDARY` blocks and the keyword lines of `*SHELL SECTION`s.
+fn lines_to_spell(file: &SourceFile) -> (HashSet<usize>, HashSet<usize>) {
+    let boundary = file.blocks.iter().filter(|b| b.keyword.name == "BOUNDARY").flat_map(|b| b.data.iter().copied()).collect();
+    let offsets = file.blocks.iter().filter(|b| b.keyword.name == "SHELLSECTION").flat_map(|b| b.line..b.line + b.keyword_lines).collect();
+    (boundary, offsets)
+}
+
+fn bc_ranges(line: &Line, eol: &str) -> Option<String> {
+    let fields: Vec<&str> = line.as_str().split(',').map(str::trim).collect();
+    let (target, dofs) = match fields.as_slice() {
+        [target, name] | [target, name, ""] => (*target, bc_type(&name.to_ascii_uppercase())?),
+        _ => return None,
+    };
+    Some(dof_runs(dofs).into_iter().map(|(first, last)| format!("{target}, {first}, {last}{eol}")).collect())
+}
+
+/// The keyword line with a named `OFFSET=` written as its number.
+fn offset_number(line: &str) -> Option<String> {
+    let mut changed = false;
+    let segments: Vec<String> = line
+        .split(',')
+        .map(|seg| {
+            let squeezed = twinmorph_deck::lex::squeeze(seg).to_ascii_uppercase();
+            match squeezed.strip_prefix("OFFSET=").and_then(named_offset) {
+                Some(v) => {
+                    changed = true;
+                    let lead = &seg[..seg.len() - seg.trim_start().len()];
+                    format!("{lead}OFFSET={v}")
+                }
+                None => seg.to_string(),
+            }
+        })
+        .collect();
+    changed.then(|| segments.join(","))
+}
+
+/// Consecutive runs of an increasing DOF list: [1, 5, 6] → (1, 1), (5, 6).
+fn dof_runs(dofs: &[u8]) -> Vec<(u8, u8)> {
+    let mut runs: Vec<(u8, u8)> = Vec::new();
+    for &d in dofs {
+        match runs.last_mut() {
+            Some(run) if run.1 + 1 == d => run.1 = d,
+            _ => runs.push((d, d)),
+        }
+    }
+    runs
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn boundary_type_names_are_written_as_dof_ranges_for_ccx() {
+        let deck = "*NSET, NSET=A\r\n1\r\n*BOUNDARY\r\nA, ENCASTRE\r\nB, xsymm,\r\nC, 1, 3\r\n*CLOAD\r\nA, PINNED\r\n  *boundary\r\n** A, PINNED\r\nD, PINNED";
+        let (text, notes) = for_ccx(deck);
+        assert_eq!(notes.len(), 1);
+        assert!(notes[0].starts_with("3 *BOUNDARY line(s)"), "{notes:?}");
+        assert_eq!(
+            text,
+            "*NSET, NSET=A\r\n1\r\n*BOUNDARY\r\nA, 1, 6\r\nB, 1, 1\r\nB, 5, 6\r\nC, 1, 3\r\n*CLOAD\r\nA, PINNED\r\n  *boundary\r\n** A, PINNED\r\nD, 1, 3"
+        );
+        assert_eq!(dof_runs(&[2, 4, 6]), vec![(2, 2), (4, 4), (6, 6)]);
+    }
+
+    #[test]
+    fn named_shell_offsets_are_written_as_numbers_for_ccx() {
+        let deck = "*SHELL SECTION, ELSET=A, MATERIAL=M, offset = sneg\n1.\n*Shell Section,ELSET=B,MATERIAL=M,OFFSET=SPOS\n1.\n\
+*SHELL SECTION, ELSET=C, MATERIAL=M, OFFSET=0.25\n1.\n*NSET, NSET=OFFSET=SNEG\n1\n";
+        let (text, notes) = for_ccx(deck);
+        assert_eq!(notes, ["2 *SHELL SECTION OFFSET=SPOS/SNEG/SMID given to ccx as 0.5/-0.5/0: ccx reads only numbers"]);
+        assert_eq!(
+            text,
+            "*SHELL SECTION, ELSET=A, MATERIAL=M, OFFSET=-0.5\n1.\n*Shell Section,ELSET=B,MATERIAL=M,OFFSET=0.5\n1.\n\
+*SHELL SECTION, ELSET=C, MATERIAL=M, OFFSET=0.25\n1.\n*NSET, NSET=OFFSET=SNEG\n1\n"
+        );
+    }
+}
