@@ -207,3 +207,55 @@ fn instance_qualified_labels_solve_as_the_model_written_flat() {
         }
     }
 }
+
+/// Abaqus parametrized input: the material, the thickness, a load and a coordinate come from
+/// `*PARAMETER` definitions. `twinmorph solve` gives what the deck with the values written
+/// out gives, with the built-in solver and with ccx (which does not read `*PARAMETER`).
+#[test]
+fn a_parametrized_deck_solves_as_the_deck_with_its_values_written_out() {
+    let body = |e: &str, t: &str, f: &str, x: &str| {
+        format!(
+            "*NODE, NSET=NALL\n1, 0., 0., 0.\n2, 10., 0., 0.\n3, {x}, 0., 0.\n4, 0., 10., 0.\n5, 10., 10., 0.\n6, 20., 10., 0.\n\
+*ELEMENT, TYPE=S4, ELSET=EALL\n1, 1, 2, 5, 4\n2, 2, 3, 6, 5\n*NSET, NSET=LEFT\n1, 4\n*MATERIAL, NAME=STEEL\n*ELASTIC\n{e}, 0.3\n\
+*SHELL SECTION, ELSET=EALL, MATERIAL=STEEL\n{t}\n*STEP\n*STATIC\n*BOUNDARY\nLEFT, 1, 6\n*CLOAD\n6, 3, {f}\n3, 3, {f}\n\
+*NODE PRINT, NSET=NALL\nU\n*END STEP\n"
+        )
+    };
+    let params = "*HEADING\nplate\n*PARAMETER\nE = 210000.\nt = 1.5 ; # sheet\nF = -E*t/1e5\nL = 2*10\n";
+    let dir = tempfile::tempdir().unwrap();
+    let parametrized = dir.path().join("param.inp");
+    std::fs::write(&parametrized, format!("{params}{}", body("<E>", "<t>", "<F>", "<L>"))).unwrap();
+    let literal = dir.path().join("literal.inp");
+    std::fs::write(&literal, format!("*HEADING\nplate\n{}", body("210000.", "1.5", "-3.15", "20"))).unwrap();
+
+    let mut d = LoadedDeck::load(&parametrized, &ParseOptions::default()).unwrap();
+    assert_eq!(d.deck.options.dialect, Dialect::Calculix, "the caller's dialect; the CLI detects Abaqus");
+    assert_eq!(d.coords()[2], [20.0, 0.0, 0.0]);
+    // a node written with a parameter is not edited; the others are, in both texts
+    assert!(d
+        .set_coordinates(&[(3, [20.0, 0.0, 1.0])])
+        .unwrap_err()
+        .to_string()
+        .contains("param.inp:11: node 3 is written with a *PARAMETER value"));
+    d.set_coordinates(&[(5, [10.0, 10.0, 0.5])]).unwrap();
+    let written = String::from_utf8(d.write_files()[0].1.clone()).unwrap();
+    assert!(written.contains("\n5, 10., 10., 0.5\n") && written.contains("\n<E>, 0.3\n") && written.contains("*PARAMETER"));
+    let (flat, _) = d.flat_model_deck();
+    assert!(flat.contains("\n5, 10., 10., 0.5\n") && flat.contains("\n210000.0, 0.3\n") && !flat.contains("PARAMETER"), "{flat}");
+
+    let solve = |deck: &Path, solver: &str| {
+        let o = common::bin().arg("solve").arg(deck).args(["--solver", solver]).output().unwrap();
+        assert_eq!(o.status.code(), Some(0), "{solver} {}: {}", deck.display(), String::from_utf8_lossy(&o.stderr));
+        displacements(&deck.with_extension("dat"))
+    };
+    let mut solvers = vec!["builtin"];
+    if common::ccx_available() {
+        solvers.push("calculix");
+    }
+    for solver in solvers {
+        let (ours, reference) = (solve(&parametrized, solver), solve(&literal, solver));
+        assert_eq!(ours.len(), 6, "{solver}");
+        assert!(reference[2].1[2] < -1e-3, "{solver}: the load moved nothing: {reference:?}");
+        assert_eq!(ours, reference, "{solver}");
+    }
+}

@@ -353,7 +353,7 @@ fn solve_calculix(
     let files = loaded.write_files();
     let counts = &loaded.model.keyword_counts;
     let left_out: Vec<&str> = CCX_LEAVES_OUT.iter().copied().filter(|k| counts.get(*k).is_some_and(|&n| n > 0)).collect();
-    let text = if files.len() == 1 && !loaded.has_parts() && left_out.is_empty() {
+    let text = if files.len() == 1 && !loaded.has_parts() && !loaded.is_parametrized() && left_out.is_empty() {
         String::from_utf8_lossy(&files[0].1).into_owned()
     } else {
         for k in &left_out {

@@ -140,7 +140,9 @@ pub fn inline_without_steps(deck: &Deck, leave_out: &[&str]) -> String {
     let map: HashMap<(usize, usize), usize> = deck.includes.iter().map(|i| ((i.from, i.block), i.to)).collect();
     let mut out = String::new();
     let mut in_step = false;
-    emit_file(deck, 0, &map, &mut in_step, &mut out, 0, Emit { steps: false, leave_out, relabel: None });
+    // parameters are in place in a deck as read, and no solver reads `*PARAMETER`
+    let leave_out: Vec<&str> = leave_out.iter().copied().chain(["PARAMETER"]).collect();
+    emit_file(deck, 0, &map, &mut in_step, &mut out, 0, Emit { steps: false, leave_out: &leave_out, relabel: None });
     out
 }
 
@@ -456,7 +458,8 @@ pub fn generate_flat(deck: &Deck, flat: &FlatModel, leave_out: &[&str]) -> (Stri
     let relabel = Relabel::new(flat);
     for &(s, scope) in &scoped {
         let b = deck.block(s);
-        if scope == Scope::TopLevel && b.keyword.name != "HEADING" && !leave_out.contains(&b.keyword.name.as_str()) {
+        let name = b.keyword.name.as_str();
+        if scope == Scope::TopLevel && !matches!(name, "HEADING" | "PARAMETER") && !leave_out.contains(&name) {
             emit_block(&mut out, deck, s.file, b, block_range(&deck.files[s.file], s.block), Some(&relabel));
         }
     }

@@ -56,6 +56,7 @@ pub mod include;
 pub mod lex;
 pub mod loaded;
 pub mod model;
+pub mod parameters;
 pub mod parse;
 pub mod syntax;
 pub mod transform;

@@ -16,6 +16,16 @@ pub struct LoadedDeck {
     pub deck: Deck,
     pub model: Model,
     pub flat: FlatModel,
+    /// A parametrized deck as read (`*PARAMETER` values in place), from which `model` and
+    /// `flat` are built and flat decks are written; `deck` keeps the text as written.
+    read: Option<Parametrized>,
+}
+
+#[derive(Debug, Clone)]
+struct Parametrized {
+    deck: Deck,
+    /// (file, line) of the lines whose `<name>`s were replaced.
+    lines: crate::parameters::LineSet,
 }
 
 impl LoadedDeck {
@@ -30,13 +40,44 @@ impl LoadedDeck {
     }
 
     pub fn from_deck(deck: Deck) -> Result<LoadedDeck, DeckError> {
-        let model = build_model(&deck)?;
-        let flat = flatten(&deck, &model)?;
+        let read = crate::parameters::substituted(&deck)?.map(|(deck, lines)| Parametrized { deck, lines });
+        let as_read = read.as_ref().map_or(&deck, |p| &p.deck);
+        let model = build_model(as_read)?;
+        let flat = flatten(as_read, &model)?;
         if flat.nodes.is_empty() {
             let last = deck.files[0].lines.len().max(1);
             return Err(DeckError::at(Location { file: deck.files[0].path.clone(), line: last }, ErrorKind::NoNodes));
         }
-        Ok(LoadedDeck { deck, model, flat })
+        Ok(LoadedDeck { deck, model, flat, read })
+    }
+
+    /// Whether the deck uses Abaqus `*PARAMETER` input.
+    pub fn is_parametrized(&self) -> bool {
+        self.read.is_some()
+    }
+
+    /// The deck as solvers read it: with `*PARAMETER` values in place.
+    pub fn deck_as_read(&self) -> &Deck {
+        self.read.as_ref().map_or(&self.deck, |p| &p.deck)
+    }
+
+    /// Coordinates edited in the deck as written and in the deck as read alike; a node whose
+    /// line takes a parameter's value is not edited.
+    fn edit(&mut self, coords: &[(i64, [f64; 3])], digits: Option<usize>) -> Result<usize, DeckError> {
+        let Some(p) = &mut self.read else {
+            return edit::set_coordinates_rounded(&mut self.deck, &self.model, &mut self.flat, coords, digits);
+        };
+        for &(id, xyz) in coords {
+            let Some(n) = self.flat.node_index.get(&id).map(|&i| &self.flat.nodes[i]) else { continue };
+            if n.xyz != xyz && p.lines.contains(&(n.origin.src.file, n.origin.src.line)) {
+                let k =
+                    ErrorKind::Invalid(format!("node {id} is written with a *PARAMETER value (`<name>`); its coordinates are not edited"));
+                return Err(DeckError::at(self.deck.location(n.origin.src.file, n.origin.src.line), k));
+            }
+        }
+        let mut flat = self.flat.clone();
+        edit::set_coordinates_rounded(&mut p.deck, &self.model, &mut flat, coords, digits)?;
+        edit::set_coordinates_rounded(&mut self.deck, &self.model, &mut self.flat, coords, digits)
     }
 
     /// Every warning: lexical (long lines under ccx …), unknown element types, flattening.
@@ -63,14 +104,14 @@ impl LoadedDeck {
     /// Set global coordinates `(global node id, xyz)`; only those node lines change. Nothing
     /// changes on error. Returns the number of deck lines changed.
     pub fn set_coordinates(&mut self, coords: &[(i64, [f64; 3])]) -> Result<usize, DeckError> {
-        edit::set_coordinates(&mut self.deck, &self.model, &mut self.flat, coords)
+        self.edit(coords, None)
     }
 
     /// [`Self::set_dense_coordinates`] with every written value rounded to `digits`
     /// significant digits in the frame it is written in (see [`edit::set_coordinates_rounded`]).
     pub fn set_dense_coordinates_rounded(&mut self, coords: &[[f64; 3]], digits: usize) -> Result<usize, DeckError> {
         let pairs = self.dense_pairs(coords)?;
-        edit::set_coordinates_rounded(&mut self.deck, &self.model, &mut self.flat, &pairs, Some(digits))
+        self.edit(&pairs, Some(digits))
     }
 
     /// (global id, coordinates) for coordinates given by dense index.
@@ -117,9 +158,9 @@ impl LoadedDeck {
     /// upper-case names, e.g. `CONTACTPAIR`).
     pub fn flat_model_deck_leaving_out(&self, leave_out: &[&str]) -> (String, Vec<String>) {
         if self.has_parts() {
-            flatdeck::generate_flat(&self.deck, &self.flat, leave_out)
+            flatdeck::generate_flat(self.deck_as_read(), &self.flat, leave_out)
         } else {
-            (flatdeck::inline_without_steps(&self.deck, leave_out), Vec::new())
+            (flatdeck::inline_without_steps(self.deck_as_read(), leave_out), Vec::new())
         }
     }
 
@@ -139,9 +180,9 @@ impl LoadedDeck {
     /// ids, with the labels that could not be put on them ([`flatdeck::flat_steps_text`]).
     pub fn steps_text(&self) -> (String, Vec<String>) {
         if self.has_parts() {
-            flatdeck::flat_steps_text(&self.deck, &self.flat)
+            flatdeck::flat_steps_text(self.deck_as_read(), &self.flat)
         } else {
-            (flatdeck::steps_text(&self.deck), Vec::new())
+            (flatdeck::steps_text(self.deck_as_read()), Vec::new())
         }
     }
 

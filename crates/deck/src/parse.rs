@@ -26,8 +26,8 @@ pub struct DialectGuess {
 }
 
 impl Dialect {
-    /// Guesses which program a deck's root file was written for. Parts are Abaqus-only (ccx has
-    /// none), as is a keyword line continued by a trailing comma; then export comments decide.
+    /// Guesses which program a deck's root file was written for. Parts and `*PARAMETER` are
+    /// Abaqus-only, as is a keyword line continued by a trailing comma; then export comments decide.
     pub fn detect(bytes: &[u8]) -> DialectGuess {
         let guess = |dialect, reason: String| DialectGuess { dialect, reason };
         let lines = lex::split_lines(bytes);
@@ -40,6 +40,9 @@ impl Dialect {
                     let k = parse_keyword(&s[1..]);
                     if matches!(k.name.as_str(), "PART" | "ASSEMBLY" | "INSTANCE") {
                         return guess(Dialect::Abaqus, format!("line {line}: *{} (CalculiX has no parts)", k.raw_name.trim()));
+                    }
+                    if k.name == "PARAMETER" {
+                        return guess(Dialect::Abaqus, format!("line {line}: *{} (CalculiX has no parametrized input)", k.raw_name.trim()));
                     }
                     let next = lines.get(i + 1).map(|(t, _)| *t).unwrap_or_default();
                     if ends_with_comma(text) && !matches!(k.name.as_str(), "HEADING" | "PARAMETER") && continues_parameters(next) {

@@ -37,10 +37,11 @@ fn a_user_element_defined_after_its_elements_still_sets_their_node_count() {
 }
 
 #[test]
-fn generation_parameters_and_imported_instances_are_refused_at_the_line() {
+fn generation_parameter_errors_and_imported_instances_are_refused_at_the_line() {
     for (text, line, what) in [
         (format!("{NODES}*NGEN, NSET=G\n1, 4, 1\n"), 6, "*NGEN (generating nodes or elements) is not supported"),
-        ("*PARAMETER\nE = 210000.\n*NODE\n1, 0., 0., 0.\n".to_string(), 1, "parametrized input"),
+        ("*PARAMETER\nE = 210000.\nL = sqrt(E)\n*NODE\n1, 0., 0., 0.\n".to_string(), 3, "`sqrt(…)`: functions are not read"),
+        ("*PARAMETER\nL = 2.\n*NODE\n1, 0., 0., 0.\n2, <l>, 0., 0.\n".to_string(), 5, "parameter <l> is not defined"),
         ("*Part, name=P\n*Node\n1, 0., 0., 0.\n*End Part\n*Assembly, name=A\n*Instance, name=I, library=OLD\n*End Instance\n*End Assembly\n".to_string(), 6, "LIBRARY="),
     ] {
         let e = load(&text).unwrap_err();

@@ -219,8 +219,10 @@ impl<'d> Builder<'d> {
                 Ok(t) => self.model.transforms.push(t),
                 Err(e) => self.unreadable(e),
             },
-            "PARAMETER" | "NGEN" | "NFILL" | "NCOPY" | "NMAP" | "ELGEN" | "ELCOPY" => {
-                let what = if name == "PARAMETER" { "parametrized input" } else { "generating nodes or elements" };
+            // the deck is read with the values in place (crate::parameters)
+            "PARAMETER" => {}
+            "NGEN" | "NFILL" | "NCOPY" | "NMAP" | "ELGEN" | "ELCOPY" => {
+                let what = "generating nodes or elements";
                 return Err(err(
                     deck,
                     src,
