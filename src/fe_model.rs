@@ -356,6 +356,14 @@ const CCX_LOSES_DISTRIBUTING: &str = "ccx 2.20 runs it without effect (measured:
 pub fn check_calculix_solvable(deck: &LoadedDeck, fe: &FeModel) -> Result<(), ModelError> {
     const BUILTIN: &str = "--solver builtin models it";
     let at = |src: twinmorph_deck::model::Src| deck.deck.location(src.file, src.line).to_string();
+    // a deck with parts reaches ccx written flat, every node and element on a line of its own
+    if let Some((k, (file, line))) =
+        ["NGEN", "NFILL", "ELGEN"].iter().find_map(|k| first_site(deck, k).map(|s| (k, s))).filter(|_| !deck.has_parts())
+    {
+        let name = deck.model.keyword_name(k);
+        let at = deck.deck.location(file, line);
+        return Err(ModelError::Refused(format!("{at}: *{name}: ccx 2.20 does not generate nodes or elements; {BUILTIN}")));
+    }
     for c in &deck.flat.couplings {
         let why = match c.kind {
             CouplingKind::Kinematic if c.dofs.iter().any(|&d| d > 3) => {

@@ -259,3 +259,62 @@ fn a_parametrized_deck_solves_as_the_deck_with_its_values_written_out() {
         assert_eq!(ours, reference, "{solver}");
     }
 }
+
+/// A mesh made by `*NGEN`, `*NFILL` and `*ELGEN` solves with the built-in solver as the same
+/// grid written out does; ccx, which generates nothing, is refused at the line.
+#[test]
+fn a_generated_mesh_solves_as_written_out_and_ccx_is_refused_at_the_line() {
+    let tail = "*MATERIAL, NAME=STEEL\n*ELASTIC\n210000., 0.3\n*SHELL SECTION, ELSET=E, MATERIAL=STEEL\n1.\n*NSET, NSET=EDGE\n1, 11, 21\n\
+*STEP\n*STATIC\n*BOUNDARY\nEDGE, 1, 6\n*CLOAD\n25, 3, 1.\n*NODE PRINT, NSET=EVERY\nU\n*END STEP\n";
+    let generated = format!(
+        "*NODE\n1, 0., 0., 0.\n5, 40., 0., 0.\n*NGEN, NSET=LOW\n1, 5, 1\n*NODE\n21, 0., 20., 0.\n25, 40., 20., 0.\n\
+*NGEN, NSET=HIGH\n21, 25\n*NFILL, NSET=EVERY\nLOW, HIGH, 2, 10\n*ELEMENT, TYPE=S4\n1, 1, 2, 12, 11\n*ELGEN, ELSET=E\n1, 4, 1, 1, 2, 10, 4\n{tail}"
+    );
+    let mut written = String::from("*NODE, NSET=EVERY\n");
+    for row in 0..3 {
+        for i in 0..5 {
+            written.push_str(&format!("{}, {}., {}., 0.\n", 10 * row + i + 1, 10 * i, 10 * row));
+        }
+    }
+    written.push_str("*ELEMENT, TYPE=S4, ELSET=E\n");
+    for row in 0..2 {
+        for i in 0..4 {
+            let a = 10 * row + i + 1;
+            written.push_str(&format!("{}, {a}, {}, {}, {}\n", 4 * row + i + 1, a + 1, a + 11, a + 10));
+        }
+    }
+    written.push_str(tail);
+    let dir = tempfile::tempdir().unwrap();
+    let (gen_path, written_path) = (dir.path().join("gen.inp"), dir.path().join("written.inp"));
+    std::fs::write(&gen_path, generated).unwrap();
+    std::fs::write(&written_path, written).unwrap();
+    let solve = |deck: &Path, solver: &str| common::bin().arg("solve").arg(deck).args(["--solver", solver]).output().unwrap();
+    for deck in [&gen_path, &written_path] {
+        let o = solve(deck, "builtin");
+        assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let (ours, reference) = (displacements(&gen_path.with_extension("dat")), displacements(&written_path.with_extension("dat")));
+    assert_eq!(ours.len(), 15);
+    assert!(reference.iter().any(|(id, u)| *id == 25 && u[2] > 1e-4), "{reference:?}");
+    assert_eq!(ours, reference);
+    // a morph would have to move generated nodes, which have no line to write them on
+    let out = dir.path().join("out");
+    let o = common::bin()
+        .arg("morph")
+        .arg(&gen_path)
+        .arg(common::sample("scan.stl"))
+        .args(["--solver", "builtin", "-o"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("gen.inp:5: node 2 is generated (*NGEN/*NFILL), so the morphed deck cannot carry"), "{err}");
+    assert!(!o.status.success() && !out.exists(), "{err}");
+    if !common::ccx_available() {
+        return;
+    }
+    let o = solve(&gen_path, "calculix");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(3), "{err}");
+    assert!(err.contains("gen.inp:4: *NGEN: ccx 2.20 does not generate nodes or elements; --solver builtin models it"), "{err}");
+}

@@ -170,6 +170,9 @@ pub fn run(args: MorphArgs) -> Result<Outcome, CliError> {
     let params = load_params(&args)?;
     let threads = super::limits::thread_count(args.threads)?;
     let (solver, choice, mut deck, model) = choose_and_load(&args, threads)?;
+    if let Some(e) = deck.uneditable_node().filter(|_| !(deck.has_parts() && args.flatten)) {
+        return Err(CliError::Input(anyhow!("{e}")));
+    }
     let measured_elements = measured_mask(&args.model, &deck, &model, &params.measured_sets)?;
     let scan = read_scan(&args.scan, args.scan_scale, &model)?;
     let align = alignment_settings(&args, &params)?;

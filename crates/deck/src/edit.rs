@@ -102,6 +102,12 @@ pub fn set_coordinates_rounded(
             return Err(DeckError::bare(ErrorKind::NonFinite { id, value: *v }));
         }
         let o = flat.nodes[ni].origin;
+        if o.generated && flat.nodes[ni].xyz != xyz {
+            let k = ErrorKind::Invalid(format!(
+                "node {id} is generated (*NGEN/*NFILL) and has no line of its own to edit; write the generation out as *NODE lines"
+            ));
+            return Err(DeckError::at(deck.location(o.src.file, o.src.line), k));
+        }
         if let Some(p) = o.part {
             let users: Vec<&str> = model.instances.iter().filter(|i| i.part == model.parts[p].name).map(|i| i.name.as_str()).collect();
             if users.len() > 1 && flat.nodes[ni].xyz != xyz {

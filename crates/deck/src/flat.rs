@@ -25,6 +25,8 @@ pub struct NodeOrigin {
     pub local_id: i64,
     pub src: Src,
     pub coord_fields: usize,
+    /// Made by `*NGEN`/`*NFILL`: `src` is that data line, not a line of this node's own.
+    pub generated: bool,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -206,7 +208,14 @@ pub fn flatten(deck: &Deck, model: &Model) -> Result<FlatModel, DeckError> {
     for sc in &scopes {
         for n in &sc.mesh.nodes {
             let id = n.id + sc.node_off;
-            let origin = NodeOrigin { instance: sc.instance, part: sc.part, local_id: n.id, src: n.src, coord_fields: n.coord_fields };
+            let origin = NodeOrigin {
+                instance: sc.instance,
+                part: sc.part,
+                local_id: n.id,
+                src: n.src,
+                coord_fields: n.coord_fields,
+                generated: n.generated,
+            };
             let node = FlatNode { id, xyz: sc.transform.apply(n.xyz), origin };
             match flat.node_index.get(&id).copied() {
                 Some(i) => {

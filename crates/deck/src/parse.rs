@@ -26,8 +26,9 @@ pub struct DialectGuess {
 }
 
 impl Dialect {
-    /// Guesses which program a deck's root file was written for. Parts and `*PARAMETER` are
-    /// Abaqus-only, as is a keyword line continued by a trailing comma; then export comments decide.
+    /// Guesses which program a deck's root file was written for. Parts, `*PARAMETER` and mesh
+    /// generation are Abaqus-only, as is a keyword line continued by a trailing comma; then
+    /// export comments decide.
     pub fn detect(bytes: &[u8]) -> DialectGuess {
         let guess = |dialect, reason: String| DialectGuess { dialect, reason };
         let lines = lex::split_lines(bytes);
@@ -43,6 +44,9 @@ impl Dialect {
                     }
                     if k.name == "PARAMETER" {
                         return guess(Dialect::Abaqus, format!("line {line}: *{} (CalculiX has no parametrized input)", k.raw_name.trim()));
+                    }
+                    if matches!(k.name.as_str(), "NGEN" | "NFILL" | "ELGEN" | "NCOPY" | "ELCOPY") {
+                        return guess(Dialect::Abaqus, format!("line {line}: *{} (CalculiX has no mesh generation)", k.raw_name.trim()));
                     }
                     let next = lines.get(i + 1).map(|(t, _)| *t).unwrap_or_default();
                     if ends_with_comma(text) && !matches!(k.name.as_str(), "HEADING" | "PARAMETER") && continues_parameters(next) {

@@ -39,7 +39,7 @@ fn a_user_element_defined_after_its_elements_still_sets_their_node_count() {
 #[test]
 fn generation_parameter_errors_and_imported_instances_are_refused_at_the_line() {
     for (text, line, what) in [
-        (format!("{NODES}*NGEN, NSET=G\n1, 4, 1\n"), 6, "*NGEN (generating nodes or elements) is not supported"),
+        (format!("{NODES}*NSET, NSET=A\n1, 2\n*NCOPY, CHANGE NUMBER=10, OLD SET=A\n"), 8, "*NCOPY (generating nodes or elements) is not supported"),
         ("*PARAMETER\nE = 210000.\nL = sqrt(E)\n*NODE\n1, 0., 0., 0.\n".to_string(), 3, "`sqrt(…)`: functions are not read"),
         ("*PARAMETER\nL = 2.\n*NODE\n1, 0., 0., 0.\n2, <l>, 0., 0.\n".to_string(), 5, "parameter <l> is not defined"),
         ("*Part, name=P\n*Node\n1, 0., 0., 0.\n*End Part\n*Assembly, name=A\n*Instance, name=I, library=OLD\n*End Instance\n*End Assembly\n".to_string(), 6, "LIBRARY="),
@@ -211,4 +211,60 @@ fn step_data_is_typed_with_the_decks_own_number_rules() {
     let d = load(&format!("{NODES}*STEP\n*CLOAD\n3, 3, 1e400\n*END STEP\n")).unwrap();
     assert!(matches!(&d.model.steps[0].items[..], [StepItem::Unreadable(e)] if line_of(e) == 8));
     assert!(d.model.warnings.iter().any(|w| w.location.as_ref().is_some_and(|l| l.line == 8)));
+}
+
+/// `*NGEN`, `*NFILL` and `*ELGEN` give the mesh that the same grid written out gives: 3 rows
+/// of 5 nodes and 2 rows of 4 S4 elements, with the sets they name.
+#[test]
+fn generated_nodes_and_elements_equal_the_grid_written_out() {
+    let generated = "*NODE\n1, 0., 0., 0.\n5, 4., 0., 0.\n*NGEN, NSET=LOW\n1, 5, 1\n*NODE\n21, 0., 2., 1.\n25, 4., 2., 1.\n\
+*NGEN, NSET=HIGH\n21, 25\n*NFILL, NSET=ALL\nLOW, HIGH, 2, 10\n*ELEMENT, TYPE=S4\n1, 1, 2, 12, 11\n*ELGEN, ELSET=E\n1, 4, 1, 1, 2, 10, 4\n";
+    let mut written = String::from("*NODE\n");
+    for (row, y, z) in [(0, 0.0, 0.0), (1, 1.0, 0.5), (2, 2.0, 1.0)] {
+        for i in 0..5 {
+            written.push_str(&format!("{}, {i}., {y}, {z}\n", 10 * row + i + 1));
+        }
+    }
+    written.push_str("*ELEMENT, TYPE=S4, ELSET=E\n");
+    for row in 0..2 {
+        for i in 0..4 {
+            let a = 10 * row + i + 1;
+            written.push_str(&format!("{}, {a}, {}, {}, {}\n", 4 * row + i + 1, a + 1, a + 11, a + 10));
+        }
+    }
+    let mut g = load(generated).unwrap();
+    let w = load(&written).unwrap();
+    let nodes = |d: &LoadedDeck| {
+        let mut v: Vec<(i64, [f64; 3])> = d.flat.nodes.iter().map(|n| (n.id, n.xyz)).collect();
+        v.sort_by_key(|n| n.0);
+        v
+    };
+    let elements = |d: &LoadedDeck| {
+        let mut v: Vec<(i64, Vec<i64>)> = d.flat.elements.iter().map(|e| (e.id, e.nodes.clone())).collect();
+        v.sort();
+        v
+    };
+    assert_eq!(nodes(&g), nodes(&w));
+    assert_eq!(elements(&g), elements(&w));
+    let mut e = g.flat.elsets["E"].clone();
+    e.sort();
+    assert_eq!(e, (1..=8).collect::<Vec<i64>>());
+    let mut all = g.flat.nsets["ALL"].clone();
+    all.sort();
+    assert_eq!(all, nodes(&w).iter().map(|n| n.0).collect::<Vec<_>>());
+    assert_eq!(g.flat.nsets["LOW"], vec![1, 2, 3, 4, 5]);
+    // a written node is edited on its line; a generated one has no line to edit
+    g.set_coordinates(&[(5, [4.0, 0.0, 0.25])]).unwrap();
+    let e = g.set_coordinates(&[(13, [2.0, 1.0, 0.75])]).unwrap_err();
+    assert!(e.to_string().contains("t.inp:12: node 13 is generated (*NGEN/*NFILL)"), "{e}");
+    for (bad, line, says) in [
+        ("*NODE\n1, 0., 0., 0.\n*NGEN\n1, 5\n", 4, "end node 5 is not defined"),
+        ("*NODE\n1, 0., 0., 0.\n5, 1., 0., 0.\n*NGEN\n1, 5, 3\n", 5, "not reached in steps of 3"),
+        ("*NODE\n1, 0., 0., 0.\n5, 1., 0., 0.\n*NGEN, LINE=C\n1, 5\n", 4, "LINE=C"),
+        ("*NODE\n1, 0., 0., 0.\n*ELGEN\n2, 3\n", 4, "master element 2 is not defined"),
+    ] {
+        let e = load(bad).unwrap_err();
+        assert_eq!(line_of(&e), line, "{e}");
+        assert!(e.to_string().contains(says), "{e}");
+    }
 }

@@ -13,6 +13,8 @@ use crate::syntax::Keyword;
 use crate::Deck;
 use std::collections::HashMap;
 
+mod generate;
+
 #[derive(Clone, Copy, PartialEq)]
 enum Scope {
     Top,
@@ -221,7 +223,10 @@ impl<'d> Builder<'d> {
             },
             // the deck is read with the values in place (crate::parameters)
             "PARAMETER" => {}
-            "NGEN" | "NFILL" | "NCOPY" | "NMAP" | "ELGEN" | "ELCOPY" => {
+            "NGEN" => self.node_generation(kw, recs(), src)?,
+            "NFILL" => self.node_fill(kw, recs(), src)?,
+            "ELGEN" => self.element_generation(kw, recs(), src)?,
+            "NCOPY" | "NMAP" | "ELCOPY" => {
                 let what = "generating nodes or elements";
                 return Err(err(
                     deck,
@@ -462,7 +467,6 @@ impl<'d> Builder<'d> {
     fn nodes(&mut self, kw: &Keyword, recs: Vec<Rec<'_>>, src: Src) -> Result<(), DeckError> {
         let deck = self.deck;
         self.check_node_axes(kw, src)?;
-        let key = scope_key(self.scope);
         let mut ids = Vec::with_capacity(recs.len());
         for r in recs {
             // `id` alone is accepted (ccx: coordinates 0; planestress3 in the ccx suite).
@@ -477,20 +481,7 @@ impl<'d> Builder<'d> {
                 }
             }
             let coord_fields = (r.fields.len() - 1).min(3);
-            let def = NodeDef { id: nid, xyz, src: r.src, coord_fields };
-            match self.seen_nodes.get(&(key, nid)).copied() {
-                // Abaqus and ccx take the last definition of a label.
-                Some((first, i)) => {
-                    self.warn_redefined("node", nid, r.src, first);
-                    self.seen_nodes.insert((key, nid), (r.src, i));
-                    self.mesh().nodes[i] = def;
-                }
-                None => {
-                    let i = self.mesh().nodes.len();
-                    self.seen_nodes.insert((key, nid), (r.src, i));
-                    self.mesh().nodes.push(def);
-                }
-            }
+            self.put_node(NodeDef { id: nid, xyz, src: r.src, coord_fields, generated: false });
             ids.push(SetItem::Id(nid));
         }
         if let Some(set) = kw.value("NSET") {
@@ -499,12 +490,44 @@ impl<'d> Builder<'d> {
         Ok(())
     }
 
+    /// A node into the current scope: Abaqus and ccx take the last definition of a label.
+    fn put_node(&mut self, def: NodeDef) {
+        let key = (scope_key(self.scope), def.id);
+        match self.seen_nodes.get(&key).copied() {
+            Some((first, i)) => {
+                self.warn_redefined("node", def.id, def.src, first);
+                self.seen_nodes.insert(key, (def.src, i));
+                self.mesh().nodes[i] = def;
+            }
+            None => {
+                let i = self.mesh().nodes.len();
+                self.seen_nodes.insert(key, (def.src, i));
+                self.mesh().nodes.push(def);
+            }
+        }
+    }
+
+    fn put_element(&mut self, def: ElementDef) {
+        let key = (scope_key(self.scope), def.id);
+        match self.seen_elements.get(&key).copied() {
+            Some((first, i)) => {
+                self.warn_redefined("element", def.id, def.src, first);
+                self.seen_elements.insert(key, (def.src, i));
+                self.mesh().elements[i] = def;
+            }
+            None => {
+                let i = self.mesh().elements.len();
+                self.seen_elements.insert(key, (def.src, i));
+                self.mesh().elements.push(def);
+            }
+        }
+    }
+
     fn elements(&mut self, kw: &Keyword, t: &str, need: Option<usize>, recs: Vec<Rec<'_>>, src: Src) -> Result<(), DeckError> {
         let deck = self.deck;
         if t.is_empty() {
             return Err(err(deck, src, ErrorKind::Invalid("*ELEMENT without TYPE=".into())));
         }
-        let key = scope_key(self.scope);
         let zero_ok = allows_node_zero(t);
         let mut ids = Vec::with_capacity(recs.len());
         for r in recs {
@@ -543,19 +566,7 @@ impl<'d> Builder<'d> {
             } else {
                 *self.model.unknown_element_types.entry(t.to_string()).or_default() += 1;
             }
-            let def = ElementDef { id: eid, type_name: t.to_string(), nodes, instance_nodes, src: r.src };
-            match self.seen_elements.get(&(key, eid)).copied() {
-                Some((first, i)) => {
-                    self.warn_redefined("element", eid, r.src, first);
-                    self.seen_elements.insert((key, eid), (r.src, i));
-                    self.mesh().elements[i] = def;
-                }
-                None => {
-                    let i = self.mesh().elements.len();
-                    self.seen_elements.insert((key, eid), (r.src, i));
-                    self.mesh().elements.push(def);
-                }
-            }
+            self.put_element(ElementDef { id: eid, type_name: t.to_string(), nodes, instance_nodes, src: r.src });
             ids.push(SetItem::Id(eid));
         }
         if let Some(set) = kw.value("ELSET") {

@@ -27,6 +27,8 @@ pub struct NodeDef {
     pub src: Src,
     /// Coordinate fields written (2 for `id, x, y`).
     pub coord_fields: usize,
+    /// Made by `*NGEN`/`*NFILL` (`src` is that data line): no line of its own holds it.
+    pub generated: bool,
 }
 
 #[derive(Debug, Clone, PartialEq)]
