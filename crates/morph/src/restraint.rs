@@ -64,14 +64,16 @@ const WEAK_MODE_REL: f64 = 1e-3;
 /// at the node without a BC that the mode moves most; the data cannot place the part along
 /// such a mode, and one support per mode restrains no deformation. Returns the supports added.
 pub fn hold_weak_modes(model: &FeModel, coords: &[[f64; 3]], load: &mut LoadCase) -> usize {
-    let in_element = model.nodes_in_elements();
+    // a node that a constraint moves (a rigid body's member …) cannot take a support
+    let followers = model.follower_nodes();
+    let free: Vec<bool> = model.nodes_in_elements().iter().zip(&followers).map(|(e, f)| *e && !f).collect();
     let mut prescribed: Vec<Option<Prescribed>> = vec![None; coords.len()];
     for (i, p) in &load.prescribed {
         prescribed[*i as usize] = Some(*p);
     }
     let mut added = 0;
     for comp in model.components() {
-        if !comp.iter().any(|&k| in_element[k as usize]) || comp.iter().all(|&k| prescribed[k as usize].is_none()) {
+        if !comp.iter().any(|&k| free[k as usize]) || comp.iter().all(|&k| prescribed[k as usize].is_none()) {
             continue;
         }
         for _ in 0..6 {
@@ -81,7 +83,7 @@ pub fn hold_weak_modes(model: &FeModel, coords: &[[f64; 3]], load: &mut LoadCase
             if ratio >= WEAK_MODE_REL {
                 break;
             }
-            let Some((node, r)) = support_node(&comp, coords, &prescribed, &in_element, |x| gram.motion_at(&mode, x)) else {
+            let Some((node, r)) = support_node(&comp, coords, &prescribed, &free, |x| gram.motion_at(&mode, x)) else {
                 break;
             };
             let l = dot(r, r).sqrt();
@@ -97,18 +99,18 @@ pub fn hold_weak_modes(model: &FeModel, coords: &[[f64; 3]], load: &mut LoadCase
     added
 }
 
-/// The node without a BC that `motion` moves farthest, where one scalar support holds the
-/// mode with the longest lever.
+/// The `free` node (in an element, moved by no constraint) without a BC that `motion` moves
+/// farthest, where one scalar support holds the mode with the longest lever.
 fn support_node(
     comp: &[u32],
     coords: &[[f64; 3]],
     prescribed: &[Option<Prescribed>],
-    in_element: &[bool],
+    free: &[bool],
     motion: impl Fn([f64; 3]) -> [f64; 3],
 ) -> Option<(u32, [f64; 3])> {
     comp.iter()
         .copied()
-        .filter(|&k| in_element[k as usize] && prescribed[k as usize].is_none())
+        .filter(|&k| free[k as usize] && prescribed[k as usize].is_none())
         .map(|k| (k, motion(coords[k as usize])))
         .max_by(|a, b| dot(a.1, a.1).total_cmp(&dot(b.1, b.1)))
 }

@@ -110,3 +110,24 @@ fn a_doubly_curved_cap_gets_no_support() {
     let mut load = LoadCase { prescribed };
     assert_eq!(hold_weak_modes(&m, &m.coords, &mut load), 0);
 }
+
+#[test]
+fn a_support_never_goes_on_a_node_that_a_constraint_moves() {
+    // the far end (x ≥ 35) hangs on rigid links from the last measured column (x = 30), as a
+    // rigid body's members do: those nodes follow, and a BC of their own would clash
+    let mut m = l_profile();
+    let nx = 9;
+    for j in 0..13u32 {
+        for i in 7..9u32 {
+            m.mpcs.push(twinmorph_fe::Mpc::Beam { nodes: [nx * j + 6, nx * j + i] });
+        }
+    }
+    let followers = m.follower_nodes();
+    assert_eq!(followers.iter().filter(|f| **f).count(), 26);
+    let mut load = middle_normals(&m, 0.01);
+    let before = load.prescribed.len();
+    assert!(hold_weak_modes(&m, &m.coords, &mut load) >= 1, "no support added");
+    for (k, _) in &load.prescribed[before..] {
+        assert!(!followers[*k as usize], "a support on follower node {k} (x = {})", m.coords[*k as usize][0]);
+    }
+}
