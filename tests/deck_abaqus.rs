@@ -138,15 +138,29 @@ fn plate(node0: usize, elem0: usize, dx: f64) -> String {
     s
 }
 
-/// The U rows (node, ux, uy, uz) of a `.dat`.
+/// The rows (node, ux, uy, uz) of the last displacement table of a `.dat`, read by the ccx
+/// adapter's reader.
 fn displacements(dat: &Path) -> Vec<(i64, [f64; 3])> {
     let text = std::fs::read_to_string(dat).unwrap_or_else(|e| panic!("{}: {e}", dat.display()));
-    text.lines()
-        .filter_map(|l| {
-            let f: Vec<f64> = l.split_whitespace().map(|x| x.parse().ok()).collect::<Option<_>>()?;
-            (f.len() == 4).then(|| (f[0] as i64, [f[1], f[2], f[3]]))
-        })
-        .collect()
+    let blocks = twinmorph_calculix::dat::parse_dat(&text).unwrap_or_else(|e| panic!("{}: {e:?}", dat.display()));
+    let table = blocks.iter().rev().find(|b| b.kind == "displacements").unwrap_or_else(|| panic!("{}: no displacements", dat.display()));
+    table.rows.iter().map(|r| (r.node, [r.values[0], r.values[1], r.values[2]])).collect()
+}
+
+/// `twinmorph solve DECK --solver SOLVER` (it must succeed) and its displacements.
+fn solved(deck: &Path, solver: &str) -> Vec<(i64, [f64; 3])> {
+    let o = common::bin().arg("solve").arg(deck).args(["--solver", solver]).output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{solver} {}: {}", deck.display(), String::from_utf8_lossy(&o.stderr));
+    displacements(&deck.with_extension("dat"))
+}
+
+/// The built-in solver, and ccx where it is installed.
+fn solvers_here() -> Vec<&'static str> {
+    if common::ccx_available() {
+        vec!["builtin", "calculix"]
+    } else {
+        vec!["builtin"]
+    }
 }
 
 /// Labels written `INSTANCE.LABEL` (assembly-level springs and sets, loads and BCs in the
@@ -184,18 +198,9 @@ fn instance_qualified_labels_solve_as_the_model_written_flat() {
     };
     let qualified = write("parts.inp", format!("{parts}{}", step("P2.5", "P2.15", "P2.10")));
     let flat = write("flat.inp", format!("{by_hand}{}", step("20", "30", "25")));
-    let solve = |deck: &Path, solver: &str| {
-        let o = common::bin().arg("solve").arg(deck).args(["--solver", solver]).output().unwrap();
-        assert_eq!(o.status.code(), Some(0), "{solver} {}: {}", deck.display(), String::from_utf8_lossy(&o.stderr));
-        displacements(&deck.with_extension("dat"))
-    };
-    let mut solvers = vec!["builtin"];
-    if common::ccx_available() {
-        solvers.push("calculix");
-    }
-    for solver in solvers {
-        let reference = solve(&flat, solver);
-        let ours = solve(&qualified, solver);
+    for solver in solvers_here() {
+        let reference = solved(&flat, solver);
+        let ours = solved(&qualified, solver);
         assert_eq!(ours.len(), 30, "{solver}");
         let largest = reference.iter().map(|(_, u)| u.iter().map(|x| x * x).sum::<f64>().sqrt()).fold(0.0, f64::max);
         // the springs carry the load into the clamped plate
@@ -243,17 +248,8 @@ fn a_parametrized_deck_solves_as_the_deck_with_its_values_written_out() {
     let (flat, _) = d.flat_model_deck();
     assert!(flat.contains("\n5, 10., 10., 0.5\n") && flat.contains("\n210000.0, 0.3\n") && !flat.contains("PARAMETER"), "{flat}");
 
-    let solve = |deck: &Path, solver: &str| {
-        let o = common::bin().arg("solve").arg(deck).args(["--solver", solver]).output().unwrap();
-        assert_eq!(o.status.code(), Some(0), "{solver} {}: {}", deck.display(), String::from_utf8_lossy(&o.stderr));
-        displacements(&deck.with_extension("dat"))
-    };
-    let mut solvers = vec!["builtin"];
-    if common::ccx_available() {
-        solvers.push("calculix");
-    }
-    for solver in solvers {
-        let (ours, reference) = (solve(&parametrized, solver), solve(&literal, solver));
+    for solver in solvers_here() {
+        let (ours, reference) = (solved(&parametrized, solver), solved(&literal, solver));
         assert_eq!(ours.len(), 6, "{solver}");
         assert!(reference[2].1[2] < -1e-3, "{solver}: the load moved nothing: {reference:?}");
         assert_eq!(ours, reference, "{solver}");
@@ -288,12 +284,7 @@ fn a_generated_mesh_solves_as_written_out_and_ccx_is_refused_at_the_line() {
     let (gen_path, written_path) = (dir.path().join("gen.inp"), dir.path().join("written.inp"));
     std::fs::write(&gen_path, generated).unwrap();
     std::fs::write(&written_path, written).unwrap();
-    let solve = |deck: &Path, solver: &str| common::bin().arg("solve").arg(deck).args(["--solver", solver]).output().unwrap();
-    for deck in [&gen_path, &written_path] {
-        let o = solve(deck, "builtin");
-        assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
-    }
-    let (ours, reference) = (displacements(&gen_path.with_extension("dat")), displacements(&written_path.with_extension("dat")));
+    let (ours, reference) = (solved(&gen_path, "builtin"), solved(&written_path, "builtin"));
     assert_eq!(ours.len(), 15);
     assert!(reference.iter().any(|(id, u)| *id == 25 && u[2] > 1e-4), "{reference:?}");
     assert_eq!(ours, reference);
@@ -313,7 +304,7 @@ fn a_generated_mesh_solves_as_written_out_and_ccx_is_refused_at_the_line() {
     if !common::ccx_available() {
         return;
     }
-    let o = solve(&gen_path, "calculix");
+    let o = common::bin().arg("solve").arg(&gen_path).args(["--solver", "calculix"]).output().unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(3), "{err}");
     assert!(err.contains("gen.inp:4: *NGEN: ccx 2.20 does not generate nodes or elements; --solver builtin models it"), "{err}");
