@@ -109,6 +109,16 @@ fn ccx_displacements(dir: &std::path::Path, name: &str, text: &str) -> Vec<(i64,
         .collect()
 }
 
+/// The same nodes, each within 1e-9 of `largest` (at least 1) of the reference.
+fn assert_node_for_node(ours: &[(i64, [f64; 3])], reference: &[(i64, [f64; 3])], largest: f64) {
+    assert_eq!(ours.len(), reference.len());
+    for ((a, u), (b, v)) in ours.iter().zip(reference) {
+        assert_eq!(a, b);
+        let diff = (0..3).map(|k| (u[k] - v[k]).powi(2)).sum::<f64>().sqrt();
+        assert!(diff <= 1e-9 * largest.max(1.0), "node {a}: {u:?} against {v:?}");
+    }
+}
+
 /// A `*TIE` in the assembly and springs in a part reach ccx: the flat deck of two instances
 /// of a plate, tied along their common edge, runs in ccx as the same model written without
 /// parts does, node for node.
@@ -145,11 +155,7 @@ fn a_tie_in_the_assembly_and_springs_in_a_part_run_in_ccx_as_without_parts() {
     assert!(largest > 1e-4, "the load moved nothing: {reference:?}");
     // the seam is tied: the right plate's edge follows the left plate's
     assert!(reference.iter().any(|(id, u)| *id == 16 && u[0].abs() > 1e-6), "{reference:?}");
-    for ((a, u), (b, v)) in ours.iter().zip(&reference) {
-        assert_eq!(a, b);
-        let diff = (0..3).map(|k| (u[k] - v[k]).powi(2)).sum::<f64>().sqrt();
-        assert!(diff <= 1e-9 * largest.max(1.0), "node {a}: {u:?} against {v:?}");
-    }
+    assert_node_for_node(&ours, &reference, largest);
 }
 
 /// A part's element surface and instance-qualified labels reach ccx on global ids: a pressure
@@ -189,9 +195,5 @@ fn a_part_surface_and_qualified_labels_in_the_step_run_in_ccx_as_without_parts()
     // both loads act: the pressed plate and the pushed one move
     assert!(reference.iter().any(|(id, u)| *id == 15 && u[2].abs() > 1e-3 * largest), "{reference:?}");
     assert!(reference.iter().any(|(id, u)| *id == 30 && u[2].abs() > 1e-3 * largest), "{reference:?}");
-    for ((a, u), (b, v)) in ours.iter().zip(&reference) {
-        assert_eq!(a, b);
-        let diff = (0..3).map(|k| (u[k] - v[k]).powi(2)).sum::<f64>().sqrt();
-        assert!(diff <= 1e-9 * largest.max(1.0), "node {a}: {u:?} against {v:?}");
-    }
+    assert_node_for_node(&ours, &reference, largest);
 }
