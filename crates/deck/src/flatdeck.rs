@@ -187,12 +187,12 @@ enum Labels {
     AllElements,
 }
 
-fn labels_of(b: &Block) -> Option<Labels> {
+fn labels_of(b: &Block, dialect: crate::Dialect) -> Option<Labels> {
     Some(match b.keyword.name.as_str() {
         "BOUNDARY" | "CLOAD" | "TEMPERATURE" | "CFLUX" => Labels::FirstNode,
         "DLOAD" | "DFLUX" => Labels::FirstElement,
-        "NSET" if !b.keyword.has("GENERATE") => Labels::AllNodes,
-        "ELSET" if !b.keyword.has("GENERATE") => Labels::AllElements,
+        "NSET" if !b.keyword.generates(dialect) => Labels::AllNodes,
+        "ELSET" if !b.keyword.generates(dialect) => Labels::AllElements,
         _ => return None,
     })
 }
@@ -250,7 +250,7 @@ impl<'a> Relabel<'a> {
 /// The lines `r` of block `b` of file `fi`, relabelled where `relabel` is given.
 fn emit_block(out: &mut String, deck: &Deck, fi: usize, b: &Block, r: std::ops::Range<usize>, relabel: Option<&Relabel<'_>>) {
     let f = &deck.files[fi];
-    let Some((relabel, labels)) = relabel.zip(labels_of(b)) else {
+    let Some((relabel, labels)) = relabel.zip(labels_of(b, deck.options.dialect)) else {
         return emit_lines(out, f, r);
     };
     for i in r {

@@ -85,6 +85,13 @@ impl Keyword {
     pub fn has(&self, name: &str) -> bool {
         self.param(name).is_some()
     }
+    /// `GENERATE` of a `*NSET`/`*ELSET`. Abaqus reads a parameter from any abbreviation that
+    /// no other parameter of the keyword shares (`GEN`); ccx reads it spelled out.
+    pub fn generates(&self, dialect: crate::Dialect) -> bool {
+        self.has("GENERATE")
+            || dialect == crate::Dialect::Abaqus
+                && self.params.iter().any(|p| p.value.is_none() && !p.name.is_empty() && "GENERATE".starts_with(p.name.as_str()))
+    }
     /// The name for people: as written, upper-cased, blank runs collapsed to one space
     /// (`* Solid  section` → `SOLID SECTION`), where [`Self::name`] drops them.
     pub fn display_name(&self) -> String {

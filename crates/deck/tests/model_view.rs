@@ -268,3 +268,14 @@ fn generated_nodes_and_elements_equal_the_grid_written_out() {
         assert!(e.to_string().contains(says), "{e}");
     }
 }
+
+#[test]
+fn abaqus_reads_an_abbreviated_generate_and_ccx_does_not() {
+    let text = format!("{NODES}*NODE\n5, 2., 0., 0.\n*NSET, NSET=L, GEN\n1, 5, 2\n");
+    let abaqus = ParseOptions { dialect: Dialect::Abaqus, ..Default::default() };
+    let d = LoadedDeck::from_bytes(Path::new("t.inp"), text.as_bytes(), &abaqus).unwrap();
+    assert_eq!(d.flat.nsets["L"], vec![1, 3, 5]);
+    // ccx reads GENERATE spelled out only, and so the line as three labels
+    let e = load(&text).unwrap();
+    assert_eq!(e.flat.nsets["L"], vec![1, 5, 2]);
+}

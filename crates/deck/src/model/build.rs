@@ -245,7 +245,7 @@ impl<'d> Builder<'d> {
                     return Err(err(deck, src, ErrorKind::Invalid(format!("*{} without {name}=", kw.raw_name.trim()))));
                 }
                 let what = if name == "NSET" { "node" } else { "element" };
-                let items = set_items(deck, &recs(), kw.has("GENERATE"), what)?;
+                let items = set_items(deck, &recs(), kw.generates(deck.options.dialect), what)?;
                 let instance = kw.value("INSTANCE").map(str::to_ascii_uppercase);
                 let def = SetDef { name: set_name, instance, items, src };
                 if name == "NSET" {
