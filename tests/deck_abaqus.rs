@@ -226,12 +226,12 @@ fn a_parametrized_deck_solves_as_the_deck_with_its_values_written_out() {
 *NODE PRINT, NSET=NALL\nU\n*END STEP\n"
         )
     };
-    let params = "*HEADING\nplate\n*PARAMETER\nE = 210000.\nt = 1.5 ; # sheet\nF = -E*t/1e5\nL = 2*10\n";
+    let params = "*HEADING\nplate, t < 2 mm\n*PARAMETER\nE = 210000.\nt = 1.5 ; # sheet\nF = -E*t/1e5\nL = 2*10\n";
     let dir = tempfile::tempdir().unwrap();
     let parametrized = dir.path().join("param.inp");
     std::fs::write(&parametrized, format!("{params}{}", body("<E>", "<t>", "<F>", "<L>"))).unwrap();
     let literal = dir.path().join("literal.inp");
-    std::fs::write(&literal, format!("*HEADING\nplate\n{}", body("210000.", "1.5", "-3.15", "20"))).unwrap();
+    std::fs::write(&literal, format!("*HEADING\nplate, t < 2 mm\n{}", body("210000.", "1.5", "-3.15", "20"))).unwrap();
 
     let mut d = LoadedDeck::load(&parametrized, &ParseOptions::default()).unwrap();
     assert_eq!(d.deck.options.dialect, Dialect::Calculix, "the caller's dialect; the CLI detects Abaqus");

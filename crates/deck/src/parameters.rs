@@ -62,13 +62,21 @@ pub fn substituted(deck: &Deck) -> Result<Option<(Deck, LineSet)>, DeckError> {
             values.insert(name, value);
         }
     }
+    // a *HEADING's lines are free text
+    let headings: HashSet<(usize, usize)> = deck
+        .files
+        .iter()
+        .enumerate()
+        .flat_map(|(fi, f)| f.blocks.iter().filter(|b| b.keyword.name == "HEADING").flat_map(move |b| b.data.iter().map(move |&l| (fi, l))))
+        .collect();
     let mut read = deck.clone();
     let mut changed = HashSet::new();
     for (fi, f) in deck.files.iter().enumerate() {
         let mut bytes = Vec::with_capacity(f.lines.len() * 40);
         for (li, l) in f.lines.iter().enumerate() {
             let reads = matches!(l.kind, LineKind::Keyword | LineKind::KeywordContinuation | LineKind::Data);
-            let text = if reads && !definitions.contains(&(fi, li)) && l.text.contains(&b'<') {
+            let skip = definitions.contains(&(fi, li)) || headings.contains(&(fi, li));
+            let text = if reads && !skip && l.text.contains(&b'<') {
                 let t = replace_names(l.as_str(), &values).map_err(|m| DeckError::at(deck.location(fi, li), ErrorKind::Invalid(m)))?;
                 changed.insert((fi, li));
                 t.into_bytes()
