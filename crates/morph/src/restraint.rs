@@ -80,7 +80,7 @@ pub fn hold_weak_modes(model: &FeModel, coords: &[[f64; 3]], load: &mut LoadCase
             let held = twinmorph_fe::restraint::held_rotations(model, &prescribed);
             let gram = twinmorph_fe::restraint::rigid_mode_gram(coords, &comp, &prescribed, &held);
             let (ratio, mode) = gram.weakest();
-            if ratio >= WEAK_MODE_REL {
+            if ratio >= WEAK_MODE_REL || held_by_vectors(&comp, coords, &prescribed, |x| gram.motion_at(&mode, x)) {
                 break;
             }
             let Some((node, r)) = support_node(&comp, coords, &prescribed, &free, |x| gram.motion_at(&mode, x)) else {
@@ -97,6 +97,19 @@ pub fn hold_weak_modes(model: &FeModel, coords: &[[f64; 3]], load: &mut LoadCase
         }
     }
     added
+}
+
+/// Whether the vector BCs alone hold `motion` at least as firmly as one support at its
+/// longest lever would: data-placed points fix the mode, however small its share of the
+/// whole Gram matrix (a long tube's spin, held by the rings at its ends, is a tiny share).
+fn held_by_vectors(comp: &[u32], coords: &[[f64; 3]], prescribed: &[Option<Prescribed>], motion: impl Fn([f64; 3]) -> [f64; 3]) -> bool {
+    let moved = |k: u32| {
+        let r = motion(coords[k as usize]);
+        dot(r, r)
+    };
+    let by_vectors: f64 = comp.iter().filter(|&&k| matches!(prescribed[k as usize], Some(Prescribed::Vector(_)))).map(|&k| moved(k)).sum();
+    let lever = comp.iter().map(|&k| moved(k)).fold(0.0, f64::max);
+    lever > 0.0 && by_vectors >= lever
 }
 
 /// The `free` node (in an element, moved by no constraint) without a BC that `motion` moves

@@ -131,3 +131,30 @@ fn a_support_never_goes_on_a_node_that_a_constraint_moves() {
         assert!(!followers[*k as usize], "a support on follower node {k} (x = {})", m.coords[*k as usize][0]);
     }
 }
+
+#[test]
+fn a_tube_held_by_its_end_rings_gets_no_support() {
+    // a slender slit tube (radius 25, 500 long): its spin is a tiny share of the Gram matrix,
+    // but the vector BCs of the matched end rings place it
+    let m = grid(36, 101, |i, j| {
+        let t = (10.0 * i as f64).to_radians();
+        [25.0 * t.cos(), 25.0 * t.sin(), 5.0 * j as f64]
+    });
+    let mut load = LoadCase::default();
+    for (k, p) in m.coords.iter().enumerate() {
+        let l = (p[0] * p[0] + p[1] * p[1]).sqrt();
+        let bc = if p[2] == 0.0 || p[2] == 500.0 {
+            Prescribed::Vector([0.1 * p[0] / l, 0.1 * p[1] / l, 0.0])
+        } else if (20.0..=480.0).contains(&p[2]) {
+            Prescribed::Normal { normal: [p[0] / l, p[1] / l, 0.0], value: 0.1 }
+        } else {
+            continue;
+        };
+        load.prescribed.push((k as u32, bc));
+    }
+    assert!(weakest(&m, &load) < 1e-3, "the spin should be a small share: {}", weakest(&m, &load));
+    assert_eq!(hold_weak_modes(&m, &m.coords, &mut load), 0);
+    // without the rings nothing holds the spin but a support
+    load.prescribed.retain(|(_, p)| matches!(p, Prescribed::Normal { .. }));
+    assert!(hold_weak_modes(&m, &m.coords, &mut load) >= 1);
+}
