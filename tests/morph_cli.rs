@@ -578,6 +578,61 @@ fn an_inner_sheet_behind_the_scanned_skin_is_not_measured() {
     assert!(stm <= floor + 0.02, "scan-to-model {stm} against the floor {floor}");
 }
 
+/// Two S4 tubes (radius 25, 500 long, 5 mm elements) crossing 1 mm apart, as in FreeCAD's
+/// shell-to-shell contact test: a column along z, a beam along x over its top.
+fn crossing_tubes(dir: &Path) -> PathBuf {
+    let mut nodes = Vec::new();
+    let mut elements = Vec::new();
+    let mut tube = |at: &dyn Fn(f64, f64) -> [f64; 3]| {
+        let first = nodes.len() + 1;
+        for j in 0..101 {
+            for i in 0..32 {
+                nodes.push(at(std::f64::consts::TAU * i as f64 / 32.0, 5.0 * j as f64));
+            }
+        }
+        for j in 0..100 {
+            for i in 0..32 {
+                let (a, b) = (first + 32 * j + i, first + 32 * j + (i + 1) % 32);
+                elements.push([a, b, b + 32, a + 32]);
+            }
+        }
+    };
+    tube(&|t, s| [25.0 * t.cos(), 25.0 * t.sin(), s]);
+    tube(&|t, s| [s - 25.0, 51.0 + 25.0 * t.cos(), 475.0 + 25.0 * t.sin()]);
+    let mut deck = String::from("*NODE, NSET=NALL\n");
+    for (k, p) in nodes.iter().enumerate() {
+        deck += &format!("{}, {:.6}, {:.6}, {:.6}\n", k + 1, p[0], p[1], p[2]);
+    }
+    deck += "*ELEMENT, TYPE=S4, ELSET=TUBES\n";
+    for (k, e) in elements.iter().enumerate() {
+        deck += &format!("{}, {}, {}, {}, {}\n", k + 1, e[0], e[1], e[2], e[3]);
+    }
+    deck += "*MATERIAL, NAME=STEEL\n*ELASTIC\n210000., 0.3\n*SHELL SECTION, ELSET=TUBES, MATERIAL=STEEL\n1.5\n";
+    let p = dir.join("tubes.inp");
+    std::fs::write(&p, deck).unwrap();
+    p
+}
+
+/// Under a 7 mm field the scans of two tubes 1 mm apart cross: near the crossing a node's
+/// closest scan point lies on the other tube's scan. Matched there, the morph converged in 7
+/// iterations with its nodes on the scan (0.0006 mm) but on the wrong tube (scan-to-model
+/// 2.2 mm). Each sheet keeps to its own scan part now.
+#[test]
+fn two_tubes_crossing_closer_than_the_deviation_keep_to_their_own_scans() {
+    let dir = tempfile::tempdir().unwrap();
+    let deck = crossing_tubes(dir.path());
+    let scan = scan_of_deck(&deck, &[], dir.path());
+    let out = dir.path().join("out");
+    let (code, err) = morph_exit(&["--solver", "builtin"], &deck, &scan.join("scan.stl"), &out);
+    assert_eq!(code, Some(0), "{err}");
+    let report = json_file(&out.join("report.json"));
+    let (iterations, max) = morph_figures(&report);
+    let stm = report["scan_to_model"]["max"].as_f64().unwrap();
+    assert!(iterations <= 6 && max <= 0.01, "{iterations} iterations, node-to-scan max {max}");
+    // the floor is 0.006; the rest is the nodes' slide around the tubes (chords of 5 mm on r 25)
+    assert!(stm <= 0.3, "scan-to-model {stm}");
+}
+
 /// A noisy, cropped, holed and spiked bead panel in a frame of its own. On a bead flank a
 /// patch of nodes flipped about the scan by ±0.22 mm each iteration, and the aligned morph
 /// stagnated at a max of 0.226 mm. While a node oscillates its value is halved now.

@@ -34,6 +34,8 @@ pub struct Problem<'a> {
     pub notes: Vec<String>,
     /// The shell components of a model of several: a node behind another sheet is not covered.
     pub sheets: Option<crate::sheets::Sheets>,
+    /// The scan's parts when it has several and the model several sheets.
+    pub scan_parts: Option<crate::sheets::ScanParts>,
 }
 
 /// The scan's outline: its boundary vertices and edges (`(min, max)` vertex pairs).
@@ -109,7 +111,10 @@ impl Problem<'_> {
     /// Match the nodes at `coords` to the scan (`order`: the query order of the model's nodes).
     pub fn match_scan(&self, coords: &[[f64; 3]], order: &QueryOrder, geometry: &crate::step::Geometry, coverage_distance: f64) -> Matches {
         let (normals, mean_edge) = (&geometry.normals, &geometry.mean_edge);
-        let hits = self.scan.closest_batch(coords, order, &QueryOptions::default(), None, true);
+        let mut hits = self.scan.closest_batch(coords, order, &QueryOptions::default(), None, true);
+        if let (Some(sheets), Some(parts)) = (&self.sheets, &self.scan_parts) {
+            parts.keep_to_own_parts(sheets, coords, &self.measured, &mut hits);
+        }
         let faces = &self.scan.mesh().faces;
         let matches: Vec<Option<ScanMatch>> = hits
             .iter()

@@ -46,6 +46,7 @@ pub fn problem<'a>(model: &'a FeModel, measured_elements: &[bool], scan: &'a Bvh
         perimeter_summary: reg.summary,
         warnings,
         notes: s.notes,
+        scan_parts: sheets.as_ref().and_then(|_| crate::sheets::ScanParts::of(scan.mesh())),
         sheets,
     }
 }
