@@ -116,8 +116,8 @@ pub fn dense_index(flat: &FlatModel) -> HashMap<i64, u32> {
 pub fn to_fe_model(d: &LoadedDeck) -> FeModel {
     let flat = &d.flat;
     let index = dense_index(flat);
-    let materials = materials(flat);
-    let properties = properties(flat, &materials);
+    let mut materials = materials(flat);
+    let properties = properties(flat, &mut materials);
     // First section naming an element's elset wins (Abaqus rejects double assignment).
     let mut property_of: HashMap<i64, u32> = HashMap::new();
     for (pi, s) in flat.sections.iter().enumerate() {
@@ -211,23 +211,31 @@ fn materials(flat: &FlatModel) -> Vec<Material> {
         .collect()
 }
 
-/// One property per deck section, in deck order.
-fn properties(flat: &FlatModel, materials: &[Material]) -> Vec<Property> {
-    let material_of = |name: &Option<String>| -> Option<u32> {
-        let n = name.as_ref()?;
-        materials.iter().position(|m| m.name.eq_ignore_ascii_case(n)).map(|i| i as u32)
+/// One property per deck section, in deck order. A general beam section that carries its own
+/// E and G (no `MATERIAL=`) gets a material of its own, appended to `materials`.
+fn properties(flat: &FlatModel, materials: &mut Vec<Material>) -> Vec<Property> {
+    let named = materials.len();
+    let mut material_of = |name: &Option<String>, own: Option<(f64, f64)>, elset: &str| -> Option<u32> {
+        if let Some(n) = name {
+            return materials[..named].iter().position(|m| m.name.eq_ignore_ascii_case(n)).map(|i| i as u32);
+        }
+        let (young, shear) = own?;
+        let poisson = young / (2.0 * shear) - 1.0;
+        let name = format!("the *BEAM GENERAL SECTION on {elset}");
+        materials.push(Material { name, young: Some(young), poisson: Some(poisson), other_behaviours: Vec::new() });
+        Some(materials.len() as u32 - 1)
     };
     flat.sections
         .iter()
         .map(|s| match &s.kind {
             SectionKind::Shell { thickness, offset, composite } => Property::Shell {
                 thickness: thickness.unwrap_or(0.0),
-                material: material_of(&s.material),
+                material: material_of(&s.material, None, &s.elset),
                 offset: *offset,
                 opaque: *composite || thickness.is_none(),
                 elset: s.elset.clone(),
             },
-            SectionKind::Beam { section, dims, direction, general } => {
+            SectionKind::Beam { section, dims, direction, general, elastic } => {
                 let g = |k: usize| dims.get(k).copied().unwrap_or(0.0);
                 let profile = match section.as_str() {
                     "RECT" => BeamProfile::Rect { a: g(0), b: g(1) },
@@ -235,7 +243,8 @@ fn properties(flat: &FlatModel, materials: &[Material]) -> Vec<Property> {
                     "GENERAL" if *general => BeamProfile::General { area: g(0), i11: g(1), i12: g(2), i22: g(3), j: g(4) },
                     other => BeamProfile::Other(other.to_string()),
                 };
-                Property::Beam { profile, material: material_of(&s.material), orientation: *direction, elset: s.elset.clone() }
+                let material = material_of(&s.material, *elastic, &s.elset);
+                Property::Beam { profile, material, orientation: *direction, elset: s.elset.clone() }
             }
             SectionKind::Spring { dofs, stiffness } => {
                 Property::Spring { dofs: dofs.clone(), stiffness: *stiffness, elset: s.elset.clone() }
@@ -571,6 +580,29 @@ mod tests {
         // a beam from a shell node to a free node is no spot weld
         let d = LoadedDeck::from_bytes(Path::new("m.inp"), DECK.as_bytes(), &ParseOptions::default()).unwrap();
         assert_eq!(point_weld_warning(&to_fe_model(&d), SolverKind::Calculix), None);
+    }
+
+    #[test]
+    fn a_general_beam_section_with_its_own_constants_is_its_own_material() {
+        let deck = "*NODE\n1, 0., 0., 0.\n2, 100., 0., 0.\n3, 200., 0., 0.\n\
+*ELEMENT, TYPE=B31, ELSET=CABLE\n1, 1, 2\n*ELEMENT, TYPE=B31, ELSET=TOWER\n2, 2, 3\n\
+*MATERIAL, NAME=STEEL\n*ELASTIC\n210000., 0.3\n\
+*BEAM GENERAL SECTION, ELSET=CABLE, SECTION=GENERAL, DENSITY=7.85e-9\n10., 100., 0., 120., 200.\n0., 1., 0.\n2.0e5, 8.0e4\n\
+*BEAM GENERAL SECTION, ELSET=TOWER, SECTION=GENERAL, MATERIAL=STEEL\n10., 100., 0., 120., 200.\n0., 1., 0.\n";
+        let d = LoadedDeck::from_bytes(Path::new("g.inp"), deck.as_bytes(), &ParseOptions::default()).unwrap();
+        let m = to_fe_model(&d);
+        let material = |e: usize| match &m.properties[m.elements[e].property.unwrap() as usize] {
+            Property::Beam { material, profile: BeamProfile::General { i22, .. }, .. } => {
+                assert_eq!(*i22, 120.0);
+                &m.materials[material.expect("a material") as usize]
+            }
+            other => panic!("{other:?}"),
+        };
+        let own = material(0);
+        assert_eq!((own.young, own.poisson), (Some(2.0e5), Some(0.25)));
+        assert!(own.name.contains("BEAM GENERAL SECTION on CABLE"), "{}", own.name);
+        assert_eq!(material(1).name, "STEEL");
+        assert_eq!(m.materials.len(), 2);
     }
 
     #[test]

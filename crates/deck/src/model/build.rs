@@ -619,7 +619,13 @@ impl<'d> Builder<'d> {
                 ]),
                 _ => None,
             };
-            SectionKind::Beam { section, dims, direction, general }
+            let elastic = match recs.get(2) {
+                Some(r) if general && r.fields.len() >= 2 => {
+                    Some((real(deck, r.src, r.fields[0], "Young's modulus")?, real(deck, r.src, r.fields[1], "shear modulus")?))
+                }
+                _ => None,
+            };
+            SectionKind::Beam { section, dims, direction, general, elastic }
         };
         self.mesh().sections.push(SectionDef { kind, elset, material, src });
         Ok(())

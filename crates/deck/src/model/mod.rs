@@ -74,6 +74,8 @@ pub enum SectionKind {
         dims: Vec<f64>,
         direction: Option<[f64; 3]>,
         general: bool,
+        /// A `*BEAM GENERAL SECTION`'s own elastic constants (E, G), its third data line.
+        elastic: Option<(f64, f64)>,
     },
     /// `*SPRING`: the coupled DOFs as written (none for `SPRINGA`) and the linear stiffness.
     Spring {
