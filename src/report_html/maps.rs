@@ -120,6 +120,10 @@ pub fn render_outline(frame: &Frame, coords: &[[f64; 3]], faces: &[Vec<u32>], ma
             paint.set_color_rgba8(210, 40, 40, 255);
         }
         let ((xa, ya, _), (xb, yb, _)) = (frame.project(coords[a as usize]), frame.project(coords[b as usize]));
+        if (xa, ya) == (xb, yb) {
+            // an edge seen end-on: no line to draw (tiny-skia would log a failed stroke)
+            continue;
+        }
         let mut pb = PathBuilder::new();
         pb.move_to(xa, ya);
         pb.line_to(xb, yb);
@@ -154,9 +158,10 @@ fn fill_faces<F: AsRef<[u32]>>(frame: &Frame, coords: &[[f64; 3]], faces: &[F], 
             }
         }
         pb.close();
-        if let Some(path) = pb.finish() {
-            pixmap.fill_path(&path, &paint, FillRule::Winding, Transform::identity(), None);
-        }
+        // a face seen edge-on along an axis is a line: it covers no pixel, and tiny-skia
+        // logs a warning for each such fill (thousands on an extruded rail's top view)
+        let Some(path) = pb.finish().filter(|p| p.bounds().width() > 0.0 && p.bounds().height() > 0.0) else { continue };
+        pixmap.fill_path(&path, &paint, FillRule::Winding, Transform::identity(), None);
     }
     Ok(pixmap)
 }
@@ -173,6 +178,45 @@ mod tests {
         assert!(red[0] > 150 && red[1] < 100 && red[2] < 100, "{red:?}");
         assert!(blue[2] > 150 && blue[0] < 100, "{blue:?}");
         assert_eq!(colour(f64::NAN, 1.0), [170, 170, 170]);
+    }
+
+    /// Counts the warnings logged through the `log` facade (tiny-skia's).
+    struct Warnings(std::sync::atomic::AtomicUsize);
+    impl log::Log for Warnings {
+        fn enabled(&self, m: &log::Metadata) -> bool {
+            m.level() <= log::Level::Warn
+        }
+        fn log(&self, r: &log::Record) {
+            if self.enabled(r.metadata()) {
+                self.0.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            }
+        }
+        fn flush(&self) {}
+    }
+
+    #[test]
+    fn a_face_seen_edge_on_and_an_edge_seen_end_on_log_nothing() {
+        static WARNINGS: Warnings = Warnings(std::sync::atomic::AtomicUsize::new(0));
+        log::set_logger(&WARNINGS).expect("no other logger in these tests");
+        log::set_max_level(log::LevelFilter::Warn);
+        // a square in z = 0 and one standing in x = 0.5: seen along z, the second is a line
+        let coords = [
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.5, 0.0, 0.0],
+            [0.5, 1.0, 0.0],
+            [0.5, 1.0, 1.0],
+            [0.5, 0.0, 1.0],
+        ];
+        let axes = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        let frame = Frame::fit(views(&axes)[0], &coords);
+        let faces = [vec![0u32, 1, 2, 3], vec![4, 5, 6, 7]];
+        render(&frame, &coords, &faces, &[0.5; 8], 1.0).unwrap();
+        // and its outline edges along z are points
+        render_outline(&frame, &coords, &[faces[1].clone()], &[true; 8]).unwrap();
+        assert_eq!(WARNINGS.0.load(std::sync::atomic::Ordering::Relaxed), 0);
     }
 
     #[test]
