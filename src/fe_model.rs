@@ -148,6 +148,7 @@ pub fn to_fe_model(d: &LoadedDeck) -> FeModel {
         }
         v
     });
+    unsupported.extend(unmodelled_profiles(d, &properties));
     unsupported.extend(d.model.unmodelled_sites.iter().filter(|(k, _)| STIFFNESS_KEYWORDS.contains(&k.as_str())).map(|(k, src)| {
         UnsupportedFeature { keyword: k.clone(), location: d.deck.location(src.file, src.line).to_string(), instead: None }
     }));
@@ -164,6 +165,23 @@ pub fn to_fe_model(d: &LoadedDeck) -> FeModel {
         nodal_thickness,
         unsupported,
     }
+}
+
+/// Beam sections of a profile the built-in solver has no constants for (BOX, PIPE …) that
+/// some element uses, at their keyword lines: its refusal then names the line.
+fn unmodelled_profiles(d: &LoadedDeck, properties: &[Property]) -> Vec<UnsupportedFeature> {
+    let flat = &d.flat;
+    flat.sections
+        .iter()
+        .zip(properties)
+        .filter_map(|(s, p)| match p {
+            Property::Beam { profile: BeamProfile::Other(name), .. } if flat.elsets.get(&s.elset).is_some_and(|e| !e.is_empty()) => {
+                let location = d.deck.location(s.src.file, s.src.line).to_string();
+                Some(UnsupportedFeature { keyword: format!("a beam section of profile {name}"), location, instead: None })
+            }
+            _ => None,
+        })
+        .collect()
 }
 
 /// Why ccx 2.20 cannot run a `*DISTRIBUTING` on a node-based surface.
@@ -603,6 +621,14 @@ mod tests {
         assert!(own.name.contains("BEAM GENERAL SECTION on CABLE"), "{}", own.name);
         assert_eq!(material(1).name, "STEEL");
         assert_eq!(m.materials.len(), 2);
+        assert!(m.unsupported.is_empty(), "{:?}", m.unsupported);
+        // a profile without constants here is refused by the built-in solver at its line
+        let boxed = deck
+            .replace("SECTION=GENERAL, MATERIAL=STEEL\n10., 100., 0., 120., 200.", "SECTION=BOX, MATERIAL=STEEL\n10., 20., 1., 1., 1., 1.");
+        let d = LoadedDeck::from_bytes(Path::new("g.inp"), boxed.as_bytes(), &ParseOptions::default()).unwrap();
+        let u = &to_fe_model(&d).unsupported;
+        assert_eq!(u.len(), 1, "{u:?}");
+        assert_eq!((u[0].keyword.as_str(), u[0].location.as_str()), ("a beam section of profile BOX", "g.inp:16"));
     }
 
     #[test]
