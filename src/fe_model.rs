@@ -258,6 +258,7 @@ fn properties(flat: &FlatModel, materials: &mut Vec<Material>) -> Vec<Property> 
                 let profile = match section.as_str() {
                     "RECT" => BeamProfile::Rect { a: g(0), b: g(1) },
                     "CIRC" => BeamProfile::Circ { r: g(0) },
+                    "PIPE" => BeamProfile::Pipe { r: g(0), t: g(1) },
                     "GENERAL" if *general => BeamProfile::General { area: g(0), i11: g(1), i12: g(2), i22: g(3), j: g(4) },
                     other => BeamProfile::Other(other.to_string()),
                 };
@@ -425,6 +426,9 @@ pub fn check_calculix_solvable(deck: &LoadedDeck, fe: &FeModel) -> Result<(), Mo
             )));
         }
     }
+    if let Some(refusal) = beam_profile_for_ccx(deck, fe) {
+        return Err(ModelError::Refused(refusal));
+    }
     if let Some(t) = deck.flat.ties.iter().find(|t| deck.has_parts() && (t.slave_nodes.is_empty() || t.master_elements.is_empty())) {
         return Err(ModelError::Refused(format!(
             "{}: *TIE {} has no slave nodes or no master element faces, so the flat deck twinmorph writes for ccx cannot carry it (a tie's master is an element-based surface)",
@@ -441,6 +445,25 @@ pub fn check_calculix_solvable(deck: &LoadedDeck, fe: &FeModel) -> Result<(), Mo
         )));
     }
     Ok(())
+}
+
+/// ccx 2.20 takes a PIPE or BOX beam section on B32R elements only: the refusal of the first
+/// other element with one, at the section's line.
+fn beam_profile_for_ccx(deck: &LoadedDeck, fe: &FeModel) -> Option<String> {
+    fe.elements.iter().filter(|e| !e.type_name.eq_ignore_ascii_case("B32R")).find_map(|e| {
+        let p = e.property? as usize;
+        let (name, who) = match fe.properties.get(p)? {
+            Property::Beam { profile: BeamProfile::Pipe { .. }, .. } => ("PIPE", "--solver builtin models it"),
+            Property::Beam { profile: BeamProfile::Other(n), .. } if n == "BOX" => ("BOX", "--solver abaqus models it"),
+            _ => return None,
+        };
+        let src = deck.flat.sections.get(p)?.src;
+        let at = deck.deck.location(src.file, src.line);
+        Some(format!(
+            "{at}: a beam section of profile {name} on {} element {}: ccx 2.20 takes {name} on B32R elements only; {who}",
+            e.type_name, e.id
+        ))
+    })
 }
 
 /// The first tie (index) that joins shell edges to shell faces with rotations tied: every
@@ -629,6 +652,18 @@ mod tests {
         let u = &to_fe_model(&d).unsupported;
         assert_eq!(u.len(), 1, "{u:?}");
         assert_eq!((u[0].keyword.as_str(), u[0].location.as_str()), ("a beam section of profile BOX", "g.inp:16"));
+    }
+
+    #[test]
+    fn a_pipe_on_b31_is_the_built_in_solvers_and_ccx_is_refused_at_the_section() {
+        let deck = "*NODE\n1, 0., 0., 0.\n2, 50., 0., 0.\n*ELEMENT, TYPE=B31, ELSET=E\n1, 1, 2\n\
+*MATERIAL, NAME=STEEL\n*ELASTIC\n210000., 0.3\n*BEAM SECTION, ELSET=E, MATERIAL=STEEL, SECTION=PIPE\n10., 1.\n0., 0., -1.\n";
+        let d = LoadedDeck::from_bytes(Path::new("p.inp"), deck.as_bytes(), &ParseOptions::default()).unwrap();
+        let m = to_fe_model(&d);
+        assert!(matches!(m.properties[0], Property::Beam { profile: BeamProfile::Pipe { r: 10.0, t: 1.0 }, .. }));
+        assert!(m.unsupported.is_empty());
+        let e = check_calculix_solvable(&d, &m).unwrap_err().to_string();
+        assert!(e.starts_with("p.inp:9: a beam section of profile PIPE on B31 element 1") && e.contains("--solver builtin"), "{e}");
     }
 
     #[test]

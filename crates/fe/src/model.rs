@@ -109,6 +109,8 @@ pub enum BeamProfile {
     Rect { a: f64, b: f64 },
     /// `SECTION=CIRC`: radius.
     Circ { r: f64 },
+    /// `SECTION=PIPE`: outer radius, wall thickness.
+    Pipe { r: f64, t: f64 },
     /// `SECTION=GENERAL` (as `*BEAM GENERAL SECTION`): area, I11, I12, I22, J.
     General { area: f64, i11: f64, i12: f64, i22: f64, j: f64 },
     /// Other profiles, kept by name.

@@ -108,6 +108,7 @@ pub fn prepare(model: &FeModel) -> Result<Prepared, BuiltinError> {
                 let sec = match profile {
                     BeamProfile::Rect { a, b } => BeamSection::rect(young, poisson, *a, *b),
                     BeamProfile::Circ { r } => BeamSection::circ(young, poisson, *r),
+                    BeamProfile::Pipe { r, t } => BeamSection::pipe(young, poisson, *r, *t),
                     BeamProfile::General { area, i11, i12, i22, j } => {
                         BeamSection { young, poisson, area: *area, i11: *i11, i22: *i22, i12: *i12, j: *j, shear_factor: 0.0 }
                     }

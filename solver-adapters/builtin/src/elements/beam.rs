@@ -39,6 +39,16 @@ impl BeamSection {
         let i = std::f64::consts::PI * r.powi(4) / 4.0;
         BeamSection { young, poisson, area: std::f64::consts::PI * r * r, i11: i, i22: i, i12: 0.0, j: 2.0 * i, shear_factor: 0.9 }
     }
+
+    /// A tube of outer radius `r` and wall `t` (a thick wall is exact, the hole a solid circle's
+    /// complement); shear factor 2(1 + ν)/(4 + 3ν), Timoshenko's for a thin-walled tube.
+    pub fn pipe(young: f64, poisson: f64, r: f64, t: f64) -> BeamSection {
+        let ri = (r - t).max(0.0);
+        let pi = std::f64::consts::PI;
+        let i = pi * (r.powi(4) - ri.powi(4)) / 4.0;
+        let shear_factor = 2.0 * (1.0 + poisson) / (4.0 + 3.0 * poisson);
+        BeamSection { young, poisson, area: pi * (r * r - ri * ri), i11: i, i22: i, i12: 0.0, j: 2.0 * i, shear_factor }
+    }
 }
 
 /// Local axes (rows t, n1, n2) for a beam from a to b with approximate n1 `orient`
@@ -160,5 +170,19 @@ mod tests {
             let want = p * l.powi(3) / (3.0 * e * inertia) + p * l / (5.0 / 6.0 * g * s.area);
             assert!((u[dir] - want).abs() < 1e-9 * want, "dir {dir}: {} vs {want}", u[dir]);
         }
+    }
+
+    /// A PIPE's constants from the annulus: r 10, t 1 (A = 19π, I = 3439π/4), and the
+    /// thin-walled shear factor.
+    #[test]
+    fn a_pipe_is_an_annulus() {
+        let s = BeamSection::pipe(210e3, 0.3, 10.0, 1.0);
+        let pi = std::f64::consts::PI;
+        assert!((s.area - 19.0 * pi).abs() < 1e-9 && (s.i11 - 3439.0 * pi / 4.0).abs() < 1e-9, "{s:?}");
+        assert!(s.i22 == s.i11 && s.j == 2.0 * s.i11 && s.i12 == 0.0);
+        assert!((s.shear_factor - 2.6 / 4.9).abs() < 1e-12);
+        // a wall as thick as the radius is the solid circle
+        let solid = BeamSection::pipe(210e3, 0.3, 10.0, 10.0);
+        assert!((solid.i11 - BeamSection::circ(210e3, 0.3, 10.0).i11).abs() < 1e-9);
     }
 }
