@@ -631,6 +631,9 @@ fn two_tubes_crossing_closer_than_the_deviation_keep_to_their_own_scans() {
     assert!(iterations <= 6 && max <= 0.01, "{iterations} iterations, node-to-scan max {max}");
     // the floor is 0.006; the rest is the nodes' slide around the tubes (chords of 5 mm on r 25)
     assert!(stm <= 0.3, "scan-to-model {stm}");
+    let strays = report["iterations"].as_array().unwrap().iter().map(|r| r["strays"].as_u64().unwrap()).max().unwrap();
+    let said = report["warnings"].as_array().unwrap().iter().any(|w| w.as_str().unwrap().contains("matched on their own sheet's part"));
+    assert!(strays > 0 && said, "strays {strays}: {}", report["warnings"]);
 }
 
 /// A noisy, cropped, holed and spiked bead panel in a frame of its own. On a bead flank a

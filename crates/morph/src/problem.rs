@@ -101,6 +101,8 @@ pub struct Matches {
     pub stats: DistanceStats,
     /// For nodes on a sharp FE fold where the scan is sharp too: the point of the scan's fold.
     pub folds: Vec<Option<[f64; 3]>>,
+    /// Nodes whose closest point lay on another sheet's scan part, matched on their own.
+    pub strays: usize,
 }
 
 /// How far (element sizes) the meeting line of a fold's two scan planes may lie off the scan
@@ -112,9 +114,10 @@ impl Problem<'_> {
     pub fn match_scan(&self, coords: &[[f64; 3]], order: &QueryOrder, geometry: &crate::step::Geometry, coverage_distance: f64) -> Matches {
         let (normals, mean_edge) = (&geometry.normals, &geometry.mean_edge);
         let mut hits = self.scan.closest_batch(coords, order, &QueryOptions::default(), None, true);
-        if let (Some(sheets), Some(parts)) = (&self.sheets, &self.scan_parts) {
-            parts.keep_to_own_parts(sheets, coords, &self.measured, &mut hits);
-        }
+        let strays = match (&self.sheets, &self.scan_parts) {
+            (Some(sheets), Some(parts)) => parts.keep_to_own_parts(sheets, coords, &self.measured, &mut hits),
+            _ => 0,
+        };
         let faces = &self.scan.mesh().faces;
         let matches: Vec<Option<ScanMatch>> = hits
             .iter()
@@ -128,7 +131,7 @@ impl Problem<'_> {
             .filter_map(|(i, m)| covered_sample(m.as_ref()?, coords[i], normals[i], mean_edge[i], coverage_distance))
             .collect();
         let folds = (0..coords.len()).map(|i| self.fold_point(coords, geometry, &matches, i, coverage_distance)).collect();
-        Matches { stats: DistanceStats::from_samples(&samples), matches, folds }
+        Matches { stats: DistanceStats::from_samples(&samples), matches, folds, strays }
     }
 
     /// `matches` with the nodes now hidden behind another sheet taken out: they are not covered.

@@ -115,6 +115,9 @@ pub struct IterationRecord {
     /// Normal BCs halved because their node oscillated about the scan over the last iterations.
     #[serde(default)]
     pub oscillating: usize,
+    /// Matches that lay on another sheet's scan part and were taken on their own sheet's.
+    #[serde(default)]
+    pub strays: usize,
     /// Only the perimeters were prescribed (large lateral shift still to be made).
     #[serde(default)]
     pub perimeters_only: bool,

@@ -92,6 +92,8 @@ pub struct IterationPlan {
     pub perimeters_only: bool,
     /// Normal BCs made full vectors to hold rigid-body modes.
     pub restrained: usize,
+    /// Matches kept to their own sheet's scan part ([`Matches::strays`]).
+    pub strays: usize,
 }
 
 /// A solve's displacements applied, and what the quality guard finds in the result.
@@ -302,7 +304,15 @@ impl<'p, 'a> Morph<'p, 'a> {
         let mut boundary = boundary::build(&inputs, &stage);
         let restrained = crate::restraint::ensure_restrained(problem.model, coords, &mut boundary.load)
             + crate::restraint::hold_weak_modes(problem.model, coords, &mut boundary.load);
-        IterationPlan { iteration: state.records.len() + 1, stage_index, stage, boundary, perimeters_only, restrained }
+        IterationPlan {
+            iteration: state.records.len() + 1,
+            stage_index,
+            stage,
+            boundary,
+            perimeters_only,
+            restrained,
+            strays: current.strays,
+        }
     }
 
     /// Rows near FE perimeters and near the scan's coverage outline get no normal BCs.
@@ -400,6 +410,7 @@ impl<'p, 'a> Morph<'p, 'a> {
             inverted: solved.attempt.inverted,
             damped_retries: solved.retries,
             oscillating: plan.boundary.oscillating,
+            strays: plan.strays,
             damping_factor: solved.damping,
             perimeters_only: plan.perimeters_only,
             max_prescribed: plan.boundary.load.max_magnitude() * solved.damping,
@@ -536,6 +547,11 @@ impl<'p, 'a> Morph<'p, 'a> {
                 at: state.best.coords[i],
             }));
             warnings.push(message);
+        }
+        if let Some(most) = state.records.iter().map(|r| r.strays).max().filter(|&n| n > 0) {
+            warnings.push(format!(
+                "up to {most} measured nodes an iteration had their closest scan point on the scan part another sheet of the model matches; they were matched on their own sheet's part"
+            ));
         }
         if scan_to_model.max > 0.05 && scan_to_model.max > 5.0 * node_max {
             let message = format!(
@@ -675,6 +691,7 @@ mod tests {
             inverted: 0,
             damped_retries: 0,
             oscillating: 0,
+            strays: 0,
             damping_factor: 1.0,
             perimeters_only: false,
             max_prescribed: 0.0,
