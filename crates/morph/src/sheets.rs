@@ -82,7 +82,8 @@ impl ScanParts {
         for (t, &p) in tri_part.iter().enumerate() {
             members[p as usize].push(t as u32);
         }
-        let parts = members.into_iter().filter_map(|ids| Some((BvhIndex::build(&part_mesh(scan, &ids)?), ids))).collect();
+        // all parts or none: `parts` is indexed by the part ids of `tri_part`
+        let parts = members.into_iter().map(|ids| Some((BvhIndex::build(&part_mesh(scan, &ids)?), ids))).collect::<Option<_>>()?;
         Some(ScanParts { tri_part, parts })
     }
 
