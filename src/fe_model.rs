@@ -208,11 +208,13 @@ fn couplings(d: &LoadedDeck, index: &HashMap<i64, u32>) -> (Vec<Coupling>, Vec<L
             None if !nodes.is_empty() => nodes.remove(0),
             None => continue,
         };
-        if let Some(rot) = c.rotation_node.and_then(|r| index.get(&r).copied()) {
+        let rotation = c.rotation_node.and_then(|r| index.get(&r).copied());
+        if let Some(rot) = rotation {
             rows.extend((0..3u8).map(|k| LinearConstraint { terms: vec![(reference, 4 + k, 1.0), (rot, 1 + k, -1.0)] }));
         }
         let kind = if c.kind == CouplingKind::Distributing { FeCouplingKind::Distributing } else { FeCouplingKind::Kinematic };
-        out.push(Coupling { kind, reference, nodes, pinned: dense(&c.pinned), dofs: c.dofs.clone(), location });
+        let rigid_body = c.kind == CouplingKind::RigidBody;
+        out.push(Coupling { kind, reference, nodes, pinned: dense(&c.pinned), dofs: c.dofs.clone(), rigid_body, rotation, location });
     }
     (out, rows, refused)
 }

@@ -68,6 +68,40 @@ pub fn for_ccx(text: &str) -> (String, Vec<String>) {
     (out, notes)
 }
 
+/// `text` with a `ROT NODE` on each one-line `*RIGID BODY` that names none and whose numeric
+/// `REF NODE` is in `added` (reference id, rotation node id, its position), the node defined
+/// just before it: a ccx job can then hold the body's rotations.
+pub fn with_rotation_nodes(text: &str, added: &[(i64, i64, [f64; 3])]) -> String {
+    let opts = twinmorph_deck::ParseOptions { dialect: twinmorph_deck::Dialect::Calculix, ..Default::default() };
+    let Ok((file, _)) = twinmorph_deck::parse::parse_source(std::path::Path::new("ccx.inp"), text.as_bytes(), &opts) else {
+        return text.to_string();
+    };
+    let rotation_of = |b: &twinmorph_deck::syntax::Block| {
+        let single = b.keyword.name == "RIGIDBODY" && b.keyword_lines == 1 && !b.keyword.has("ROTNODE");
+        let reference = b.keyword.value("REFNODE").and_then(|v| v.trim().parse::<i64>().ok()).filter(|_| single)?;
+        added.iter().find(|a| a.0 == reference)
+    };
+    let rewritten: std::collections::HashMap<usize, &(i64, i64, [f64; 3])> =
+        file.blocks.iter().filter_map(|b| rotation_of(b).map(|a| (b.line, a))).collect();
+    let mut out = String::with_capacity(text.len());
+    for (i, line) in file.lines.iter().enumerate() {
+        let eol = String::from_utf8_lossy(line.ending.as_bytes());
+        let body = String::from_utf8_lossy(&line.text);
+        match rewritten.get(&i) {
+            Some((_, rot, x)) => {
+                let n = twinmorph_solver_api::inp_step::num;
+                out.push_str(&format!("*NODE\n{rot}, {}, {}, {}\n", n(x[0]), n(x[1]), n(x[2])));
+                out.push_str(&format!("{}, ROT NODE={rot}{eol}", body.trim_end().trim_end_matches(',')));
+            }
+            None => {
+                out.push_str(&body);
+                out.push_str(&eol);
+            }
+        }
+    }
+    out
+}
+
 /// The data lines of `*BOUNDARY` blocks and the keyword lines of `*SHELL SECTION`s.
 fn lines_to_spell(file: &SourceFile) -> (HashSet<usize>, HashSet<usize>) {
     let boundary = file.blocks.iter().filter(|b| b.keyword.name == "BOUNDARY").flat_map(|b| b.data.iter().copied()).collect();
@@ -131,6 +165,18 @@ mod tests {
             "*NSET, NSET=A\r\n1\r\n*BOUNDARY\r\nA, 1, 6\r\nB, 1, 1\r\nB, 5, 6\r\nC, 1, 3\r\n*CLOAD\r\nA, PINNED\r\n  *boundary\r\n** A, PINNED\r\nD, 1, 3"
         );
         assert_eq!(dof_runs(&[2, 4, 6]), vec![(2, 2), (4, 4), (6, 6)]);
+    }
+
+    #[test]
+    fn a_rigid_body_without_a_rotation_node_is_given_the_one_named() {
+        let deck = "*NSET, NSET=R\n1, 2\n*RIGID BODY, NSET=R, REF NODE=9\n*Rigid Body, NSET=R, REF NODE=8, ROT NODE=7\n\
+*RIGID BODY, NSET=R, REF NODE=S\n";
+        let added = [(9, 12, [1.0, 0.0, -2.5]), (8, 13, [0.0; 3])];
+        assert_eq!(
+            with_rotation_nodes(deck, &added),
+            "*NSET, NSET=R\n1, 2\n*NODE\n12, 1.000000000000e0, 0., -2.500000000000e0\n*RIGID BODY, NSET=R, REF NODE=9, ROT NODE=12\n\
+*Rigid Body, NSET=R, REF NODE=8, ROT NODE=7\n*RIGID BODY, NSET=R, REF NODE=S\n"
+        );
     }
 
     #[test]

@@ -191,6 +191,10 @@ pub struct Coupling {
     pub pinned: Vec<u32>,
     /// Coupled DOFs 1..=6.
     pub dofs: Vec<u8>,
+    /// A `*RIGID BODY` (rather than a `*COUPLING`).
+    pub rigid_body: bool,
+    /// The node whose translations carry the reference node's rotations (`ROT NODE`).
+    pub rotation: Option<u32>,
     /// `file:line` of the keyword, for messages.
     pub location: String,
 }

@@ -38,6 +38,8 @@ fn rigid_plate(rot_node: bool) -> FeModel {
         nodes: (0..16).collect(),
         pinned: Vec::new(),
         dofs: (1..=6).collect(),
+        rigid_body: true,
+        rotation: rot_node.then_some(ROTATION),
         location: "rigid.inp:7".into(),
     });
     if rot_node {

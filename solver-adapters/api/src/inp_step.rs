@@ -35,6 +35,22 @@ pub fn dummy_node_id(model: &FeModel) -> i64 {
     model.node_ids.iter().copied().max().unwrap_or(0).max(0) + 1
 }
 
+/// The node whose translations carry each coupling's rotations in a ccx job: the deck's
+/// `ROT NODE`, or, for a `*RIGID BODY` without one, a node the job adds above the dummy node.
+pub fn rotation_node_ids(model: &FeModel) -> Vec<Option<i64>> {
+    let dummy = dummy_node_id(model);
+    let added = |k: usize| dummy + 1 + k as i64;
+    model
+        .couplings
+        .iter()
+        .enumerate()
+        .map(|(k, c)| match c.rotation {
+            Some(r) => model.node_ids.get(r as usize).copied(),
+            None => c.rigid_body.then(|| added(k)),
+        })
+        .collect()
+}
+
 /// Validate the job's names, indices and vectors; everything here would otherwise surface as
 /// a cryptic solver error or a silently wrong deck.
 pub fn validate(job: &SolveJob<'_>) -> Result<(), SolveError> {
@@ -117,6 +133,11 @@ fn corner_normal(coords: &[[f64; 3]], nodes: &[u32], k: usize) -> [f64; 3] {
 /// `*EQUATION`s and the `*STEP`. `extra_output` lines go inside the step after `*NODE PRINT`
 /// (the Abaqus adapter adds its `.fil` request there).
 pub fn morph_step(job: &SolveJob<'_>, extra_output: &str) -> Result<String, SolveError> {
+    morph_step_with(job, "", extra_output)
+}
+
+/// [`morph_step`] with `extra_boundary` lines in its `*BOUNDARY` (nodes the adapter holds).
+pub fn morph_step_with(job: &SolveJob<'_>, extra_boundary: &str, extra_output: &str) -> Result<String, SolveError> {
     validate(job)?;
     let model = job.model;
     let ids = &model.node_ids;
@@ -181,6 +202,8 @@ pub fn morph_step(job: &SolveJob<'_>, extra_output: &str) -> Result<String, Solv
     if uses_dummy {
         let _ = writeln!(w, "{dummy}, 1, 1, 1.");
     }
+    s.push_str(extra_boundary);
+    let w = &mut s;
     let _ = writeln!(w, "*NODE PRINT, NSET={PRINT_NSET}, GLOBAL=YES\nU");
     s.push_str(extra_output);
     s.push_str("*END STEP\n");

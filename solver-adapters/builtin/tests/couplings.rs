@@ -33,7 +33,7 @@ fn solve(m: &FeModel, bcs: Vec<(u32, NodeBc)>, forces: Vec<(u32, [f64; 6])>) -> 
 }
 
 fn coupling(kind: CouplingKind, reference: u32, nodes: Vec<u32>, dofs: &[u8]) -> Coupling {
-    Coupling { kind, reference, nodes, pinned: vec![], dofs: dofs.to_vec(), location: "test".into() }
+    Coupling { kind, reference, nodes, pinned: vec![], dofs: dofs.to_vec(), rigid_body: false, rotation: None, location: "test".into() }
 }
 
 fn assert_same(a: &[[f64; 6]], b: &[[f64; 6]], what: &str) {

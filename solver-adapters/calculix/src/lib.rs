@@ -8,6 +8,7 @@
 pub mod dat;
 pub mod deck;
 pub mod status;
+pub mod superpose;
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -100,6 +101,28 @@ fn check_logs(name: &str, dir: &Path, fin: &Finished, timeout: Duration) -> Resu
 /// Read a finished job: success rule on the logs, then the single `U` block of the print
 /// set (every model node, global axes, finite), then the physics check.
 pub fn collect(job: &SolveJob<'_>, dir: &Path, fin: &Finished) -> Result<Displacements, SolveError> {
+    collect_with(job, dir, fin, |text| displacements_from_dat(job, text))
+}
+
+/// [`collect`] of a job whose held rigid bodies are superposed ([`superpose::superposed`]).
+pub fn collect_superposed(
+    job: &SolveJob<'_>,
+    dir: &Path,
+    fin: &Finished,
+    bodies: &[superpose::HeldBody],
+) -> Result<Displacements, SolveError> {
+    collect_with(job, dir, fin, |text| {
+        let blocks = dat::parse_dat(text).map_err(|e| (e.line, e.message))?;
+        superpose::superposed(job, bodies, &blocks)
+    })
+}
+
+fn collect_with(
+    job: &SolveJob<'_>,
+    dir: &Path,
+    fin: &Finished,
+    read: impl Fn(&str) -> Result<Displacements, (usize, String)>,
+) -> Result<Displacements, SolveError> {
     check_logs(job.name, dir, fin, job.limits.timeout)?;
 
     let dat_path = dir.join(format!("{}.dat", job.name));
@@ -114,7 +137,7 @@ pub fn collect(job: &SolveJob<'_>, dir: &Path, fin: &Finished) -> Result<Displac
             return Err(invalid(0, "older than the deck of this run: stale results from an earlier run".into()));
         }
     }
-    let u = displacements_from_dat(job, &text).map_err(|(l, m)| invalid(l, m))?;
+    let u = read(&text).map_err(|(l, m)| invalid(l, m))?;
     check_physics(job.load, job.coords, &u, &tolerance(job.model))?;
     Ok(u)
 }
@@ -129,6 +152,11 @@ pub fn displacements_from_dat(job: &SolveJob<'_>, text: &str) -> Result<Displace
         [] => return Err((0, format!("no displacement block for set {}", deck::PRINT_NSET))),
         many => return Err((many[1].line, format!("{} displacement blocks, expected one", many.len()))),
     };
+    displacements_from_block(job, block)
+}
+
+/// One `U` block on dense node indices: every model node once, global axes, finite.
+pub fn displacements_from_block(job: &SolveJob<'_>, block: &dat::DatBlock) -> Result<Displacements, (usize, String)> {
     let index: HashMap<i64, usize> = job.model.node_ids.iter().enumerate().map(|(i, &id)| (id, i)).collect();
     let mut u = vec![[f64::NAN; 3]; job.model.node_count()];
     let mut seen = vec![false; u.len()];
@@ -155,7 +183,7 @@ pub fn displacements_from_dat(job: &SolveJob<'_>, text: &str) -> Result<Displace
 }
 
 /// The CalculiX adapter.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct CalculixSolver {
     /// An explicit command (argv words); `None` = `$TWINMORPH_CCX`, wrapper, PATH.
     pub command: Option<Vec<String>>,
@@ -164,6 +192,20 @@ pub struct CalculixSolver {
     pub run_options: RunOptions,
     /// Where jobs run and how the model definition is written; a solve without it is refused.
     pub jobs: Option<ExternalJobs>,
+    /// Rigid bodies with a free reference and this many members are superposed.
+    pub superposed_members: usize,
+}
+
+impl Default for CalculixSolver {
+    fn default() -> Self {
+        CalculixSolver {
+            command: None,
+            runner: ProcessRunner,
+            run_options: RunOptions::default(),
+            jobs: None,
+            superposed_members: superpose::SUPERPOSED_MEMBERS,
+        }
+    }
 }
 
 impl CalculixSolver {
@@ -192,10 +234,22 @@ impl CalculixSolver {
         let jobs = self.jobs.as_ref().ok_or_else(|| SolveError::ModelRefused("the CalculiX adapter has no job directory".into()))?;
         let launcher = self.launcher()?;
         let (dir, model_deck) = jobs.prepare(job)?;
-        let inv = invocation(&launcher, job, &dir, &model_deck)?;
+        let bodies = superpose::held_bodies(job, &model_deck, self.superposed_members);
+        let inv = if bodies.is_empty() {
+            invocation(&launcher, job, &dir, &model_deck)?
+        } else {
+            tracing::info!("ccx: {} rigid bod(ies) with a free reference solved held, then superposed", bodies.len());
+            deck::check_model_deck(&model_deck, Some(20))?;
+            let text = format!("{}\n{}", model_deck.trim_end_matches('\n'), superpose::steps(job, &bodies)?);
+            deck_invocation(&launcher, job.name, &dir, text, job.limits.threads)?
+        };
         clean_stale(job.name, &dir)?;
         let fin = self.runner.run_with(&inv, &job.limits, &self.run_options).await?;
-        collect(job, &dir, &fin)
+        if bodies.is_empty() {
+            collect(job, &dir, &fin)
+        } else {
+            collect_superposed(job, &dir, &fin, &bodies)
+        }
     }
 
     /// Run a whole deck as it is (`twinmorph solve`): `deck` as `dir/name.inp`, then the

@@ -218,3 +218,64 @@ fn solve_through_the_trait() {
     let centre = p.interior.iter().map(|&k| dot(u.u[k as usize], p.normals[k as usize])).fold(0.0, f64::max);
     assert!((centre - 1.5).abs() < 0.05, "peak normal displacement {centre}");
 }
+
+/// A cylinder patch whose curved edge is a rigid body on a free reference node 40 mm off it,
+/// under the bump load (the members carry no BC of their own).
+fn patch_with_free_rigid_edge() -> (Patch, twinmorph_solver_api::LoadCase, String) {
+    let mut p = patch(Shape::Cylinder, Kind::S4, true);
+    let members: Vec<u32> = (0..p.model.coords.len() as u32).filter(|&k| p.grid[k as usize].1 == p.size.1).collect();
+    let at = p.model.coords[members[members.len() / 2] as usize];
+    let reference = p.model.coords.len() as u32;
+    p.model.node_ids.push(9001);
+    p.model.coords.push([at[0], at[1] + 40.0, at[2]]);
+    p.normals.push([0.0, 0.0, 1.0]);
+    p.model.couplings.push(twinmorph_solver_api::Coupling {
+        kind: twinmorph_solver_api::CouplingKind::Kinematic,
+        reference,
+        nodes: members.clone(),
+        pinned: vec![],
+        dofs: vec![1, 2, 3],
+        rigid_body: true,
+        rotation: None,
+        location: "test".into(),
+    });
+    let rot = twinmorph_solver_api::inp_step::rotation_node_ids(&p.model)[0].unwrap();
+    let ids: Vec<String> = members.iter().map(|&k| p.model.node_ids[k as usize].to_string()).collect();
+    let x = p.model.coords[reference as usize];
+    let deck = format!(
+        "{}*NODE\n9001, {}, {}, {}\n{rot}, 0., 0., 0.\n*NSET, NSET=RB\n{}\n*RIGID BODY, NSET=RB, REF NODE=9001, ROT NODE={rot}\n",
+        p.deck,
+        x[0],
+        x[1],
+        x[2],
+        ids.join(",\n")
+    );
+    let mut load = bump_load(&p, 2.0);
+    load.prescribed.retain(|(k, _)| !members.contains(k));
+    (p, load, deck)
+}
+
+#[test]
+fn a_free_rigid_body_superposed_from_held_solves_equals_the_direct_solve() {
+    let Some(ccx) = ccx() else { return };
+    let (p, load, deck) = patch_with_free_rigid_edge();
+    let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let solve = |members: usize, name: &str| {
+        let solver = CalculixSolver { superposed_members: members, ..solver_in(&ccx, dir.path(), &deck) };
+        let u = rt.block_on(solver.run_job(&job(name, &p, &load))).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let text = std::fs::read_to_string(dir.path().join(name).join(format!("{name}.inp"))).unwrap();
+        (u.u, text.matches("*STEP").count())
+    };
+    let (direct, direct_steps) = solve(usize::MAX, "direct");
+    let (superposed, steps) = solve(1, "held");
+    assert_eq!((direct_steps, steps), (1, 7), "one step direct; held plus six unit steps superposed");
+    let scale = direct.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+    let worst = direct.iter().zip(&superposed).flat_map(|(a, b)| (0..3).map(move |c| (a[c] - b[c]).abs())).fold(0.0, f64::max);
+    eprintln!("free rigid edge: max |u| {scale:.4} mm, superposed against direct {worst:.2e} mm");
+    // the members must move (the test would pass on a body held still)
+    let moved = p.model.couplings[0].nodes.iter().map(|&k| dot(direct[k as usize], direct[k as usize]).sqrt()).fold(0.0, f64::max);
+    assert!(moved > 0.05 * scale, "members moved {moved}");
+    // the .dat prints 7 digits, and the superposition adds six scaled unit solutions
+    assert!(worst < 5e-6 * scale, "superposed differs from direct by {worst:e}");
+}
