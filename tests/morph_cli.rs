@@ -1056,3 +1056,54 @@ fn an_aligned_morph_resumes_to_the_same_result_and_refuses_changed_alignment() {
     assert_eq!(code, Some(2), "{err}");
     assert!(err.contains("inputs changed"), "{err}");
 }
+
+/// An S4 tube (r 25, 120 long, 72 round) whose end rings are `*RIGID BODY`s on reference nodes
+/// at their centres, with no `ROT NODE`: the morph leaves the references free.
+fn tube_with_rigid_rings(dir: &Path) -> PathBuf {
+    let (round, rows) = (72, 25);
+    let mut deck = String::from("*NODE, NSET=NALL\n");
+    for j in 0..rows {
+        for i in 0..round {
+            let t = std::f64::consts::TAU * i as f64 / round as f64;
+            deck += &format!("{}, {:.6}, {:.6}, {:.6}\n", j * round + i + 1, 25.0 * t.cos(), 25.0 * t.sin(), 5.0 * j as f64);
+        }
+    }
+    let (bottom, top) = (rows * round + 1, rows * round + 2);
+    deck += &format!("{bottom}, 0., 0., 0.\n{top}, 0., 0., {}\n*ELEMENT, TYPE=S4, ELSET=TUBE\n", 5.0 * (rows - 1) as f64);
+    for j in 0..rows - 1 {
+        for i in 0..round {
+            let (a, b) = (j * round + i + 1, j * round + (i + 1) % round + 1);
+            deck += &format!("{}, {a}, {b}, {}, {}\n", j * round + i + 1, b + round, a + round);
+        }
+    }
+    let ring = |j: usize| (1..=round).map(|i| (j * round + i).to_string()).collect::<Vec<_>>().join(",\n");
+    deck += &format!("*NSET, NSET=BOTTOM\n{}\n*NSET, NSET=TOP\n{}\n", ring(0), ring(rows - 1));
+    deck += &format!("*RIGID BODY, NSET=BOTTOM, REF NODE={bottom}\n*RIGID BODY, NSET=TOP, REF NODE={top}\n");
+    deck += "*MATERIAL, NAME=STEEL\n*ELASTIC\n210000., 0.3\n*SHELL SECTION, ELSET=TUBE, MATERIAL=STEEL\n1.5\n";
+    let p = dir.join("tube.inp");
+    std::fs::write(&p, deck).unwrap();
+    p
+}
+
+/// Free rigid-body references make ccx's SPOOLES fill the matrix (a 401-node ring took over
+/// 29 min per solve); the ccx job holds them, gives each ring a rotation node and superposes.
+#[test]
+fn a_tube_with_free_rigid_end_rings_morphs_with_ccx_by_superposition() {
+    if !ccx_available() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let deck = tube_with_rigid_rings(dir.path());
+    let scan = scan_of_deck(&deck, &[], dir.path());
+    for solver in ["builtin", "calculix"] {
+        let out = dir.path().join(solver);
+        let (code, err) = morph_exit(&["--solver", solver], &deck, &scan.join("scan.stl"), &out);
+        assert_eq!(code, Some(0), "{solver}: {err}");
+        let (iterations, max) = morph_figures(&json_file(&out.join("report.json")));
+        eprintln!("{solver}: {iterations} iterations, node-to-scan max {max:.4} mm");
+        assert!(iterations <= 6 && max <= 0.01, "{solver}: {iterations} iterations, node-to-scan max {max}");
+    }
+    let job = std::fs::read_to_string(dir.path().join("calculix/solver/iter_001/iter_001.inp")).unwrap();
+    let rotation_nodes = job.lines().filter(|l| l.starts_with("*RIGID BODY") && l.contains("ROT NODE=")).count();
+    assert_eq!((rotation_nodes, job.matches("*BOUNDARY, OP=NEW").count()), (2, 12), "two rings held, 12 unit steps");
+}
