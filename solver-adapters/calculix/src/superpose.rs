@@ -47,7 +47,8 @@ pub fn held_bodies(job: &SolveJob<'_>, model_deck: &str, min_members: usize) -> 
         }
         let at = job.coords[c.reference as usize];
         let size = c.nodes.iter().map(|&m| norm(sub(job.coords[m as usize], at))).fold(0.0, f64::max);
-        bodies.push(HeldBody { reference: c.reference, rotation_id: rot, members: c.nodes.clone(), size: size.max(f64::MIN_POSITIVE) });
+        // members all at the reference (a degenerate body) still need a translation to move
+        bodies.push(HeldBody { reference: c.reference, rotation_id: rot, members: c.nodes.clone(), size: size.max(1e-3) });
     }
     bodies
 }
