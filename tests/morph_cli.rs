@@ -1059,7 +1059,7 @@ fn an_aligned_morph_resumes_to_the_same_result_and_refuses_changed_alignment() {
 
 /// An S4 tube (r 25, 120 long, 72 round) whose end rings are `*RIGID BODY`s on reference nodes
 /// at their centres, with no `ROT NODE`: the morph leaves the references free.
-fn tube_with_rigid_rings(dir: &Path) -> PathBuf {
+fn tube_with_rigid_rings(dir: &Path, on_elements: bool) -> PathBuf {
     let (round, rows) = (72, 25);
     let mut deck = String::from("*NODE, NSET=NALL\n");
     for j in 0..rows {
@@ -1077,8 +1077,14 @@ fn tube_with_rigid_rings(dir: &Path) -> PathBuf {
         }
     }
     let ring = |j: usize| (1..=round).map(|i| (j * round + i).to_string()).collect::<Vec<_>>().join(",\n");
-    deck += &format!("*NSET, NSET=BOTTOM\n{}\n*NSET, NSET=TOP\n{}\n", ring(0), ring(rows - 1));
-    deck += &format!("*RIGID BODY, NSET=BOTTOM, REF NODE={bottom}\n*RIGID BODY, NSET=TOP, REF NODE={top}\n");
+    if on_elements {
+        // the rows of elements at each end: their nodes are the members
+        deck += &format!("*ELSET, ELSET=BOTTOM\n{}\n*ELSET, ELSET=TOP\n{}\n", ring(0), ring(rows - 2));
+    } else {
+        deck += &format!("*NSET, NSET=BOTTOM\n{}\n*NSET, NSET=TOP\n{}\n", ring(0), ring(rows - 1));
+    }
+    let set = if on_elements { "ELSET" } else { "NSET" };
+    deck += &format!("*RIGID BODY, {set}=BOTTOM, REF NODE={bottom}\n*RIGID BODY, {set}=TOP, REF NODE={top}\n");
     deck += "*MATERIAL, NAME=STEEL\n*ELASTIC\n210000., 0.3\n*SHELL SECTION, ELSET=TUBE, MATERIAL=STEEL\n1.5\n";
     let p = dir.join("tube.inp");
     std::fs::write(&p, deck).unwrap();
@@ -1093,7 +1099,7 @@ fn a_tube_with_free_rigid_end_rings_morphs_with_ccx_by_superposition() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    let deck = tube_with_rigid_rings(dir.path());
+    let deck = tube_with_rigid_rings(dir.path(), false);
     let scan = scan_of_deck(&deck, &[], dir.path());
     for solver in ["builtin", "calculix"] {
         let out = dir.path().join(solver);
@@ -1106,4 +1112,26 @@ fn a_tube_with_free_rigid_end_rings_morphs_with_ccx_by_superposition() {
     let job = std::fs::read_to_string(dir.path().join("calculix/solver/iter_001/iter_001.inp")).unwrap();
     let rotation_nodes = job.lines().filter(|l| l.starts_with("*RIGID BODY") && l.contains("ROT NODE=")).count();
     assert_eq!((rotation_nodes, job.matches("*BOUNDARY, OP=NEW").count()), (2, 12), "two rings held, 12 unit steps");
+}
+
+/// ccx 2.20 aborts on a `*RIGID BODY, ELSET=` of shells ("free(): invalid pointer", also on
+/// the deck alone); its job writes the body on a node set of the elements' nodes. The field of
+/// `generate --from-deck` bends the two rigid rows at each end, which the model cannot follow,
+/// so the morph may stop short of 0.01 mm (measured 0.015, stagnated); it must not abort.
+#[test]
+fn a_rigid_body_on_an_element_set_of_shells_morphs_with_ccx() {
+    if !ccx_available() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let deck = tube_with_rigid_rings(dir.path(), true);
+    let scan = scan_of_deck(&deck, &[], dir.path());
+    let out = dir.path().join("out");
+    let (code, err) = morph_exit(&["--solver", "calculix"], &deck, &scan.join("scan.stl"), &out);
+    let job = std::fs::read_to_string(out.join("solver/iter_001/iter_001.inp")).unwrap();
+    assert!(job.contains("*RIGID BODY, NSET=TWINMORPH_RIGID_"), "{err}");
+    assert!(matches!(code, Some(0 | 1)), "{err}");
+    let (iterations, max) = morph_figures(&json_file(&out.join("report.json")));
+    eprintln!("rings on element sets, ccx: {iterations} iterations, node-to-scan max {max:.4} mm");
+    assert!(iterations >= 4 && max <= 0.05, "{iterations} iterations, node-to-scan max {max}");
 }

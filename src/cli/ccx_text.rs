@@ -68,37 +68,76 @@ pub fn for_ccx(text: &str) -> (String, Vec<String>) {
     (out, notes)
 }
 
-/// `text` with a `ROT NODE` on each one-line `*RIGID BODY` that names none and whose numeric
-/// `REF NODE` is in `added` (reference id, rotation node id, its position), the node defined
-/// just before it: a ccx job can then hold the body's rotations.
-pub fn with_rotation_nodes(text: &str, added: &[(i64, i64, [f64; 3])]) -> String {
+/// A `*RIGID BODY` of the model, for the ccx job's text.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CcxRigidBody {
+    /// Dense index and id of the reference node.
+    pub reference: u32,
+    pub reference_id: i64,
+    /// The rotation node the job adds (the deck names none).
+    pub added_rotation: Option<i64>,
+    /// Member node ids.
+    pub members: Vec<i64>,
+}
+
+/// `text` with each one-line `*RIGID BODY` whose numeric `REF NODE` is one of `bodies`
+/// written as a ccx job needs it: on a node set of its members where it names an `ELSET`
+/// (ccx 2.20 aborts on an element set of shells, "free(): invalid pointer"), and with the
+/// `ROT NODE` the job adds, defined just before it at the reference's `coords`.
+pub fn rigid_bodies_for_ccx(text: &str, bodies: &[CcxRigidBody], coords: &[[f64; 3]]) -> String {
     let opts = twinmorph_deck::ParseOptions { dialect: twinmorph_deck::Dialect::Calculix, ..Default::default() };
     let Ok((file, _)) = twinmorph_deck::parse::parse_source(std::path::Path::new("ccx.inp"), text.as_bytes(), &opts) else {
         return text.to_string();
     };
-    let rotation_of = |b: &twinmorph_deck::syntax::Block| {
-        let single = b.keyword.name == "RIGIDBODY" && b.keyword_lines == 1 && !b.keyword.has("ROTNODE");
+    let body_of = |b: &twinmorph_deck::syntax::Block| {
+        let single = b.keyword.name == "RIGIDBODY" && b.keyword_lines == 1;
         let reference = b.keyword.value("REFNODE").and_then(|v| v.trim().parse::<i64>().ok()).filter(|_| single)?;
-        added.iter().find(|a| a.0 == reference)
+        bodies.iter().find(|r| r.reference_id == reference)
     };
-    let rewritten: std::collections::HashMap<usize, &(i64, i64, [f64; 3])> =
-        file.blocks.iter().filter_map(|b| rotation_of(b).map(|a| (b.line, a))).collect();
+    let rewritten: std::collections::HashMap<usize, (&twinmorph_deck::syntax::Block, &CcxRigidBody)> =
+        file.blocks.iter().filter_map(|b| body_of(b).map(|r| (b.line, (b, r)))).collect();
     let mut out = String::with_capacity(text.len());
     for (i, line) in file.lines.iter().enumerate() {
         let eol = String::from_utf8_lossy(line.ending.as_bytes());
-        let body = String::from_utf8_lossy(&line.text);
         match rewritten.get(&i) {
-            Some((_, rot, x)) => {
-                let n = twinmorph_solver_api::inp_step::num;
-                out.push_str(&format!("*NODE\n{rot}, {}, {}, {}\n", n(x[0]), n(x[1]), n(x[2])));
-                out.push_str(&format!("{}, ROT NODE={rot}{eol}", body.trim_end().trim_end_matches(',')));
-            }
+            Some((b, r)) => out.push_str(&rigid_body_lines(b, r, coords, &eol)),
             None => {
-                out.push_str(&body);
+                out.push_str(&String::from_utf8_lossy(&line.text));
                 out.push_str(&eol);
             }
         }
     }
+    out
+}
+
+/// The lines that stand for one `*RIGID BODY` keyword line in the ccx job.
+fn rigid_body_lines(b: &twinmorph_deck::syntax::Block, r: &CcxRigidBody, coords: &[[f64; 3]], eol: &str) -> String {
+    let mut out = String::new();
+    let on_elements = b.keyword.has("ELSET");
+    let nset = format!("TWINMORPH_RIGID_{}", r.reference_id);
+    if on_elements {
+        out.push_str(&format!("*NSET, NSET={nset}{eol}"));
+        for chunk in r.members.chunks(16) {
+            let ids: Vec<String> = chunk.iter().map(|m| m.to_string()).collect();
+            out.push_str(&format!("{},{eol}", ids.join(", ")));
+        }
+    }
+    let mut keyword = format!("*{}", b.keyword.raw_name.trim());
+    for p in &b.keyword.params {
+        match p.name.as_str() {
+            "ELSET" => keyword.push_str(&format!(", NSET={nset}")),
+            _ => keyword.push_str(&format!(",{}", p.raw)),
+        }
+    }
+    let added = r.added_rotation.filter(|_| !b.keyword.has("ROTNODE"));
+    if let Some(rot) = added {
+        let x = coords.get(r.reference as usize).copied().unwrap_or_default();
+        let n = twinmorph_solver_api::inp_step::num;
+        out.push_str(&format!("*NODE{eol}{rot}, {}, {}, {}{eol}", n(x[0]), n(x[1]), n(x[2])));
+        keyword.push_str(&format!(", ROT NODE={rot}"));
+    }
+    out.push_str(&keyword);
+    out.push_str(eol);
     out
 }
 
@@ -168,14 +207,22 @@ mod tests {
     }
 
     #[test]
-    fn a_rigid_body_without_a_rotation_node_is_given_the_one_named() {
+    fn rigid_bodies_are_written_on_node_sets_with_the_rotation_nodes_the_job_adds() {
         let deck = "*NSET, NSET=R\n1, 2\n*RIGID BODY, NSET=R, REF NODE=9\n*Rigid Body, NSET=R, REF NODE=8, ROT NODE=7\n\
-*RIGID BODY, NSET=R, REF NODE=S\n";
-        let added = [(9, 12, [1.0, 0.0, -2.5]), (8, 13, [0.0; 3])];
+*RIGID BODY, ELSET=E, REF NODE=6\n*RIGID BODY, NSET=R, REF NODE=S\n";
+        let body = |reference: u32, reference_id: i64, added_rotation: Option<i64>| CcxRigidBody {
+            reference,
+            reference_id,
+            added_rotation,
+            members: vec![1, 2, 3],
+        };
+        let bodies = [body(0, 9, Some(12)), body(1, 8, None), body(2, 6, Some(13))];
+        let coords = [[1.0, 0.0, -2.5], [0.0; 3], [0.0, 4.0, 0.0]];
         assert_eq!(
-            with_rotation_nodes(deck, &added),
+            rigid_bodies_for_ccx(deck, &bodies, &coords),
             "*NSET, NSET=R\n1, 2\n*NODE\n12, 1.000000000000e0, 0., -2.500000000000e0\n*RIGID BODY, NSET=R, REF NODE=9, ROT NODE=12\n\
-*Rigid Body, NSET=R, REF NODE=8, ROT NODE=7\n*RIGID BODY, NSET=R, REF NODE=S\n"
+*Rigid Body, NSET=R, REF NODE=8, ROT NODE=7\n*NSET, NSET=TWINMORPH_RIGID_6\n1, 2, 3,\n*NODE\n13, 0., 4.000000000000e0, 0.\n\
+*RIGID BODY, NSET=TWINMORPH_RIGID_6, REF NODE=6, ROT NODE=13\n*RIGID BODY, NSET=R, REF NODE=S\n"
         );
     }
 

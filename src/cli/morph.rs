@@ -523,7 +523,7 @@ fn external_jobs(
     let ids = model.node_ids.clone();
     let leave_out: Vec<&str> = crate::fe_model::MORPH_LEAVES_OUT.iter().chain(crate::fe_model::MODEL_LOADS).copied().collect();
     let noted = std::sync::Once::new();
-    let rotations = added_rotation_nodes(model);
+    let rigid_bodies = ccx_rigid_bodies(model);
     let model_deck = move |coords: &[[f64; 3]]| {
         let pairs: Vec<(i64, [f64; 3])> = ids.iter().copied().zip(coords.iter().map(|&c| deck_precision(c))).collect();
         let text = deck.flat_model_deck_with(&pairs, &leave_out).map(|d| d.0).map_err(|e| e.to_string())?;
@@ -532,22 +532,28 @@ fn external_jobs(
         }
         let (text, notes) = super::ccx_text::for_ccx(&text);
         noted.call_once(|| notes.iter().for_each(|n| tracing::warn!("{n}")));
-        let added: Vec<(i64, i64, [f64; 3])> = rotations.iter().map(|&(r, id, rot)| (id, rot, coords[r as usize])).collect();
-        Ok(super::ccx_text::with_rotation_nodes(&text, &added))
+        Ok(super::ccx_text::rigid_bodies_for_ccx(&text, &rigid_bodies, coords))
     };
     ExternalJobs { dir: args.output.join("solver"), model_deck: std::sync::Arc::new(model_deck) }
 }
 
-/// The rigid bodies without a `ROT NODE` (reference index, its id, the rotation node's id),
-/// which the ccx job gives one so that it can hold their rotations.
-fn added_rotation_nodes(model: &twinmorph_solver_api::FeModel) -> Vec<(u32, i64, i64)> {
+/// The rigid bodies as the ccx job writes them ([`super::ccx_text::rigid_bodies_for_ccx`]).
+fn ccx_rigid_bodies(model: &twinmorph_solver_api::FeModel) -> Vec<super::ccx_text::CcxRigidBody> {
     let ids = twinmorph_solver_api::inp_step::rotation_node_ids(model);
+    let id = |k: u32| model.node_ids.get(k as usize).copied();
     model
         .couplings
         .iter()
         .zip(ids)
-        .filter(|(c, _)| c.rotation.is_none())
-        .filter_map(|(c, rot)| Some((c.reference, *model.node_ids.get(c.reference as usize)?, rot?)))
+        .filter(|(c, _)| c.rigid_body)
+        .filter_map(|(c, rot)| {
+            Some(super::ccx_text::CcxRigidBody {
+                reference: c.reference,
+                reference_id: id(c.reference)?,
+                added_rotation: rot.filter(|_| c.rotation.is_none()),
+                members: c.nodes.iter().filter_map(|&k| id(k)).collect(),
+            })
+        })
         .collect()
 }
 
