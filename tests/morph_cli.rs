@@ -1134,4 +1134,11 @@ fn a_rigid_body_on_an_element_set_of_shells_morphs_with_ccx() {
     let (iterations, max) = morph_figures(&json_file(&out.join("report.json")));
     eprintln!("rings on element sets, ccx: {iterations} iterations, node-to-scan max {max:.4} mm");
     assert!(iterations >= 4 && max <= 0.05, "{iterations} iterations, node-to-scan max {max}");
+    // `solve` hands ccx the same rewrite: one end held, the other pushed along the axis
+    let mut text = std::fs::read_to_string(&deck).unwrap();
+    text += "*STEP\n*STATIC\n*BOUNDARY\n1801, 1, 3, 0.\n1802, 1, 2, 0.\n1802, 3, 3, 0.1\n*NODE PRINT, NSET=NALL\nU\n*END STEP\n";
+    let stepped = dir.path().join("stepped.inp");
+    std::fs::write(&stepped, text).unwrap();
+    let o = bin().args(["solve", "--solver", "calculix"]).arg(&stepped).arg("-o").arg(dir.path().join("u.dat")).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }

@@ -80,6 +80,24 @@ pub struct CcxRigidBody {
     pub members: Vec<i64>,
 }
 
+/// The model's rigid bodies as a ccx deck writes them, with the rotation nodes that a morph
+/// job adds (`add_rotations`) for those that name none.
+pub fn rigid_bodies(model: &twinmorph_solver_api::FeModel, add_rotations: bool) -> Vec<CcxRigidBody> {
+    let ids = twinmorph_solver_api::inp_step::rotation_node_ids(model);
+    let id = |k: u32| model.node_ids.get(k as usize).copied();
+    let bodies = model.couplings.iter().zip(ids).filter(|(c, _)| c.rigid_body);
+    bodies
+        .filter_map(|(c, rot)| {
+            Some(CcxRigidBody {
+                reference: c.reference,
+                reference_id: id(c.reference)?,
+                added_rotation: rot.filter(|_| add_rotations && c.rotation.is_none()),
+                members: c.nodes.iter().filter_map(|&k| id(k)).collect(),
+            })
+        })
+        .collect()
+}
+
 /// `text` with each one-line `*RIGID BODY` whose numeric `REF NODE` is one of `bodies`
 /// written as a ccx job needs it: on a node set of its members where it names an `ELSET`
 /// (ccx 2.20 aborts on an element set of shells, "free(): invalid pointer"), and with the
@@ -92,7 +110,9 @@ pub fn rigid_bodies_for_ccx(text: &str, bodies: &[CcxRigidBody], coords: &[[f64;
     let body_of = |b: &twinmorph_deck::syntax::Block| {
         let single = b.keyword.name == "RIGIDBODY" && b.keyword_lines == 1;
         let reference = b.keyword.value("REFNODE").and_then(|v| v.trim().parse::<i64>().ok()).filter(|_| single)?;
-        bodies.iter().find(|r| r.reference_id == reference)
+        let body = bodies.iter().find(|r| r.reference_id == reference)?;
+        // every other line stays as written
+        (b.keyword.has("ELSET") || (body.added_rotation.is_some() && !b.keyword.has("ROTNODE"))).then_some(body)
     };
     let rewritten: std::collections::HashMap<usize, (&twinmorph_deck::syntax::Block, &CcxRigidBody)> =
         file.blocks.iter().filter_map(|b| body_of(b).map(|r| (b.line, (b, r)))).collect();

@@ -523,7 +523,7 @@ fn external_jobs(
     let ids = model.node_ids.clone();
     let leave_out: Vec<&str> = crate::fe_model::MORPH_LEAVES_OUT.iter().chain(crate::fe_model::MODEL_LOADS).copied().collect();
     let noted = std::sync::Once::new();
-    let rigid_bodies = ccx_rigid_bodies(model);
+    let rigid_bodies = super::ccx_text::rigid_bodies(model, true);
     let model_deck = move |coords: &[[f64; 3]]| {
         let pairs: Vec<(i64, [f64; 3])> = ids.iter().copied().zip(coords.iter().map(|&c| deck_precision(c))).collect();
         let text = deck.flat_model_deck_with(&pairs, &leave_out).map(|d| d.0).map_err(|e| e.to_string())?;
@@ -535,26 +535,6 @@ fn external_jobs(
         Ok(super::ccx_text::rigid_bodies_for_ccx(&text, &rigid_bodies, coords))
     };
     ExternalJobs { dir: args.output.join("solver"), model_deck: std::sync::Arc::new(model_deck) }
-}
-
-/// The rigid bodies as the ccx job writes them ([`super::ccx_text::rigid_bodies_for_ccx`]).
-fn ccx_rigid_bodies(model: &twinmorph_solver_api::FeModel) -> Vec<super::ccx_text::CcxRigidBody> {
-    let ids = twinmorph_solver_api::inp_step::rotation_node_ids(model);
-    let id = |k: u32| model.node_ids.get(k as usize).copied();
-    model
-        .couplings
-        .iter()
-        .zip(ids)
-        .filter(|(c, _)| c.rigid_body)
-        .filter_map(|(c, rot)| {
-            Some(super::ccx_text::CcxRigidBody {
-                reference: c.reference,
-                reference_id: id(c.reference)?,
-                added_rotation: rot.filter(|_| c.rotation.is_none()),
-                members: c.nodes.iter().filter_map(|&k| id(k)).collect(),
-            })
-        })
-        .collect()
 }
 
 struct Job<'a> {

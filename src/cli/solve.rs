@@ -267,7 +267,7 @@ pub fn run(args: SolveArgs) -> Result<Outcome, CliError> {
         eprintln!("warning: {w}");
     }
     match kind {
-        SolverKind::Calculix => solve_calculix(&l.deck, &path, threads, args.timeout, l.model.coords.len()),
+        SolverKind::Calculix => solve_calculix(&l.deck, &l.model, &path, threads, args.timeout),
         _ => {
             let steps = builtin_can_solve(&l.deck, &l.model).map_err(CliError::Input)?;
             solve_builtin(&args, &l.deck, &l.model, &steps, &path, threads)
@@ -345,11 +345,12 @@ const CCX_LEAVES_OUT: &[&str] = &["PREPRINT"];
 /// Run the whole deck (includes inlined) with ccx in a scratch directory; its `.dat` becomes the output.
 fn solve_calculix(
     loaded: &LoadedDeck,
+    model: &FeModel,
     path: &std::path::Path,
     threads: usize,
     timeout: Option<f64>,
-    nodes: usize,
 ) -> Result<Outcome, CliError> {
+    let nodes = model.coords.len();
     let files = loaded.write_files();
     let counts = &loaded.model.keyword_counts;
     let left_out: Vec<&str> = CCX_LEAVES_OUT.iter().copied().filter(|k| counts.get(*k).is_some_and(|&n| n > 0)).collect();
@@ -375,6 +376,7 @@ fn solve_calculix(
     for n in notes {
         eprintln!("note: {n}");
     }
+    let text = super::ccx_text::rigid_bodies_for_ccx(&text, &super::ccx_text::rigid_bodies(model, false), &model.coords);
     let scratch = tempfile::Builder::new()
         .prefix("twinmorph-solve-")
         .tempdir()
