@@ -103,6 +103,9 @@ pub fn rigid_bodies(model: &twinmorph_solver_api::FeModel, add_rotations: bool) 
 /// (ccx 2.20 aborts on an element set of shells, "free(): invalid pointer"), and with the
 /// `ROT NODE` the job adds, defined just before it at the reference's `coords`.
 pub fn rigid_bodies_for_ccx(text: &str, bodies: &[CcxRigidBody], coords: &[[f64; 3]]) -> String {
+    if bodies.is_empty() {
+        return text.to_string();
+    }
     let opts = twinmorph_deck::ParseOptions { dialect: twinmorph_deck::Dialect::Calculix, ..Default::default() };
     let Ok((file, _)) = twinmorph_deck::parse::parse_source(std::path::Path::new("ccx.inp"), text.as_bytes(), &opts) else {
         return text.to_string();
