@@ -35,6 +35,11 @@ pub fn dummy_node_id(model: &FeModel) -> i64 {
     model.node_ids.iter().copied().max().unwrap_or(0).max(0) + 1
 }
 
+/// Whether the morph step defines the dummy node: some normal BC has a value other than 0.
+pub fn uses_dummy(load: &crate::LoadCase) -> bool {
+    load.prescribed.iter().any(|(_, p)| matches!(p, Prescribed::Normal { value, .. } if *value != 0.0))
+}
+
 /// The node whose translations carry each coupling's rotations in a ccx job: the deck's
 /// `ROT NODE`, or, for a `*RIGID BODY` without one, a node the job adds above the dummy node.
 pub fn rotation_node_ids(model: &FeModel) -> Vec<Option<i64>> {
@@ -165,7 +170,7 @@ pub fn morph_step_with(job: &SolveJob<'_>, extra_boundary: &str, extra_output: &
             }
         }
     }
-    let uses_dummy = equations.iter().any(|e| e.dummy_coefficient.is_some());
+    let uses_dummy = uses_dummy(job.load);
 
     let mut s = String::new();
     let w = &mut s;

@@ -91,7 +91,7 @@ pub fn steps(job: &SolveJob<'_>, bodies: &[HeldBody]) -> Result<String, SolveErr
             let _ = writeln!(homogeneous, "{}, 1, 3, 0.", job.model.node_ids[*i as usize]);
         }
     }
-    if job.load.prescribed.iter().any(|(_, p)| matches!(p, Prescribed::Normal { value, .. } if *value != 0.0)) {
+    if inp_step::uses_dummy(job.load) {
         let _ = writeln!(homogeneous, "{}, 1, 1, 0.", inp_step::dummy_node_id(job.model));
     }
     for j in 0..dofs.len() {
