@@ -93,18 +93,28 @@ fn oscillates(previous: &[[f64; 2]], i: usize, b: f64) -> bool {
     b * p < 0.0 && p * pp < 0.0 && b.abs() > OSCILLATION_SHARE * p.abs() && b.abs() > OSCILLATION_MIN
 }
 
-/// Is a match outside the scan's coverage? Its closest point is on the scan outline and the
-/// node is off to the side of it by more than 2 % of the local element size: the scan does
-/// not reach that node (cropped border, unmeasured spot, or a perimeter node that has not
-/// been moved onto the scan's outline).
-pub fn is_uncovered(m: &ScanMatch, x: [f64; 3], h: f64) -> bool {
+/// How far past the scan's outline (in local element sizes) a node still counts as covered,
+/// held to the scan's plane there. At 2 % the row just past a crop was left to the FE fill,
+/// which bent it away; at half an element the plane tilted with a bead's end (README, issue 12).
+pub const OUTLINE_REACH: f64 = 0.1;
+
+/// How far a point lies beside the outline at its match, within the plane there (0 when the
+/// match is not on the outline).
+pub fn outline_offset(m: &ScanMatch, x: [f64; 3]) -> f64 {
     if !m.on_boundary {
-        return false;
+        return 0.0;
     }
     let d = sub(m.point, x);
     let dn = dot(d, m.normal);
-    let lateral = (dot(d, d) - dn * dn).max(0.0).sqrt();
-    lateral > 0.02 * h
+    (dot(d, d) - dn * dn).max(0.0).sqrt()
+}
+
+/// Is a match outside the scan's coverage? Its closest point is on the scan outline and the
+/// node is off to the side of it by more than [`OUTLINE_REACH`] of the local element size: the
+/// scan does not reach that node (cropped border, unmeasured spot, or a perimeter node that
+/// has not been moved onto the scan's outline).
+pub fn is_uncovered(m: &ScanMatch, x: [f64; 3], h: f64) -> bool {
+    outline_offset(m, x) > OUTLINE_REACH * h
 }
 
 /// The outcome of [`build`]: the load case plus the role of every node.
@@ -221,10 +231,17 @@ fn filtered_distance(inp: &BoundaryInputs<'_>, stage: &StageValues, i: usize, co
         dn.signum() * m.distance
     } else {
         // Lines, not vectors: the scan's triangle orientation is arbitrary.
-        if dot(nrm, m.normal).abs() < cos_max {
+        let cos = dot(nrm, m.normal);
+        if cos.abs() < cos_max {
             return Err(NodeRole::FilteredAngle);
         }
-        dn
+        if m.on_boundary {
+            // past the outline: along the node normal onto the scan's plane, so that the
+            // lateral offset does not leak into the value where the normals differ
+            dot(d, m.normal) / cos
+        } else {
+            dn
+        }
     };
     if inp.blocked[i] {
         return Err(NodeRole::FilteredRows);
@@ -404,8 +421,8 @@ mod tests {
 
     #[test]
     fn a_match_on_the_scan_outline_moves_by_its_normal_part_only() {
-        // node 60 at the rim of a hole: its closest point lies 0.015 beside it (inside the 2 %
-        // coverage tolerance) and 0.02 above; the normal BC takes up the 0.02 alone
+        // node 60 at the rim of a hole: its closest point lies 0.015 beside it (within the
+        // outline reach) and 0.02 above; the normal BC takes up the 0.02 alone
         let (c, mut m) = plate(0.0);
         m[60] = Some(ScanMatch { point: [5.015, 5.0, 0.02], normal: [0.0, 0.0, 1.0], distance: 0.025, on_boundary: true });
         let edit = |st: &mut StageValues| {
@@ -415,6 +432,27 @@ mod tests {
         let b = build_on(&c, &m, &[], edit);
         let w = MorphParams::default().initial.weight.weight(0.02, 1.0);
         assert!((b.values[60] - w * 0.02).abs() < 1e-12, "{}", b.values[60]);
+    }
+
+    #[test]
+    fn past_the_outline_a_node_goes_onto_the_scans_plane_within_the_reach_only() {
+        let edit = |st: &mut StageValues| {
+            st.class_a = crate::params::ClassParams { upper: Some(0.2), n: 1 };
+            st.hold_class_a = false;
+        };
+        // the plane at the outline tilts by 20°: the node moves along its own normal onto it,
+        // not by its offset's normal component (0.02), which the lateral offset would skew
+        let (c, mut m) = plate(0.0);
+        let (s20, c20) = (20f64.to_radians().sin(), 20f64.to_radians().cos());
+        m[60] = Some(ScanMatch { point: [5.08, 5.0, 0.02], normal: [s20, 0.0, c20], distance: 0.082, on_boundary: true });
+        let b = build_on(&c, &m, &[], edit);
+        let onto_plane = (0.08 * s20 + 0.02 * c20) / c20;
+        let w = MorphParams::default().initial.weight.weight(onto_plane, 1.0);
+        assert_eq!(b.roles[60], NodeRole::NormalClassA);
+        assert!((b.values[60] - w * onto_plane).abs() < 1e-12, "{} vs {}", b.values[60], w * onto_plane);
+        // beyond a tenth of an element the scan does not reach it
+        m[60] = Some(ScanMatch { point: [5.15, 5.0, 0.02], normal: [0.0, 0.0, 1.0], distance: 0.151, on_boundary: true });
+        assert_eq!(build_on(&c, &m, &[], edit).roles[60], NodeRole::Uncovered);
     }
 
     #[test]

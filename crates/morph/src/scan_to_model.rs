@@ -11,6 +11,9 @@ use twinmorph_geom::{perimeters, BvhIndex, ClosestPoint, QueryOptions, QueryOrde
 pub const CORNER_TURN: f64 = 30.0;
 /// "Near" the outline or a corner: within this many element sizes (rows of elements).
 pub const NEAR_ROWS: usize = 2;
+/// How far (element sizes) a scan point may lie beside the model's outline and still count as
+/// over the model: it counts with its whole distance, so only a rounding's worth.
+pub const BESIDE_MODEL: f64 = 0.02;
 
 /// Where on the model a scan point's closest point lies.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -109,7 +112,7 @@ pub fn per_point(points: &[[f64; 3]], coords: &[[f64; 3]], faces: &[Vec<u32>], r
         .zip(&hits)
         .map(|(p, hit)| {
             let Some(hit) = hit else { return PointToModel::Beside };
-            if crate::boundary::is_uncovered(&outline.scan_match(&fe.faces, hit), *p, h) {
+            if crate::boundary::outline_offset(&outline.scan_match(&fe.faces, hit), *p) > BESIDE_MODEL * h {
                 return PointToModel::Beside;
             }
             let f = fe.faces[hit.tri as usize];
