@@ -55,6 +55,9 @@ impl TriMesh {
         }
         let total: f64 = area.iter().sum();
         let small: Vec<bool> = area.iter().map(|&a| a < max_share * total).collect();
+        if !small.contains(&true) {
+            return (self.clone(), Vec::new());
+        }
         let rest: Vec<[u32; 3]> = self.faces.iter().zip(&ids).filter(|(_, &c)| !small[c as usize]).map(|(f, _)| *f).collect();
         let Some(rest_mesh) = TriMesh::new(self.vertices.clone(), rest).filter(|m| !m.faces.is_empty()) else {
             return (self.clone(), Vec::new());
@@ -114,43 +117,27 @@ impl TriMesh {
     /// mesh and the number of vertices moved.
     pub fn without_spikes(&self, min_offset: f64) -> (TriMesh, usize) {
         // a pair of spikes side by side: the higher one goes first, its partner in the next pass
-        let (mut mesh, mut moved) = self.spike_pass(min_offset);
+        let topology = Neighbourhoods::new(&self.faces, self.vertices.len());
+        let (mut mesh, mut moved) = self.spike_pass(&topology, min_offset);
+        let mut last = moved;
         for _ in 0..2 {
-            let (next, more) = mesh.spike_pass(min_offset);
-            if more == 0 {
+            if last == 0 {
                 break;
             }
-            (mesh, moved) = (next, moved + more);
+            (mesh, last) = mesh.spike_pass(&topology, min_offset);
+            moved += last;
         }
         (mesh, moved)
     }
 
-    fn spike_pass(&self, min_offset: f64) -> (TriMesh, usize) {
+    fn spike_pass(&self, topology: &Neighbourhoods, min_offset: f64) -> (TriMesh, usize) {
         use crate::vec::{add, dot, scale, sub};
+        use rayon::prelude::*;
         let n = self.vertices.len();
-        let mut ring: Vec<Vec<u32>> = vec![Vec::new(); n];
-        for f in &self.faces {
-            for k in 0..3 {
-                let (a, b) = (f[k], f[(k + 1) % 3]);
-                ring[a as usize].push(b);
-                ring[b as usize].push(a);
-            }
-        }
-        for r in &mut ring {
-            r.sort_unstable();
-            r.dedup();
-        }
+        let Neighbourhoods { ring, on_outline, outline_next } = topology;
         let normals = self.vertex_normals();
-        // an outline vertex has half a ring: its offset measures the border, not a spike
-        let mut on_outline = vec![false; n];
-        let mut outline_next: Vec<Vec<u32>> = vec![Vec::new(); n];
-        for [a, b] in crate::topo::EdgeTable::new(&self.faces).boundary_edges() {
-            on_outline[a as usize] = true;
-            on_outline[b as usize] = true;
-            outline_next[a as usize].push(b);
-            outline_next[b as usize].push(a);
-        }
         let raw: Vec<f64> = (0..n)
+            .into_par_iter()
             .map(|v| {
                 if ring[v].len() < 3 {
                     return 0.0;
@@ -160,15 +147,16 @@ impl TriMesh {
             })
             .collect();
         let offset: Vec<f64> = (0..n).map(|v| if on_outline[v] { 0.0 } else { raw[v] }).collect();
-        let edge = self.outline_offsets(&ring, &outline_next, &normals);
+        let edge = self.outline_offsets(ring, outline_next, &normals);
         let median = |mut x: Vec<f64>| -> f64 {
             if x.is_empty() {
                 return 0.0;
             }
-            x.sort_by(f64::total_cmp);
-            x[x.len() / 2]
+            let k = x.len() / 2;
+            *x.select_nth_unstable_by(k, f64::total_cmp).1
         };
         let excess: Vec<f64> = (0..n)
+            .into_par_iter()
             .map(|v| {
                 if ring[v].len() < 3 || on_outline[v] {
                     0.0
@@ -209,6 +197,42 @@ impl TriMesh {
             }
         }
         (out, moved)
+    }
+}
+
+/// Each vertex's ring of neighbours and the scan's outline, which moving vertices keeps.
+struct Neighbourhoods {
+    ring: Vec<Vec<u32>>,
+    on_outline: Vec<bool>,
+    /// An outline vertex's neighbours along the outline.
+    outline_next: Vec<Vec<u32>>,
+}
+
+impl Neighbourhoods {
+    fn new(faces: &[[u32; 3]], n: usize) -> Neighbourhoods {
+        use rayon::prelude::*;
+        let mut ring: Vec<Vec<u32>> = vec![Vec::new(); n];
+        for f in faces {
+            for k in 0..3 {
+                let (a, b) = (f[k], f[(k + 1) % 3]);
+                ring[a as usize].push(b);
+                ring[b as usize].push(a);
+            }
+        }
+        ring.par_iter_mut().for_each(|r| {
+            r.sort_unstable();
+            r.dedup();
+        });
+        // an outline vertex has half a ring: its offset measures the border, not a spike
+        let mut on_outline = vec![false; n];
+        let mut outline_next: Vec<Vec<u32>> = vec![Vec::new(); n];
+        for [a, b] in crate::topo::EdgeTable::new(faces).boundary_edges() {
+            on_outline[a as usize] = true;
+            on_outline[b as usize] = true;
+            outline_next[a as usize].push(b);
+            outline_next[b as usize].push(a);
+        }
+        Neighbourhoods { ring, on_outline, outline_next }
     }
 }
 

@@ -24,27 +24,41 @@ pub fn face_normal(coords: &[V3], face: &[u32]) -> Option<V3> {
 /// zero gets weight 1 per face (as trimesh does). Vertices on no valid face get `[0, 0, 0]`.
 ///
 /// Faces are lists of vertex indices (3 or 4, any polygon works); indices must be in range.
-pub fn vertex_normals<F: AsRef<[u32]>>(coords: &[V3], faces: &[F]) -> Vec<V3> {
+pub fn vertex_normals<F: AsRef<[u32]> + Sync>(coords: &[V3], faces: &[F]) -> Vec<V3> {
+    use rayon::prelude::*;
+    // normals and corner angles in parallel, their sums in face order (the bits of one loop)
+    let normal: Vec<Option<V3>> = faces.par_iter().map(|f| face_normal(coords, f.as_ref())).collect();
+    let weights: Vec<f64> = faces
+        .par_iter()
+        .zip(&normal)
+        .flat_map_iter(|(f, n)| {
+            let f = f.as_ref();
+            let k = if n.is_some() { f.len() } else { 0 };
+            (0..k).map(move |i| {
+                let p = coords[f[i] as usize];
+                let w = angle(sub(coords[f[(i + 1) % k] as usize], p), sub(coords[f[(i + k - 1) % k] as usize], p));
+                if w.is_finite() {
+                    w
+                } else {
+                    0.0
+                }
+            })
+        })
+        .collect();
     let mut sum = vec![[0.0; 3]; coords.len()];
     let mut plain = vec![[0.0; 3]; coords.len()];
     let mut wsum = vec![0.0f64; coords.len()];
-    for f in faces {
-        let f = f.as_ref();
-        let Some(n) = face_normal(coords, f) else { continue };
-        let k = f.len();
-        for i in 0..k {
-            let v = f[i] as usize;
-            let p = coords[v];
-            let e1 = sub(coords[f[(i + 1) % k] as usize], p);
-            let e2 = sub(coords[f[(i + k - 1) % k] as usize], p);
-            let w = angle(e1, e2);
-            let w = if w.is_finite() { w } else { 0.0 };
+    let mut weight = weights.iter();
+    for (f, n) in faces.iter().zip(&normal) {
+        let Some(n) = *n else { continue };
+        for (&v, &w) in f.as_ref().iter().zip(weight.by_ref()) {
+            let v = v as usize;
             sum[v] = add(sum[v], [n[0] * w, n[1] * w, n[2] * w]);
             plain[v] = add(plain[v], n);
             wsum[v] += w;
         }
     }
-    sum.iter()
+    sum.par_iter()
         .zip(&plain)
         .zip(&wsum)
         .map(|((s, p), &w)| {

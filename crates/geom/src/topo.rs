@@ -26,7 +26,8 @@ impl EdgeTable {
                 }
             }
         }
-        all.sort_unstable();
+        // the same order as a sequential sort: equal tuples are equal in every field
+        rayon::slice::ParallelSliceMut::par_sort_unstable(&mut all[..]);
         let mut t = EdgeTable { offsets: vec![0], ..Default::default() };
         for (i, &(a, b, f)) in all.iter().enumerate() {
             if i == 0 || (all[i - 1].0, all[i - 1].1) != (a, b) {

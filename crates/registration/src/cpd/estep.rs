@@ -34,16 +34,23 @@ impl Acc {
     }
 }
 
-/// Posterior statistics exactly as pycpd's `expectation` computes them (including its
-/// `den == 0 → eps` guard before adding the uniform-component constant `c`).
+/// Entries more than this below their row's largest exponent are left out: each is under
+/// e⁻⁴⁰ ≈ 4·10⁻¹⁸ of the row's largest, far below the rounding of sums over M ≤ 10⁵ entries.
+const CUTOFF: f64 = 40.0;
+
+/// Posterior statistics as pycpd's `expectation` computes them (including its `den == 0 → eps`
+/// guard before adding the uniform-component constant `c`), each row over the source points
+/// whose exponent lies within [`CUTOFF`] of the row's largest once σ is small against the set.
 pub(crate) fn expectation(x: &[[f64; 3]], ty: &[[f64; 3]], sigma2: f64, w: f64) -> Posterior {
     let (n, m) = (x.len(), ty.len());
     let d = 3.0;
     let c = (2.0 * std::f64::consts::PI * sigma2).powf(d / 2.0) * w / (1.0 - w) * m as f64 / n as f64;
     let inv = 1.0 / (2.0 * sigma2);
-    let tx: Vec<f64> = ty.iter().map(|p| p[0]).collect();
-    let tyy: Vec<f64> = ty.iter().map(|p| p[1]).collect();
-    let tz: Vec<f64> = ty.iter().map(|p| p[2]).collect();
+    let columns =
+        Columns { x: ty.iter().map(|p| p[0]).collect(), y: ty.iter().map(|p| p[1]).collect(), z: ty.iter().map(|p| p[2]).collect() };
+    // a source beyond the 27 cells around a target lies farther than √(d²min + r²) from it
+    let reach2 = CUTOFF / inv;
+    let grid = SourceGrid::new(ty, (2.0 * reach2).sqrt());
     let mut pt1 = vec![0.0; n];
     // Blocks depend on n only, and their sums are merged in order: the result is the same
     // bits whatever the thread count or work stealing (rayon's fold/reduce split adaptively).
@@ -52,41 +59,7 @@ pub(crate) fn expectation(x: &[[f64; 3]], ty: &[[f64; 3]], sigma2: f64, w: f64) 
     let partial: Vec<Acc> = pt1
         .par_chunks_mut(block_len)
         .zip(x.par_chunks(block_len))
-        .map(|(pt, xs)| {
-            let mut acc = Acc::new(m);
-            for (ptn, xn) in pt.iter_mut().zip(xs) {
-                let Acc { p1, px, scratch } = &mut acc;
-                // no reductions inside these loops, so they vectorise (strict FP order)
-                let (x0, x1, x2) = (xn[0], xn[1], xn[2]);
-                for (((e, a), b), cz) in scratch.iter_mut().zip(&tx).zip(&tyy).zip(&tz) {
-                    let (dx, dy, dz) = (x0 - a, x1 - b, x2 - cz);
-                    *e = fast_exp(-(dx * dx + dy * dy + dz * dz) * inv);
-                }
-                let mut sum = lane_sum(scratch);
-                if sum < 1e-300 {
-                    // everything (nearly) underflowed: redo with libm so subnormals count as in pycpd
-                    for j in 0..m {
-                        let d2 = (xn[0] - tx[j]).powi(2) + (xn[1] - tyy[j]).powi(2) + (xn[2] - tz[j]).powi(2);
-                        scratch[j] = (-d2 * inv).exp();
-                    }
-                    sum = lane_sum(scratch);
-                }
-                let den = if sum == 0.0 { f64::EPSILON } else { sum } + c;
-                let inv_den = 1.0 / den;
-                let [px0, px1, px2] = px;
-                for ((((e, q1), q0), qy), qz) in
-                    scratch.iter().zip(p1.iter_mut()).zip(px0.iter_mut()).zip(px1.iter_mut()).zip(px2.iter_mut())
-                {
-                    let p = e * inv_den;
-                    *q1 += p;
-                    *q0 += p * x0;
-                    *qy += p * x1;
-                    *qz += p * x2;
-                }
-                *ptn = sum * inv_den;
-            }
-            acc
-        })
+        .map(|(pt, xs)| pulp::Arch::new().dispatch(Block { pt, xs, ty, columns: &columns, grid: grid.as_ref(), reach2, inv, c }))
         .collect();
     let acc = partial.into_iter().reduce(Acc::merge).unwrap_or_else(|| Acc::new(m));
     let px = (0..m).map(|j| [acc.px[0][j], acc.px[1][j], acc.px[2][j]]).collect();
@@ -94,8 +67,174 @@ pub(crate) fn expectation(x: &[[f64; 3]], ty: &[[f64; 3]], sigma2: f64, w: f64) 
     Posterior { p1: acc.p1, pt1, px, np }
 }
 
+/// One block of target rows, compiled for the widest vector unit found at run time.
+struct Block<'a> {
+    pt: &'a mut [f64],
+    xs: &'a [[f64; 3]],
+    ty: &'a [[f64; 3]],
+    columns: &'a Columns,
+    grid: Option<&'a SourceGrid>,
+    reach2: f64,
+    inv: f64,
+    c: f64,
+}
+
+impl pulp::WithSimd for Block<'_> {
+    type Output = Acc;
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) -> Acc {
+        let mut acc = Acc::new(self.ty.len());
+        let mut near = Vec::new();
+        for (ptn, xn) in self.pt.iter_mut().zip(self.xs) {
+            let local = self.grid.is_some_and(|g| g.near(*xn, self.ty, self.reach2, &mut near));
+            *ptn = if local { acc.add_near(*xn, &mut near, self.inv, self.c) } else { acc.add_dense(*xn, self.columns, self.inv, self.c) };
+        }
+        acc
+    }
+}
+
+/// The source points by coordinate, for the vectorised dense row.
+struct Columns {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    z: Vec<f64>,
+}
+
+impl Acc {
+    /// One target against every source; returns its Pᵀ·1 entry.
+    #[inline(always)]
+    fn add_dense(&mut self, xn: [f64; 3], t: &Columns, inv: f64, c: f64) -> f64 {
+        let Acc { p1, px, scratch } = self;
+        // no reductions inside these loops, so they vectorise (strict FP order)
+        let (x0, x1, x2) = (xn[0], xn[1], xn[2]);
+        for (((e, a), b), cz) in scratch.iter_mut().zip(&t.x).zip(&t.y).zip(&t.z) {
+            let (dx, dy, dz) = (x0 - a, x1 - b, x2 - cz);
+            *e = fast_exp(-(dx * dx + dy * dy + dz * dz) * inv);
+        }
+        let mut sum = lane_sum(scratch);
+        if sum < 1e-300 {
+            // everything (nearly) underflowed: redo with libm so subnormals count as in pycpd
+            for (j, e) in scratch.iter_mut().enumerate() {
+                let d2 = (x0 - t.x[j]).powi(2) + (x1 - t.y[j]).powi(2) + (x2 - t.z[j]).powi(2);
+                *e = (-d2 * inv).exp();
+            }
+            sum = lane_sum(scratch);
+        }
+        let den = if sum == 0.0 { f64::EPSILON } else { sum } + c;
+        let inv_den = 1.0 / den;
+        let [px0, px1, px2] = px;
+        for ((((e, q1), q0), qy), qz) in scratch.iter().zip(p1.iter_mut()).zip(px0.iter_mut()).zip(px1.iter_mut()).zip(px2.iter_mut()) {
+            let p = e * inv_den;
+            *q1 += p;
+            *q0 += p * x0;
+            *qy += p * x1;
+            *qz += p * x2;
+        }
+        sum * inv_den
+    }
+
+    /// One target against the sources `near` found (index, d²), the largest entry among them.
+    #[inline(always)]
+    fn add_near(&mut self, xn: [f64; 3], near: &mut [(u32, f64)], inv: f64, c: f64) -> f64 {
+        let mut sum = 0.0;
+        for (_, v) in near.iter_mut() {
+            *v = fast_exp(-*v * inv);
+            sum += *v;
+        }
+        let inv_den = 1.0 / (sum + c);
+        for &(j, e) in near.iter() {
+            let (j, p) = (j as usize, e * inv_den);
+            self.p1[j] += p;
+            for (col, x) in self.px.iter_mut().zip(xn) {
+                col[j] += p * x;
+            }
+        }
+        sum * inv_den
+    }
+}
+
+/// Source points in a uniform grid whose cells are at least `cell` wide (CSR per cell).
+struct SourceGrid {
+    origin: [f64; 3],
+    cell: f64,
+    dims: [usize; 3],
+    start: Vec<u32>,
+    items: Vec<u32>,
+}
+
+/// Cells per source point at most.
+const CELLS_PER_POINT: usize = 8;
+
+impl SourceGrid {
+    /// `None` when the points span under 4 such cells: then every row is taken whole.
+    fn new(pts: &[[f64; 3]], cell: f64) -> Option<SourceGrid> {
+        let (lo, hi) = crate::polyline::bbox(pts);
+        let extent = (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f64::max);
+        let dims_of = |cell: f64| -> [usize; 3] { std::array::from_fn(|k| ((hi[k] - lo[k]) / cell).floor() as usize + 1) };
+        let mut cell = cell;
+        if !(cell > 0.0 && extent.is_finite()) || extent < 4.0 * cell {
+            return None;
+        }
+        while dims_of(cell).iter().product::<usize>() > CELLS_PER_POINT * pts.len() + 64 {
+            cell *= 1.5;
+        }
+        if extent < 4.0 * cell {
+            return None;
+        }
+        let dims = dims_of(cell);
+        let mut grid = SourceGrid { origin: lo, cell, dims, start: vec![0; dims.iter().product::<usize>() + 1], items: vec![0; pts.len()] };
+        let cells: Vec<usize> = pts.iter().map(|p| grid.flat(grid.index_of(*p))).collect();
+        for &c in &cells {
+            grid.start[c + 1] += 1;
+        }
+        for c in 1..grid.start.len() {
+            grid.start[c] += grid.start[c - 1];
+        }
+        let mut next = grid.start.clone();
+        for (j, &c) in cells.iter().enumerate() {
+            grid.items[next[c] as usize] = j as u32;
+            next[c] += 1;
+        }
+        Some(grid)
+    }
+
+    fn index_of(&self, p: [f64; 3]) -> [i64; 3] {
+        std::array::from_fn(|k| ((p[k] - self.origin[k]) / self.cell).floor() as i64)
+    }
+
+    fn flat(&self, i: [i64; 3]) -> usize {
+        (i[0] as usize) + self.dims[0] * ((i[1] as usize) + self.dims[1] * (i[2] as usize))
+    }
+
+    /// Fills `near` with the sources within √(d²min + `reach2`) of `p` (index, d²) and returns
+    /// true, or returns false when no source lies within √`reach2`.
+    fn near(&self, p: [f64; 3], pts: &[[f64; 3]], reach2: f64, near: &mut Vec<(u32, f64)>) -> bool {
+        near.clear();
+        let i = self.index_of(p);
+        let range = |k: usize| (i[k] - 1).max(0)..=(i[k] + 1).min(self.dims[k] as i64 - 1);
+        let mut d2min = f64::INFINITY;
+        for z in range(2) {
+            for y in range(1) {
+                for x in range(0) {
+                    let c = self.flat([x, y, z]);
+                    for &j in &self.items[self.start[c] as usize..self.start[c + 1] as usize] {
+                        let d2 = twinmorph_geom::vec::norm2(twinmorph_geom::vec::sub(p, pts[j as usize]));
+                        d2min = d2min.min(d2);
+                        near.push((j, d2));
+                    }
+                }
+            }
+        }
+        if !(d2min <= reach2) {
+            return false;
+        }
+        near.retain(|&(_, d2)| d2 <= d2min + reach2);
+        true
+    }
+}
+
 /// Sum with four independent accumulators (vectorisable).
-#[inline]
+#[inline(always)]
 fn lane_sum(v: &[f64]) -> f64 {
     let mut a = [0.0; 4];
     let mut it = v.chunks_exact(4);
@@ -201,6 +340,39 @@ mod tests {
             })
             .collect();
         (p1, pt1, px)
+    }
+
+    #[test]
+    fn rows_taken_near_match_the_dense_posterior() {
+        // a long curve and a small σ, so the grid is used; the last target lies off the curve
+        let mut x: Vec<[f64; 3]> = (0..900)
+            .map(|i| {
+                let t = i as f64 * 0.02;
+                [3.0 * t.cos(), 3.0 * t.sin(), 0.3 * t]
+            })
+            .collect();
+        x.push([3.05, 0.01, -0.5]);
+        let y: Vec<[f64; 3]> = (0..300)
+            .map(|i| {
+                let t = i as f64 * 0.061;
+                [3.05 * t.cos(), 3.0 * t.sin() + 0.01, 0.3 * t]
+            })
+            .collect();
+        for &(s2, w) in &[(1e-3, 0.0), (4e-3, 0.1), (2e-4, 0.0)] {
+            assert!(SourceGrid::new(&y, (4.0 * CUTOFF * s2).sqrt()).is_some());
+            let post = expectation(&x, &y, s2, w);
+            let (p1, pt1, px) = dense(&x, &y, s2, w);
+            let rel = |a: f64, b: f64| (a - b).abs() / b.abs().max(1e-3);
+            for (j, (&got, &want)) in post.p1.iter().zip(&p1).enumerate() {
+                assert!(rel(got, want) < 1e-12, "p1[{j}] {got} against {want}");
+            }
+            for (got, want) in post.px.iter().zip(&px) {
+                assert!(got.iter().zip(want).all(|(&a, &b)| rel(a, b) < 1e-12), "px {got:?} against {want:?}");
+            }
+            for (&got, &want) in post.pt1.iter().zip(&pt1) {
+                assert!(rel(got, want) < 1e-12, "pt1 {got} against {want}");
+            }
+        }
     }
 
     #[test]

@@ -31,10 +31,10 @@ enum MStep {
     LowRank { q: DMatrix<f64>, lam: DVector<f64> },
 }
 
-#[inline]
+#[inline(always)]
 fn g(a: [f64; 3], b: [f64; 3], inv: f64) -> f64 {
     let d = (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2);
-    (-d * inv).exp()
+    super::estep::fast_exp(-d * inv)
 }
 
 impl MStep {
@@ -165,21 +165,46 @@ pub(crate) fn kernel_apply(z: &[[f64; 3]], y: &[[f64; 3]], w: &[[f64; 3]], beta:
         .collect()
 }
 
-/// G·V for an m×p block V, computing the kernel on the fly (parallel over rows).
-fn kernel_matmul(y: &[[f64; 3]], inv: f64, v: &DMatrix<f64>) -> DMatrix<f64> {
-    let (m, p) = v.shape();
-    let vr: Vec<f64> = (0..m).flat_map(|j| (0..p).map(move |c| (j, c))).map(|(j, c)| v[(j, c)]).collect();
-    let mut out = vec![0.0; m * p];
-    out.par_chunks_mut(p).enumerate().for_each(|(i, row)| {
-        for j in 0..m {
-            let gv = g(y[i], y[j], inv);
-            let vj = &vr[j * p..(j + 1) * p];
-            for (o, x) in row.iter_mut().zip(vj) {
-                *o += gv * x;
+/// Rows of G computed at a time by [`kernel_matmul`] (a 256 × M block, then one product).
+const KERNEL_ROWS: usize = 256;
+
+/// Rows of G, transposed (column r holds row `rows.start + r`, written contiguously), compiled
+/// for the widest vector unit found at run time.
+struct KernelRows<'a> {
+    y: &'a [[f64; 3]],
+    rows: std::ops::Range<usize>,
+    inv: f64,
+}
+
+impl pulp::WithSimd for KernelRows<'_> {
+    type Output = faer::Mat<f64>;
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) -> faer::Mat<f64> {
+        let (y, m) = (self.y, self.y.len());
+        let mut gt = faer::Mat::<f64>::zeros(m, self.rows.len());
+        for (r, i) in self.rows.enumerate() {
+            for (j, e) in gt.col_mut(r).iter_mut().enumerate() {
+                *e = g(y[i], y[j], self.inv);
             }
         }
-    });
-    DMatrix::from_row_slice(m, p, &out)
+        gt
+    }
+}
+
+/// G·V for an m×p block V: blocks of G's rows computed on the fly (parallel over blocks),
+/// each multiplied by V as one matrix product.
+fn kernel_matmul(y: &[[f64; 3]], inv: f64, v: &DMatrix<f64>) -> DMatrix<f64> {
+    let (m, p) = v.shape();
+    let vf = faer::Mat::<f64>::from_fn(m, p, |j, c| v[(j, c)]);
+    let blocks: Vec<faer::Mat<f64>> = (0..m.div_ceil(KERNEL_ROWS))
+        .into_par_iter()
+        .map(|b| {
+            let rows = b * KERNEL_ROWS..((b + 1) * KERNEL_ROWS).min(m);
+            let gt = pulp::Arch::new().dispatch(KernelRows { y, rows, inv });
+            gt.transpose() * &vf
+        })
+        .collect();
+    DMatrix::from_fn(m, p, |i, c| blocks[i / KERNEL_ROWS][(i % KERNEL_ROWS, c)])
 }
 
 /// Leading eigenpairs of G by randomised subspace iteration (Halko et al. 2011) with
