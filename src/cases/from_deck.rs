@@ -2,7 +2,7 @@
 //! once (the scan at half the element size), with the floor of the truth mesh.
 
 use super::field::KnownField;
-use crate::morph::scan_to_model::{node_regions, scan_to_model, ScanToModel};
+use crate::morph::scan_to_model::{node_regions, scan_to_model, ModelIndex, ScanToModel};
 use std::collections::HashMap;
 use twinmorph_solver_api::FeModel;
 
@@ -72,6 +72,6 @@ pub fn scan_of(model: &FeModel, amplitude: Option<f64>) -> Option<DeckScan> {
     let h = crate::morph::mesh_info::median_edge(&truth, &shells);
     let scan = twinmorph_geom::TriMesh { vertices: coords.clone(), faces: tris.clone() };
     let points: Vec<[f64; 3]> = scan.vertices.iter().zip(scan.used_vertices()).filter(|(_, u)| *u).map(|(p, _)| *p).collect();
-    let floor = scan_to_model(&points, 1, &truth, &shells, &node_regions(&truth, &shells), h);
+    let floor = scan_to_model(&points, 1, &truth, &ModelIndex::new(&truth, &shells, points.len()), &node_regions(&truth, &shells), h);
     Some(DeckScan { coords, tris, nominal, floor, amplitude: field.amplitude })
 }

@@ -82,14 +82,14 @@ impl Case {
     /// The scan-to-model of the model at its known deformed positions against the scan: no
     /// morph of this mesh can do better between its nodes.
     pub fn scan_to_model_floor(&self) -> crate::morph::scan_to_model::ScanToModel {
-        use crate::morph::scan_to_model::{node_regions, scan_to_model};
+        use crate::morph::scan_to_model::{node_regions, scan_to_model, ModelIndex};
         let model = self.fe_model();
         let truth: Vec<[f64; 3]> = (0..self.parts.len()).flat_map(|p| self.target_coords(p)).collect();
         let faces: Vec<Vec<u32>> = model.elements.iter().flat_map(|e| e.shell_faces()).collect();
         let h = crate::morph::mesh_info::median_edge(&truth, &faces);
         let scan = twinmorph_geom::TriMesh { vertices: self.scan_coords.clone(), faces: self.scan_tris.clone() };
         let points: Vec<[f64; 3]> = scan.vertices.iter().zip(scan.used_vertices()).filter(|(_, u)| *u).map(|(p, _)| *p).collect();
-        scan_to_model(&points, 1, &truth, &faces, &node_regions(&truth, &faces), h)
+        scan_to_model(&points, 1, &truth, &ModelIndex::new(&truth, &faces, points.len()), &node_regions(&truth, &faces), h)
     }
 
     pub fn scan_stl(&self) -> Vec<u8> {

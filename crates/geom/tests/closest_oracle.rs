@@ -140,6 +140,34 @@ proptest! {
     }
 
     #[test]
+    fn a_refitted_tree_answers_as_a_new_one(
+        mesh in mesh_strategy(),
+        raw in prop::collection::vec((-30.0f64..60.0, -30.0f64..60.0, -20.0f64..20.0, any::<u8>(), any::<u32>(), 0.0f64..1.0), 1..60),
+        amplitude in prop_oneof![0.0f64..0.5, 0.5f64..40.0],
+    ) {
+        // small motions (a morph step) and large ones (a spoilt tree): the answers stay exact
+        let moved: Vec<V3> = mesh
+            .vertices
+            .iter()
+            .map(|p| [p[0] + amplitude * (p[1] * 0.7).sin(), p[1], p[2] + amplitude * (p[0] * 0.4).cos()])
+            .collect();
+        let refit = BvhIndex::build(&mesh).refit(&moved).unwrap();
+        let moved_mesh = TriMesh::new(moved, mesh.faces.clone()).unwrap();
+        let fresh = BvhIndex::build(&moved_mesh);
+        let brute = BruteForce::new(&moved_mesh);
+        prop_assert_eq!(refit.vertex_normals(), fresh.vertex_normals());
+        let opts = QueryOptions::default();
+        for p in queries(&moved_mesh, &raw) {
+            let (r, f, b) = (refit.closest(p, &opts, None).unwrap(), fresh.closest(p, &opts, None).unwrap(), brute.closest(p, &opts, None).unwrap());
+            prop_assert_eq!(r.distance, f.distance);
+            prop_assert!((r.distance - b.distance).abs() <= TOL);
+            let [a, bb, c] = moved_mesh.triangle(r.tri as usize);
+            prop_assert!((closest_on_triangle(p, a, bb, c).2.sqrt() - r.distance).abs() <= TOL);
+        }
+        prop_assert!(BvhIndex::build(&mesh).refit(&moved_mesh.vertices[1..]).is_none());
+    }
+
+    #[test]
     fn ray_matches_brute_force(
         mesh in mesh_strategy(),
         rays in prop::collection::vec((prop::array::uniform3(-10.0f64..30.0), prop::array::uniform3(-1.0f64..1.0)), 1..40),

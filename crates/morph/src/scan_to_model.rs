@@ -103,23 +103,53 @@ pub enum PointToModel {
 /// Every point of `points` against the model at `coords`; `regions` from [`node_regions`], `h`
 /// the element size.
 pub fn per_point(points: &[[f64; 3]], coords: &[[f64; 3]], faces: &[Vec<u32>], regions: &[Region], h: f64) -> Vec<PointToModel> {
-    let Some(fe) = TriMesh::new(coords.to_vec(), triangles(faces)) else { return vec![PointToModel::Beside; points.len()] };
-    let outline = ScanOutline::of(coords.len(), &fe.faces);
-    let bvh = BvhIndex::build_for(&fe, points.len());
-    let hits = bvh.closest_batch(points, &QueryOrder::morton(points), &QueryOptions::default(), None, true);
-    points
-        .iter()
-        .zip(&hits)
-        .map(|(p, hit)| {
-            let Some(hit) = hit else { return PointToModel::Beside };
-            if crate::boundary::outline_offset(&outline.scan_match(&fe.faces, hit), *p) > BESIDE_MODEL * h {
-                return PointToModel::Beside;
-            }
-            let f = fe.faces[hit.tri as usize];
-            let region = f.iter().map(|&v| regions[v as usize]).max_by_key(|r| *r as u8).unwrap_or_default();
-            PointToModel::Over { distance: hit.distance, region }
-        })
-        .collect()
+    if faces.iter().flatten().any(|&v| v as usize >= coords.len()) {
+        return vec![PointToModel::Beside; points.len()];
+    }
+    let index = ModelIndex::new(coords, faces, points.len());
+    index.classify(&index.bvh, points, regions, h)
+}
+
+/// The model's triangles, outline and closest-point tree, built once per morph: each
+/// iteration refits the tree to its coordinates, since the topology never changes.
+pub struct ModelIndex {
+    outline: ScanOutline,
+    bvh: BvhIndex,
+}
+
+impl ModelIndex {
+    /// For about `queries` points per measure; every face must name nodes of `coords`.
+    pub fn new(coords: &[[f64; 3]], faces: &[Vec<u32>], queries: usize) -> ModelIndex {
+        let fe = TriMesh { vertices: coords.to_vec(), faces: triangles(faces) };
+        let outline = ScanOutline::of(coords.len(), &fe.faces);
+        ModelIndex { bvh: BvhIndex::build_for(&fe, queries), outline }
+    }
+
+    /// [`per_point`] with the model at `coords` (as many as the index was built with).
+    pub fn per_point(&self, points: &[[f64; 3]], coords: &[[f64; 3]], regions: &[Region], h: f64) -> Vec<PointToModel> {
+        match self.bvh.refit(coords) {
+            Some(bvh) => self.classify(&bvh, points, regions, h),
+            None => vec![PointToModel::Beside; points.len()],
+        }
+    }
+
+    fn classify(&self, bvh: &BvhIndex, points: &[[f64; 3]], regions: &[Region], h: f64) -> Vec<PointToModel> {
+        let faces = &bvh.mesh().faces;
+        let hits = bvh.closest_batch(points, &QueryOrder::morton(points), &QueryOptions::default(), None, true);
+        points
+            .iter()
+            .zip(&hits)
+            .map(|(p, hit)| {
+                let Some(hit) = hit else { return PointToModel::Beside };
+                if crate::boundary::outline_offset(&self.outline.scan_match(faces, hit), *p) > BESIDE_MODEL * h {
+                    return PointToModel::Beside;
+                }
+                let f = faces[hit.tri as usize];
+                let region = f.iter().map(|&v| regions[v as usize]).max_by_key(|r| *r as u8).unwrap_or_default();
+                PointToModel::Over { distance: hit.distance, region }
+            })
+            .collect()
+    }
 }
 
 /// Scan-to-model of every `stride`-th point of `points` against the model at `coords`.
@@ -127,12 +157,12 @@ pub fn scan_to_model(
     points: &[[f64; 3]],
     stride: usize,
     coords: &[[f64; 3]],
-    faces: &[Vec<u32>],
+    index: &ModelIndex,
     regions: &[Region],
     h: f64,
 ) -> ScanToModel {
     let sample: Vec<[f64; 3]> = points.iter().step_by(stride.max(1)).copied().collect();
-    let results = per_point(&sample, coords, faces, regions, h);
+    let results = index.per_point(&sample, coords, regions, h);
     let over =
         sample
             .iter()
@@ -189,9 +219,16 @@ mod tests {
         assert_eq!(regions[5], Region::Outline);
         assert_eq!(regions[5 * n + 5], Region::Interior);
         let points = [[5.0, 5.0, 0.3], [0.5, 0.5, 0.1], [5.0, 0.5, 0.2], [15.0, 5.0, 0.0]];
-        let s = scan_to_model(&points, 1, &coords, &faces, &regions, 1.0);
+        let index = ModelIndex::new(&coords, &faces, points.len());
+        let s = scan_to_model(&points, 1, &coords, &index, &regions, 1.0);
         assert_eq!((s.over_model.covered, s.beyond_outline), (3, 1));
         assert_eq!(s.peak, Region::Interior);
         assert!((s.interior_max - 0.3).abs() < 1e-12 && (s.corner_max - 0.1).abs() < 1e-12 && (s.outline_max - 0.2).abs() < 1e-12);
+        // the same index, refitted to the plate lifted by 0.1
+        let lifted: Vec<[f64; 3]> = coords.iter().map(|p| [p[0], p[1], p[2] + 0.1]).collect();
+        let s = scan_to_model(&points, 1, &lifted, &index, &regions, 1.0);
+        assert_eq!((s.over_model.covered, s.beyond_outline), (3, 1));
+        assert!((s.interior_max - 0.2).abs() < 1e-12 && s.corner_max.abs() < 1e-12 && (s.outline_max - 0.1).abs() < 1e-12);
+        assert_eq!(per_point(&points, &lifted, &faces, &regions, 1.0), index.per_point(&points, &lifted, &regions, 1.0));
     }
 }

@@ -6,7 +6,7 @@ use crate::mesh_info;
 use crate::params::{Condition, MorphParams, StageValues};
 use crate::problem::{covered_sample, signed_distances, Matches, Problem, MIN_COVERED_FRACTION};
 use crate::report::*;
-use crate::scan_to_model::{node_regions, scan_to_model, stride_for, Region, ScanToModel};
+use crate::scan_to_model::{node_regions, scan_to_model, stride_for, ModelIndex, Region, ScanToModel};
 use std::collections::HashSet;
 use twinmorph_fe::{LoadCase, Prescribed};
 use twinmorph_geom::vec::{dist, dot, sub};
@@ -158,6 +158,8 @@ pub struct Morph<'p, 'a> {
     regions: Vec<Region>,
     /// The scan vertices that triangles use (scan-to-model is measured on them).
     scan_points: Vec<[f64; 3]>,
+    /// The model's closest-point tree at its nominal coordinates, refitted per measure.
+    model_index: ModelIndex,
     pub nominal_geometry: Geometry,
     pub nominal: Matches,
 }
@@ -188,11 +190,13 @@ impl<'p, 'a> Morph<'p, 'a> {
             .collect();
         let mesh = problem.scan.mesh();
         let used = mesh.used_vertices();
-        let scan_points = mesh.vertices.iter().zip(&used).filter(|(_, &u)| u).map(|(p, _)| *p).collect();
+        let scan_points: Vec<[f64; 3]> = mesh.vertices.iter().zip(&used).filter(|(_, &u)| u).map(|(p, _)| *p).collect();
+        let model_index = ModelIndex::new(coords, faces, scan_points.len());
         Ok(Morph {
             fixed,
             regions: node_regions(coords, faces),
             scan_points,
+            model_index,
             problem,
             params,
             element_size: mesh_info::median_edge(coords, faces),
@@ -599,7 +603,7 @@ pub const ITERATION_SCAN_SAMPLE: usize = 20_000;
 impl Morph<'_, '_> {
     /// Scan-to-model of every `stride`-th used scan vertex against the model at `coords`.
     pub fn scan_to_model(&self, coords: &[[f64; 3]], stride: usize) -> ScanToModel {
-        scan_to_model(&self.scan_points, stride, coords, &self.problem.faces, &self.regions, self.element_size)
+        scan_to_model(&self.scan_points, stride, coords, &self.model_index, &self.regions, self.element_size)
     }
 
     /// How far `coords` moved the measured nodes from the nominal model, covered and not.

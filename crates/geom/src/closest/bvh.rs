@@ -150,8 +150,7 @@ impl BvhIndex {
         while let Some((ni, dest)) = stack.pop() {
             let on = &bvh.nodes[ni];
             let node = if on.prim_count > 0 {
-                let first = index.tris.len() as u32;
-                let mut n = Node { count: on.prim_count, index: first, ..Node::EMPTY };
+                let first = index.tris.len();
                 for k in 0..on.prim_count as usize {
                     let id = bvh.primitive_indices[on.first_index as usize + k];
                     let tri = mesh.triangle(id as usize);
@@ -159,14 +158,8 @@ impl BvhIndex {
                     index.tris.push(tri);
                     index.balls.push(ball(tri));
                     index.ids.push(id);
-                    for p in tri {
-                        for j in 0..3 {
-                            n.min[j] = n.min[j].min(down(p[j]));
-                            n.max[j] = n.max[j].max(up(p[j]));
-                        }
-                    }
                 }
-                n
+                leaf(&index.tris[first..], first as u32)
             } else {
                 let pi = index.pairs.len();
                 index.pairs.push(Pair([Node::EMPTY; 2]));
@@ -180,21 +173,44 @@ impl BvhIndex {
                 Dest::Pair(pi, side) => index.pairs[pi].0[side] = node,
             }
         }
-        // children pairs were allocated after their parent: fill inner boxes bottom-up
-        for pi in (0..index.pairs.len()).rev() {
+        index.fill_inner_boxes();
+        index
+    }
+
+    /// The same tree over `vertices` moved from the mesh's (same count, same faces): its boxes
+    /// refitted bottom-up. Answers stay exact; queries slow as the motion spoils the tree, so
+    /// this is for motions small against the mesh (a morph step), at a tenth of a build's cost.
+    pub fn refit(&self, vertices: &[V3]) -> Option<BvhIndex> {
+        if vertices.len() != self.mesh.vertices.len() {
+            return None;
+        }
+        let mesh = TriMesh { vertices: vertices.to_vec(), faces: self.mesh.faces.clone() };
+        let tris: Vec<[V3; 3]> = self.ids.par_iter().map(|&id| mesh.triangle(id as usize)).collect();
+        let balls = tris.par_iter().map(|&t| ball(t)).collect();
+        let relocate = |n: Node| if n.count > 0 { leaf(&tris[n.index as usize..(n.index + n.count) as usize], n.index) } else { n };
+        let pairs = self.pairs.par_iter().map(|p| Pair(p.0.map(relocate))).collect();
+        let root = relocate(self.root);
+        let vnormals = mesh.vertex_normals();
+        let mut index = BvhIndex { root, pairs, tris, balls, ids: self.ids.clone(), slot_of: self.slot_of.clone(), mesh, vnormals };
+        index.fill_inner_boxes();
+        Some(index)
+    }
+
+    /// Inner boxes from their children's: children pairs were allocated after their parent.
+    fn fill_inner_boxes(&mut self) {
+        for pi in (0..self.pairs.len()).rev() {
             for side in 0..2 {
-                let n = index.pairs[pi].0[side];
+                let n = self.pairs[pi].0[side];
                 if n.count == 0 {
-                    let u = union(&index.pairs[n.index as usize]);
-                    index.pairs[pi].0[side] = Node { count: 0, index: n.index, ..u };
+                    let u = union(&self.pairs[n.index as usize]);
+                    self.pairs[pi].0[side] = Node { count: 0, index: n.index, ..u };
                 }
             }
         }
-        if index.root.count == 0 {
-            let u = union(&index.pairs[index.root.index as usize]);
-            index.root = Node { count: 0, index: index.root.index, ..u };
+        if self.root.count == 0 && !self.pairs.is_empty() {
+            let u = union(&self.pairs[self.root.index as usize]);
+            self.root = Node { count: 0, index: self.root.index, ..u };
         }
-        index
     }
 
     pub fn mesh(&self) -> &TriMesh {
@@ -416,6 +432,18 @@ fn ball(t: [V3; 3]) -> [f64; 4] {
     let c = [0, 1, 2].map(|k| (t[0][k] + t[1][k] + t[2][k]) / 3.0);
     let r = t.iter().map(|&v| crate::vec::dist(v, c)).fold(0.0, f64::max);
     [c[0], c[1], c[2], r * (1.0 + 1e-12) + f64::MIN_POSITIVE]
+}
+
+/// A leaf over `tris` (its slots from `first`), its box rounded outward to f32.
+fn leaf(tris: &[[V3; 3]], first: u32) -> Node {
+    let mut n = Node { count: tris.len() as u32, index: first, ..Node::EMPTY };
+    for p in tris.iter().flatten() {
+        for j in 0..3 {
+            n.min[j] = n.min[j].min(down(p[j]));
+            n.max[j] = n.max[j].max(up(p[j]));
+        }
+    }
+    n
 }
 
 fn union(p: &Pair) -> Node {
