@@ -82,18 +82,26 @@ pub fn assemble(
 ) -> Result<(), BuiltinError> {
     values.clear();
     values.resize(layout.nnz(), 0.0);
+    // one buffer per chunk, kept across batches: fresh ones cost more in page faults than the
+    // element matrices cost to compute
+    let mut buffers: Vec<Vec<(u32, f64)>> = Vec::new();
     for batch in elements.chunks(BATCH) {
-        let parts: Vec<Result<Vec<(u32, f64)>, BuiltinError>> = batch
+        let chunks = batch.len().div_ceil(CHUNK);
+        if buffers.len() < chunks {
+            buffers.resize_with(chunks, || Vec::with_capacity(CHUNK * 600));
+        }
+        let parts: Vec<Result<(), BuiltinError>> = batch
             .par_chunks(CHUNK)
-            .map(|chunk| {
-                let mut out: Vec<(u32, f64)> = Vec::with_capacity(CHUNK * 600);
+            .zip(buffers[..chunks].par_iter_mut())
+            .map(|(chunk, out)| {
+                out.clear();
                 let mut exp: Vec<(u32, f64)> = Vec::new();
                 let mut ranges: Vec<(usize, usize)> = Vec::new();
                 for (id, kind) in chunk {
                     let ke = checked_element_matrix(*id, kind, coords)?;
                     let nodes = kind.nodes();
                     if nodes.iter().all(|&n| layout.node_ndof(n) == 6) {
-                        scatter_plain(layout, frames, nodes, ke, &mut out);
+                        scatter_plain(layout, frames, nodes, ke, out);
                         continue;
                     }
                     exp.clear();
@@ -121,11 +129,13 @@ pub fn assemble(
                         }
                     }
                 }
-                Ok(out)
+                Ok(())
             })
             .collect();
-        for part in parts {
-            for (p, v) in part? {
+        // the first bad element in element order, whatever the threads did
+        for (part, out) in parts.into_iter().zip(&buffers) {
+            part?;
+            for &(p, v) in out {
                 values[p as usize] += v;
             }
         }

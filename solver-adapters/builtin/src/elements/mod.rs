@@ -65,28 +65,29 @@ pub(crate) fn v3(a: &[f64; 3]) -> Vector3<f64> {
 /// is the height of node i above its mid-surface point (warping and offset), bridged by a
 /// rigid link u_mid = u_node + θ × (−z e3).
 pub(crate) fn to_global<const N: usize>(kl: &nalgebra::DMatrix<f64>, rot: &Matrix3<f64>, z: &[f64]) -> nalgebra::DMatrix<f64> {
-    type M6 = nalgebra::SMatrix<f64, 6, 6>;
-    let mut r6 = M6::zeros();
-    r6.fixed_view_mut::<3, 3>(0, 0).copy_from(rot);
-    r6.fixed_view_mut::<3, 3>(3, 3).copy_from(rot);
-    // T is block diagonal: K_ij = T_iᵀ·K_loc,ij·T_j, 6×6 blocks
-    let t: Vec<M6> = z
-        .iter()
-        .take(N)
-        .map(|&zi| {
-            // local link W: u' = u − z θy, v' = v + z θx (in the element frame)
-            let mut w = M6::identity();
-            w[(0, 4)] = -zi;
-            w[(1, 3)] = zi;
-            w * r6
-        })
-        .collect();
-    let mut k = nalgebra::DMatrix::<f64>::zeros(6 * N, 6 * N);
-    for i in 0..N {
-        for j in 0..N {
-            let blk: M6 = kl.fixed_view::<6, 6>(6 * i, 6 * j).into_owned();
-            let g = t[i].transpose() * blk * t[j];
-            k.fixed_view_mut::<6, 6>(6 * i, 6 * j).copy_from(&g);
+    let n = 6 * N;
+    let mut k = kl.clone();
+    // K ← Wᵀ·K·W for the links, W = I but for W[6i, 6i+4] = −zᵢ and W[6i+1, 6i+3] = zᵢ (local
+    // u' = u − z θy, v' = v + z θx); the columns and rows changed are never read by another node
+    for (i, &zi) in z.iter().take(N).enumerate().filter(|(_, &zi)| zi != 0.0) {
+        let (u, v, rx, ry) = (6 * i, 6 * i + 1, 6 * i + 3, 6 * i + 4);
+        for r in 0..n {
+            let (a, b) = (k[(r, u)], k[(r, v)]);
+            k[(r, ry)] -= zi * a;
+            k[(r, rx)] += zi * b;
+        }
+        for c in 0..n {
+            let (a, b) = (k[(u, c)], k[(v, c)]);
+            k[(ry, c)] -= zi * a;
+            k[(rx, c)] += zi * b;
+        }
+    }
+    // then every 3×3 block (translations and rotations alike) into global axes: Rᵀ·B·R
+    let rt = rot.transpose();
+    for bj in 0..2 * N {
+        for bi in 0..2 * N {
+            let b: Matrix3<f64> = k.fixed_view::<3, 3>(3 * bi, 3 * bj).into_owned();
+            k.fixed_view_mut::<3, 3>(3 * bi, 3 * bj).copy_from(&(rt * b * rot));
         }
     }
     k
