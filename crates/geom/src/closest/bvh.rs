@@ -68,7 +68,7 @@ impl Node {
 #[repr(align(64))]
 struct Pair([Node; 2]);
 
-/// Closest-point and ray index over a triangle mesh (built once per scan).
+/// Closest-point and ray index over a triangle mesh (built once, refitted when it moves).
 pub struct BvhIndex {
     root: Node,
     pairs: Vec<Pair>,
