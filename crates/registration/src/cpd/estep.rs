@@ -122,6 +122,11 @@ impl Acc {
         }
         let den = if sum == 0.0 { f64::EPSILON } else { sum } + c;
         let inv_den = 1.0 / den;
+        if !inv_den.is_finite() {
+            // a subnormal sum: its reciprocal overflows, so divide (as pycpd does)
+            scratch.iter_mut().for_each(|e| *e /= den);
+            return self.add_normalised(xn, sum / den);
+        }
         let [px0, px1, px2] = px;
         for ((((e, q1), q0), qy), qz) in scratch.iter().zip(p1.iter_mut()).zip(px0.iter_mut()).zip(px1.iter_mut()).zip(px2.iter_mut()) {
             let p = e * inv_den;
@@ -151,6 +156,18 @@ impl Acc {
         }
         sum * inv_den
     }
+
+    /// A dense row whose entries in `scratch` are already divided by their denominator.
+    fn add_normalised(&mut self, xn: [f64; 3], pt: f64) -> f64 {
+        let Acc { p1, px, scratch } = self;
+        for (j, &p) in scratch.iter().enumerate() {
+            p1[j] += p;
+            for (col, x) in px.iter_mut().zip(xn) {
+                col[j] += p * x;
+            }
+        }
+        pt
+    }
 }
 
 /// Source points in a uniform grid whose cells are at least `cell` wide (CSR per cell).
@@ -171,11 +188,13 @@ impl SourceGrid {
         let (lo, hi) = crate::polyline::bbox(pts);
         let extent = (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f64::max);
         let dims_of = |cell: f64| -> [usize; 3] { std::array::from_fn(|k| ((hi[k] - lo[k]) / cell).floor() as usize + 1) };
+        // counted in f64: with a tiny σ against a large set the count overflows any integer
+        let cells_of = |cell: f64| -> f64 { (0..3).map(|k| ((hi[k] - lo[k]) / cell).floor() + 1.0).product() };
         let mut cell = cell;
         if !(cell > 0.0 && extent.is_finite()) || extent < 4.0 * cell {
             return None;
         }
-        while dims_of(cell).iter().product::<usize>() > CELLS_PER_POINT * pts.len() + 64 {
+        while cells_of(cell) > (CELLS_PER_POINT * pts.len() + 64) as f64 {
             cell *= 1.5;
         }
         if extent < 4.0 * cell {
@@ -211,7 +230,7 @@ impl SourceGrid {
     fn near(&self, p: [f64; 3], pts: &[[f64; 3]], reach2: f64, near: &mut Vec<(u32, f64)>) -> bool {
         near.clear();
         let i = self.index_of(p);
-        let range = |k: usize| (i[k] - 1).max(0)..=(i[k] + 1).min(self.dims[k] as i64 - 1);
+        let range = |k: usize| i[k].saturating_sub(1).max(0)..=i[k].saturating_add(1).min(self.dims[k] as i64 - 1);
         let mut d2min = f64::INFINITY;
         for z in range(2) {
             for y in range(1) {
@@ -371,6 +390,23 @@ mod tests {
             }
             for (&got, &want) in post.pt1.iter().zip(&pt1) {
                 assert!(rel(got, want) < 1e-12, "pt1 {got} against {want}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_vanishing_sigma_neither_overflows_the_grid_nor_changes_the_posterior() {
+        // CPD converging on three points drives σ² towards zero: the grid's cell count is huge;
+        // at σ² 0.1 a row's sum is subnormal and its reciprocal overflows
+        let y = [[20.0, 7.0, 0.0], [10.0, 0.0, 0.0], [0.0, 7.0, 0.0]];
+        let x = [[20.0, 0.0, 0.0], [30.0, 7.0, 3.0], [10.0, 14.0, 0.0]];
+        let post = expectation(&x, &y, 1e-300, 0.0);
+        assert!(post.p1.iter().chain(&post.pt1).all(|&p| p == 0.0), "every entry underflows: pycpd's eps guard");
+        for s2 in [0.1, 30.0] {
+            let post = expectation(&x, &y, s2, 0.0);
+            let (p1, pt1, _) = dense(&x, &y, s2, 0.0);
+            for (a, b) in post.p1.iter().zip(&p1).chain(post.pt1.iter().zip(&pt1)) {
+                assert!((a - b).abs() <= 1e-12 * b.abs().max(1e-3), "σ² {s2}: {a} against {b}");
             }
         }
     }
