@@ -40,8 +40,6 @@ pub struct SplitFactor {
     sep: Vec<u32>,
     /// Lower entries of the separator block: (row, col) in separator numbering, position in K.
     c_entries: Vec<(u32, u32, u32)>,
-    /// After `numeric`, its lower triangle holds L_S.
-    schur: Mat<f64>,
     dense_mem: MemBuffer,
     /// Smallest pivot (l²) of the last factorisation anywhere and its DOF (reduced numbering).
     weakest: (f64, u32),
@@ -62,9 +60,11 @@ struct Domain {
     mem_bytes: usize,
     /// faer's parallelism inside this domain's supernodes (threads beyond the two domains).
     par: Par,
-    /// TTᵀ of the trailing separator block (lower triangle).
+    /// TTᵀ of the trailing separator block (lower triangle); after a successful numeric
+    /// factorisation the first domain's holds L_S instead (one dense block fewer).
     gram: Mat<f64>,
-    trailing: Mat<f64>,
+    /// Columns of T in double precision, a panel at a time, on their way into `gram`.
+    panel: Mat<f64>,
     /// Smallest interior pivot (l²) of the last factorisation and its DOF (reduced numbering).
     weakest: (f64, u32),
 }
@@ -111,7 +111,7 @@ impl SplitFactor {
         };
         let dense_mem =
             MemBuffer::try_new(cholesky_in_place_scratch::<f64>(ns, Par::Seq, Default::default())).map_err(|_| oom("the separator"))?;
-        Ok(Some(SplitFactor { domains: [d0, d1], sep, c_entries, schur: Mat::zeros(ns, ns), dense_mem, weakest: (f64::INFINITY, 0) }))
+        Ok(Some(SplitFactor { domains: [d0, d1], sep, c_entries, dense_mem, weakest: (f64::INFINITY, 0) }))
     }
 
     pub fn l_len(&self) -> usize {
@@ -119,12 +119,11 @@ impl SplitFactor {
     }
 
     pub fn bytes(&self) -> usize {
-        let s2 = self.sep.len().pow(2);
+        let (s, s2) = (self.sep.len(), self.sep.len().pow(2));
         self.domains
             .iter()
-            .map(|d| 4 * (d.l_values.len() + d.values.len() + d.src.len() + d.row_idx.len()) + 16 * s2 + d.mem_bytes)
+            .map(|d| 4 * (d.l_values.len() + d.values.len() + d.src.len() + d.row_idx.len()) + 8 * (s2 + s * PANEL) + d.mem_bytes)
             .sum::<usize>()
-            + 8 * s2
             + 12 * self.c_entries.len()
     }
 
@@ -140,25 +139,25 @@ impl SplitFactor {
             return false;
         }
         let s = self.sep.len();
-        let (g0, g1) = (&self.domains[0].gram, &self.domains[1].gram);
+        let schur = &mut d0.gram;
         for j in 0..s {
             for i in j..s {
-                self.schur[(i, j)] = g0[(i, j)] + g1[(i, j)];
+                schur[(i, j)] += d1.gram[(i, j)];
             }
         }
         for &(i, j, p) in &self.c_entries {
-            self.schur[(i as usize, j as usize)] -= values[p as usize];
+            schur[(i as usize, j as usize)] -= values[p as usize];
         }
         let stack = MemStack::new(&mut self.dense_mem);
-        if cholesky_in_place(self.schur.as_mut(), LltRegularization::default(), Par::Seq, stack, Default::default()).is_err() {
+        if cholesky_in_place(schur.as_mut(), LltRegularization::default(), Par::Seq, stack, Default::default()).is_err() {
             return false;
         }
-        let sep_weakest = (0..s).map(|j| (self.schur[(j, j)].powi(2), self.sep[j])).min_by(|a, b| a.0.total_cmp(&b.0));
-        self.weakest = [self.domains[0].weakest, self.domains[1].weakest, sep_weakest.unwrap_or((f64::INFINITY, 0))]
+        let sep_weakest = (0..s).map(|j| (schur[(j, j)].powi(2), self.sep[j])).min_by(|a, b| a.0.total_cmp(&b.0));
+        self.weakest = [d0.weakest, d1.weakest, sep_weakest.unwrap_or((f64::INFINITY, 0))]
             .into_iter()
             .min_by(|a, b| a.0.total_cmp(&b.0))
             .unwrap_or((f64::INFINITY, 0));
-        self.weakest.0 >= MIN_PIVOT_F32 && (0..s).all(|j| self.schur[(j, j)].is_finite())
+        self.weakest.0 >= MIN_PIVOT_F32 && (0..s).all(|j| schur[(j, j)].is_finite())
     }
 
     /// The smallest pivot (l²) of the last factorisation and its DOF (reduced numbering).
@@ -184,7 +183,7 @@ impl SplitFactor {
         // separator: the interior sweeps left −BᵢLᵢ⁻¹bᵢ in the trailing entries
         let mut t: Vec<f64> =
             (0..s).map(|j| rhs[self.sep[j] as usize] + f64::from(x0[d0.interior + j]) + f64::from(x1[d1.interior + j])).collect();
-        let l = self.schur.as_ref();
+        let l = d0.gram.as_ref();
         solve_lower_triangular_in_place(l, MatMut::from_column_major_slice_mut(&mut t, s, 1), Par::Seq);
         solve_upper_triangular_in_place(l.transpose(), MatMut::from_column_major_slice_mut(&mut t, s, 1), Par::Seq);
         for (j, &v) in t.iter().enumerate() {
@@ -204,6 +203,28 @@ impl SplitFactor {
             rhs[g as usize] = v;
         }
     }
+}
+
+/// Columns of T that pass through [`Domain::panel`] at a time.
+const PANEL: usize = 256;
+
+/// gram[first.., first..] += PPᵀ (lower triangle) for the panel's first `w` columns, which
+/// hold T's columns from `first` on (rows from `first`); the panel is left zeroed.
+fn add_panel(gram: &mut Mat<f64>, panel: &mut Mat<f64>, first: usize, w: usize) {
+    let rows = gram.nrows() - first;
+    let p = panel.as_ref().submatrix(0, 0, rows, w);
+    matmul(
+        gram.as_mut().submatrix_mut(first, first, rows, rows),
+        BlockStructure::TriangularLower,
+        Accum::Add,
+        p,
+        BlockStructure::Rectangular,
+        p.transpose(),
+        BlockStructure::Rectangular,
+        1.0,
+        Par::Seq,
+    );
+    panel.fill(0.0);
 }
 
 fn node_dofs(layout: &Layout, j: u32) -> std::ops::Range<u32> {
@@ -290,7 +311,7 @@ impl Domain {
             mem_bytes,
             par,
             gram: Mat::zeros(s, s),
-            trailing: Mat::zeros(s, s),
+            panel: Mat::zeros(s, PANEL.min(s)),
             weakest: (f64::INFINITY, 0),
         }))
     }
@@ -324,9 +345,14 @@ impl Domain {
             return false;
         }
         let k = self.interior;
-        let mut trailing = std::mem::replace(&mut self.trailing, Mat::new());
         let mut pivots_ok = true;
         let mut weakest = (f64::INFINITY, 0);
+        let mut gram = std::mem::replace(&mut self.gram, Mat::new());
+        let mut panel = std::mem::replace(&mut self.panel, Mat::new());
+        gram.fill(0.0);
+        // T's columns go through the panel a few hundred at a time: TTᵀ = Σ PPᵀ, with no
+        // dense copy of T beside the factor
+        let mut first = 0;
         for (start, nc, pattern, vals) in self.supernodes() {
             let nr = nc + pattern.len();
             for c in 0..nc {
@@ -338,35 +364,23 @@ impl Domain {
             }
             for c in k.max(start)..start + nc {
                 let col = &vals[(c - start) * nr..(c - start + 1) * nr];
-                let j = c - k;
+                let j = c - k - first;
                 for r in c - start..nc {
-                    trailing[(start + r - k, j)] = f64::from(col[r]);
+                    panel[(start + r - k - first, j)] = f64::from(col[r]);
                 }
                 for (q, &row) in pattern.iter().enumerate() {
-                    trailing[(row as usize - k, j)] = f64::from(col[nc + q]);
+                    panel[(row as usize - k - first, j)] = f64::from(col[nc + q]);
+                }
+                if j + 1 == panel.ncols() || c + 1 == self.dofs.len() {
+                    add_panel(&mut gram, &mut panel, first, j + 1);
+                    first += j + 1;
                 }
             }
         }
         tracing::debug!(min_pivot = weakest.0, "domain numeric LLT (single precision)");
         self.weakest = weakest;
-        if !pivots_ok {
-            self.trailing = trailing;
-            return false;
-        }
-        let t = trailing.as_ref();
-        matmul(
-            self.gram.as_mut(),
-            BlockStructure::TriangularLower,
-            Accum::Replace,
-            t,
-            BlockStructure::TriangularLower,
-            t.transpose(),
-            BlockStructure::TriangularUpper,
-            1.0,
-            Par::Seq,
-        );
-        self.trailing = trailing;
-        true
+        (self.gram, self.panel) = (gram, panel);
+        pivots_ok
     }
 
     /// Forward sweep over the interior columns only; leaves −B·L⁻¹b in the separator entries.
