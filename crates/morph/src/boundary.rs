@@ -377,7 +377,7 @@ mod tests {
         let mut st = MorphParams::default().initial;
         st.class_b.n = 1;
         let b = build(&inp, &st);
-        let w = 0.5 + 0.5 / (1.0 + 0.25);
+        let w = 0.5 + 0.5 / (1.0 + (0.5 / crate::params::MIN_WEIGHT_SCALE).powi(2));
         assert_eq!(b.oscillating, 1);
         assert!((b.values[1] - OSCILLATION_DAMPING * w * 0.5).abs() < 1e-12, "{}", b.values[1]);
         for i in [0, 2, 3] {
@@ -390,7 +390,7 @@ mod tests {
     fn normal_values_are_weighted_scalar_products() {
         let b = run(0.5, |s| s.class_b.n = 1);
         assert_eq!(b.roles[0], NodeRole::PerimeterVector);
-        let w = 0.5 + 0.5 / (1.0 + 0.25);
+        let w = 0.5 + 0.5 / (1.0 + (0.5 / crate::params::MIN_WEIGHT_SCALE).powi(2));
         for &(i, p) in &b.load.prescribed[1..] {
             let Prescribed::Normal { value, normal } = p else { panic!("node {i}") };
             assert_eq!(normal, [0.0, 0.0, 1.0]);

@@ -15,8 +15,15 @@ pub const DEFAULT_SEARCH_DISTANCE: f64 = 10.0;
 pub enum WeightFunction {
     /// The paper's shape (Fig. 7): w(x) = 0.5 + 0.5 / (1 + (x/s)²) — 1 for small distances,
     /// tending to 0.5 (never 0) for large ones. `scale` s in mm; `null` = the model's median
-    /// element edge length ("scaled according to element size").
-    Paper { scale: Option<f64> },
+    /// element edge length ("scaled according to element size"), but not below `min_scale`.
+    Paper {
+        scale: Option<f64>,
+        /// Floor (mm) of the element-size scale, so that a refined mesh takes the steps of a
+        /// standard one: the damped distances are the smooth part of the field, which strains
+        /// fine elements no more than coarse ones (README, "Weight function"). `null`: none.
+        #[serde(default)]
+        min_scale: Option<f64>,
+    },
     /// w(x) = factor.
     Constant { factor: f64 },
     /// Piecewise-linear w over |b| in mm: `[[d0, w0], [d1, w1], …]`, d increasing; constant
@@ -24,9 +31,13 @@ pub enum WeightFunction {
     Table { points: Vec<[f64; 2]> },
 }
 
+/// The default weight's floor of its element-size scale (mm): a standard sheet-metal
+/// element. At the 5 mm generated parts the default is the paper's function unchanged.
+pub const MIN_WEIGHT_SCALE: f64 = 5.0;
+
 impl Default for WeightFunction {
     fn default() -> Self {
-        WeightFunction::Paper { scale: None }
+        WeightFunction::Paper { scale: None, min_scale: Some(MIN_WEIGHT_SCALE) }
     }
 }
 
@@ -35,8 +46,8 @@ impl WeightFunction {
     pub fn weight(&self, x: f64, element_size: f64) -> f64 {
         let x = x.abs();
         match self {
-            WeightFunction::Paper { scale } => {
-                let s = scale.unwrap_or(element_size).max(1e-12);
+            WeightFunction::Paper { scale, min_scale } => {
+                let s = scale.unwrap_or(element_size.max(min_scale.unwrap_or(0.0))).max(1e-12);
                 0.5 + 0.5 / (1.0 + (x / s) * (x / s))
             }
             WeightFunction::Constant { factor } => *factor,
@@ -438,9 +449,12 @@ fn validate_stage(path: &str, v: &StageValues) -> Result<(), ParamError> {
             return err("weight", "table distances must increase and weights be finite and > 0".into());
         }
     }
-    if let WeightFunction::Paper { scale: Some(s) } = v.weight {
-        if !positive(s) {
+    if let WeightFunction::Paper { scale, min_scale } = v.weight {
+        if let Some(s) = scale.filter(|&s| !positive(s)) {
             return err("weight.scale", format!("must be > 0 mm (or null for the element size), got {s}"));
+        }
+        if let Some(s) = min_scale.filter(|&s| !(s.is_finite() && s >= 0.0)) {
+            return err("weight.min_scale", format!("must be ≥ 0 mm (or null for none), got {s}"));
         }
     }
     if let WeightFunction::Constant { factor } = v.weight {
@@ -468,6 +482,11 @@ mod tests {
         assert!((w.weight(0.0, 5.0) - 1.0).abs() < 1e-12);
         assert!((w.weight(1e6, 5.0) - 0.5).abs() < 1e-6);
         assert!((w.weight(5.0, 5.0) - 0.75).abs() < 1e-12);
+        // below the floor the scale is the floor: a 0.26 mm mesh damps 1 mm as a 5 mm one does
+        assert_eq!(w.weight(1.0, 0.26), w.weight(1.0, MIN_WEIGHT_SCALE));
+        assert!((w.weight(10.0, 10.0) - 0.75).abs() < 1e-12, "above the floor it follows the element size");
+        let literal = WeightFunction::Paper { scale: None, min_scale: None };
+        assert!((literal.weight(0.26, 0.26) - 0.75).abs() < 1e-12);
         let t = WeightFunction::Table { points: vec![[0.0, 1.0], [2.0, 0.5]] };
         assert!((t.weight(1.0, 1.0) - 0.75).abs() < 1e-12);
         assert_eq!(t.weight(9.0, 1.0), 0.5);
@@ -520,6 +539,13 @@ mod tests {
         v["initial"]["weight"] = serde_json::json!({"kind": "paper", "scale": -1.0});
         let e = MorphParams::from_json(&v.to_string()).unwrap_err();
         assert!(e.contains("weight.scale"), "{e}");
+        v["initial"]["weight"] = serde_json::json!({"kind": "paper", "scale": null, "min_scale": -5.0});
+        let e = MorphParams::from_json(&v.to_string()).unwrap_err();
+        assert!(e.contains("weight.min_scale"), "{e}");
+        // a file written before the floor existed reads as the literal function
+        v["initial"]["weight"] = serde_json::json!({"kind": "paper", "scale": null});
+        let p = MorphParams::from_json(&v.to_string()).unwrap();
+        assert_eq!(p.initial.weight, WeightFunction::Paper { scale: None, min_scale: None });
     }
 
     #[test]

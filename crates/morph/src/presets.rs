@@ -15,7 +15,7 @@ fn paper_stage(search: f64, rows: usize, angle: f64, na: usize, nb: usize, nc: u
         class_c: ClassParams { upper: None, n: nc },
         hold_class_a: true,
         coarsening: Coarsening::Literal,
-        weight: WeightFunction::Paper { scale: None },
+        weight: WeightFunction::Paper { scale: None, min_scale: None },
     }
 }
 
