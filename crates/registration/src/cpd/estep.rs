@@ -122,20 +122,14 @@ impl Acc {
         }
         let den = if sum == 0.0 { f64::EPSILON } else { sum } + c;
         let inv_den = 1.0 / den;
-        if !inv_den.is_finite() {
+        if inv_den.is_finite() {
+            accumulate(scratch, p1, px, xn, |e| e * inv_den);
+            sum * inv_den
+        } else {
             // a subnormal sum: its reciprocal overflows, so divide (as pycpd does)
-            scratch.iter_mut().for_each(|e| *e /= den);
-            return self.add_normalised(xn, sum / den);
+            accumulate(scratch, p1, px, xn, |e| e / den);
+            sum / den
         }
-        let [px0, px1, px2] = px;
-        for ((((e, q1), q0), qy), qz) in scratch.iter().zip(p1.iter_mut()).zip(px0.iter_mut()).zip(px1.iter_mut()).zip(px2.iter_mut()) {
-            let p = e * inv_den;
-            *q1 += p;
-            *q0 += p * x0;
-            *qy += p * x1;
-            *qz += p * x2;
-        }
-        sum * inv_den
     }
 
     /// One target against the sources `near` found (index, d²), the largest entry among them.
@@ -156,18 +150,6 @@ impl Acc {
         }
         sum * inv_den
     }
-
-    /// A dense row whose entries in `scratch` are already divided by their denominator.
-    fn add_normalised(&mut self, xn: [f64; 3], pt: f64) -> f64 {
-        let Acc { p1, px, scratch } = self;
-        for (j, &p) in scratch.iter().enumerate() {
-            p1[j] += p;
-            for (col, x) in px.iter_mut().zip(xn) {
-                col[j] += p * x;
-            }
-        }
-        pt
-    }
 }
 
 /// Source points in a uniform grid whose cells are at least `cell` wide (CSR per cell).
@@ -179,6 +161,20 @@ struct SourceGrid {
     items: Vec<u32>,
 }
 
+/// A dense row's entries (`normalise`d from `scratch`) into P·1 and P·X: no reductions
+/// inside, so the loop vectorises (strict FP order).
+#[inline(always)]
+fn accumulate(scratch: &[f64], p1: &mut [f64], px: &mut [Vec<f64>; 3], xn: [f64; 3], normalise: impl Fn(f64) -> f64) {
+    let [px0, px1, px2] = px;
+    for ((((e, q1), q0), qy), qz) in scratch.iter().zip(p1.iter_mut()).zip(px0.iter_mut()).zip(px1.iter_mut()).zip(px2.iter_mut()) {
+        let p = normalise(*e);
+        *q1 += p;
+        *q0 += p * xn[0];
+        *qy += p * xn[1];
+        *qz += p * xn[2];
+    }
+}
+
 /// Cells per source point at most.
 const CELLS_PER_POINT: usize = 8;
 
@@ -187,9 +183,9 @@ impl SourceGrid {
     fn new(pts: &[[f64; 3]], cell: f64) -> Option<SourceGrid> {
         let (lo, hi) = crate::polyline::bbox(pts);
         let extent = (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f64::max);
-        let dims_of = |cell: f64| -> [usize; 3] { std::array::from_fn(|k| ((hi[k] - lo[k]) / cell).floor() as usize + 1) };
         // counted in f64: with a tiny σ against a large set the count overflows any integer
-        let cells_of = |cell: f64| -> f64 { (0..3).map(|k| ((hi[k] - lo[k]) / cell).floor() + 1.0).product() };
+        let per_axis = |cell: f64| -> [f64; 3] { std::array::from_fn(|k| ((hi[k] - lo[k]) / cell).floor() + 1.0) };
+        let cells_of = |cell: f64| -> f64 { per_axis(cell).iter().product() };
         let mut cell = cell;
         if !(cell > 0.0 && extent.is_finite()) || extent < 4.0 * cell {
             return None;
@@ -200,7 +196,7 @@ impl SourceGrid {
         if extent < 4.0 * cell {
             return None;
         }
-        let dims = dims_of(cell);
+        let dims = per_axis(cell).map(|d| d as usize);
         let mut grid = SourceGrid { origin: lo, cell, dims, start: vec![0; dims.iter().product::<usize>() + 1], items: vec![0; pts.len()] };
         let cells: Vec<usize> = pts.iter().map(|p| grid.flat(grid.index_of(*p))).collect();
         for &c in &cells {
