@@ -34,10 +34,12 @@ pub async fn morph_case<S: Solver>(
     out_dir: &std::path::Path,
 ) -> Result<MorphOutcome, MorphError> {
     let model = case.fe_model();
-    let mesh = TriMesh::new(case.scan_coords.clone(), case.scan_tris.clone())
+    let raw = TriMesh::new(case.scan_coords.clone(), case.scan_tris.clone())
         .ok_or(MorphError::Coverage(morph::step::CoverageError::NoCoverage { search: params.initial.search_distance }))?;
-    let (mesh, debris) = morph::setup::cleaned_scan(&mesh);
+    let (mesh, debris) = morph::setup::cleaned_scan(&raw);
+    drop(raw);
     let bvh = BvhIndex::build(&mesh);
+    drop(mesh);
     let mut problem = morph::set_up(&model, &case.measured_elements(), &bvh, &params.perimeters);
     problem.warnings.extend(debris);
     let mut on_iteration = |_: &morph::IterationView<'_>| Ok(());

@@ -183,6 +183,7 @@ pub fn run(args: MorphArgs) -> Result<Outcome, CliError> {
         eprintln!("warning: {w}");
     }
     let prepared = prepare_scan(&args, &model, &measured_elements, &scan.mesh, align)?;
+    drop(scan);
     let limits = Limits { timeout: super::limits::solve_timeout(args.timeout, model.coords.len())?, threads, ..Limits::default() };
     let _lock = claim_output(&args, &deck)?;
     let rt = tokio::runtime::Builder::new_multi_thread()

@@ -137,6 +137,7 @@ pub async fn run<S: Solver>(
         Checkpoint::save(&ckpt_dir, &opts.input_hash, &state)?;
     }
     pb.finish_and_clear();
+    solver.release();
     let mut report = morph.report(&state, solver.id());
     report.total_seconds = started.elapsed().as_secs_f64();
     Ok(MorphOutcome { report, coords: state.best.coords })

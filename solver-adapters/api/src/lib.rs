@@ -122,4 +122,8 @@ pub trait Solver: Send {
 
     /// Solve the load case on the model; displacements for every node of the model.
     fn solve(&mut self, job: &SolveJob<'_>) -> impl Future<Output = Result<Displacements, SolveError>> + Send;
+
+    /// Drops what the solver keeps between solves (the built-in solver's factorisation), so
+    /// that the work after the last solve does not add to it; a later solve starts afresh.
+    fn release(&mut self) {}
 }

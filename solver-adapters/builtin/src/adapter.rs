@@ -72,6 +72,10 @@ impl Solver for BuiltinSolver {
         Ok(Capabilities { version: version(), program: None, in_process: true })
     }
 
+    fn release(&mut self) {
+        (self.engine, self.model) = (None, None);
+    }
+
     async fn solve(&mut self, job: &SolveJob<'_>) -> Result<Displacements, SolveError> {
         let threads = job.limits.threads.max(1);
         let mut engine = self.engine.take().unwrap_or_else(|| Engine::new(threads));
@@ -79,7 +83,7 @@ impl Solver for BuiltinSolver {
         let case = StaticCase::from_load_case(job.load);
         let name = job.name.to_string();
         let handle = tokio::task::spawn_blocking(move || {
-            let r = engine.solve(&model, &case);
+            let r = engine.solve_case(&model, std::borrow::Cow::Owned(case));
             (engine, model, r)
         });
         let (engine, model, result) = match tokio::time::timeout(job.limits.timeout, handle).await {

@@ -98,6 +98,13 @@ impl Engine {
     }
 
     pub fn solve(&mut self, model: &FeModel, case: &StaticCase) -> Result<Solution, BuiltinError> {
+        self.solve_case(model, std::borrow::Cow::Borrowed(case))
+    }
+
+    /// [`Engine::solve`]; a case handed over is dropped once assembled, before the
+    /// factorisation's peak (a morph's is 67 MB at 367k prescribed nodes).
+    pub fn solve_case(&mut self, model: &FeModel, owned: std::borrow::Cow<'_, StaticCase>) -> Result<Solution, BuiltinError> {
+        let case: &StaticCase = &owned;
         let n = model.coords.len();
         if model.node_ids.len() != n {
             return Err(BuiltinError::LoadCase(format!("model has {} node ids for {n} coordinates", model.node_ids.len())));
@@ -205,6 +212,8 @@ impl Engine {
             rhs[c] *= scale[c];
         }
         stats.assembly = t0.elapsed();
+        // what assembly alone needed goes before the factorisation's peak
+        drop((prep, fixed, owned));
 
         let factored = &mut cached.factored;
         let system = Scaled { layout, values, threads: self.threads };

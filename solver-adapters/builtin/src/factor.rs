@@ -78,7 +78,8 @@ impl Factor {
     /// Numeric LLᵀ of the scaled matrix (unit diagonal expected).
     pub fn numeric(&mut self, layout: &Layout, values: &[f64]) -> Result<Numeric, BuiltinError> {
         if let Some(split) = &mut self.split {
-            if split.numeric(values) {
+            // the dense separator work, too, on the global pool's workers (see SplitFactor::numeric)
+            if rayon::scope(|_| split.numeric(layout, values)) {
                 self.use_split = true;
                 return Ok(Numeric::Ok);
             }
@@ -96,7 +97,7 @@ impl Factor {
     /// Solves in place with the last numeric factorisation.
     pub fn solve(&mut self, rhs: &mut [f64]) {
         match (&mut self.split, &mut self.single) {
-            (Some(split), _) if self.use_split => split.solve(rhs),
+            (Some(split), _) if self.use_split => rayon::scope(|_| split.solve(rhs)),
             (_, Some(single)) => single.solve(rhs),
             _ => debug_assert!(false, "solve before a numeric factorisation"),
         }

@@ -2,8 +2,9 @@
 //! the two-domain one in [`crate::split`]): symbolic analysis, numeric LLᵀ, pivot tests.
 
 use crate::error::BuiltinError;
-use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
+use faer::sparse::linalg::cholesky::supernodal::{self, SymbolicSupernodalCholesky};
 use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, CholeskySymbolicParams, SymbolicCholesky, SymmetricOrdering};
 use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
@@ -41,9 +42,32 @@ pub(crate) fn numeric_llt<T: RealField>(
 ) -> Result<(), faer::linalg::cholesky::llt::factor::LltError> {
     let n = col_ptr.len() - 1;
     let a = SparseColMatRef::new(SymbolicSparseColMatRef::new_checked(n, n, col_ptr, None, row_idx), values);
-    let reg =
-        LltRegularization { dynamic_regularization_delta: from_f64::<T>(PIN), dynamic_regularization_epsilon: from_f64::<T>(PIVOT_TOL) };
-    symbolic.factorize_numeric_llt(l_values, a, Side::Lower, reg, par, MemStack::new(mem), Default::default()).map(|_| ())
+    symbolic.factorize_numeric_llt(l_values, a, Side::Lower, regularization(), par, MemStack::new(mem), Default::default()).map(|_| ())
+}
+
+/// [`numeric_llt`] for a lower CSC matrix already in `symbolic`'s elimination order, handed to
+/// faer's supernodal kernel as it is: faer's own entry point copies A into its workspace first
+/// (about 8 bytes per entry, a quarter of a gigabyte per domain at the hood scale).
+pub(crate) fn numeric_llt_in_order<T: RealField>(
+    symbolic: &SymbolicSupernodalCholesky<u32>,
+    l_values: &mut [T],
+    (col_ptr, row_idx, values): (&[u32], &[u32], &[T]),
+    par: Par,
+    mem: &mut MemBuffer,
+) -> Result<(), faer::linalg::cholesky::llt::factor::LltError> {
+    let n = col_ptr.len() - 1;
+    let a = SparseColMatRef::new(SymbolicSparseColMatRef::new_checked(n, n, col_ptr, None, row_idx), values);
+    supernodal::factorize_supernodal_numeric_llt(l_values, a, regularization(), symbolic, par, MemStack::new(mem), Default::default())
+        .map(|_| ())
+}
+
+/// The workspace of [`numeric_llt_in_order`].
+pub(crate) fn numeric_llt_in_order_scratch<T: RealField>(symbolic: &SymbolicSupernodalCholesky<u32>, par: Par) -> StackReq {
+    supernodal::factorize_supernodal_numeric_llt_scratch::<u32, T>(symbolic, par, Default::default())
+}
+
+fn regularization<T: RealField>() -> LltRegularization<T> {
+    LltRegularization { dynamic_regularization_delta: from_f64::<T>(PIN), dynamic_regularization_epsilon: from_f64::<T>(PIVOT_TOL) }
 }
 
 /// Whether a diagonal entry of L is a pinned or tiny pivot (the DOF is free).

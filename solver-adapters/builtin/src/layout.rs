@@ -148,7 +148,21 @@ impl Layout {
         }
         let mut col_ptr = Vec::with_capacity(ndof + 1);
         col_ptr.push(0u32);
+        let nnz: usize = (0..n_nodes)
+            .map(|j| {
+                let d = (node_start[j + 1] - node_start[j]) as usize;
+                let below: usize = nb[nb_ptr[j] as usize..nb_ptr[j + 1] as usize]
+                    .iter()
+                    .map(|&i| (node_start[i as usize + 1] - node_start[i as usize]) as usize)
+                    .sum();
+                d * (d + 1) / 2 + d * below
+            })
+            .sum();
+        if nnz > u32::MAX as usize {
+            return Err(BuiltinError::Numeric("matrix too large for 32-bit indices".into()));
+        }
         let mut row_idx: Vec<u32> = Vec::new();
+        row_idx.try_reserve_exact(nnz).map_err(|_| BuiltinError::Numeric(format!("out of memory for the pattern ({nnz} entries)")))?;
         let mut dof_node = vec![0u32; ndof];
         for j in 0..n_nodes {
             let (s, e) = (node_start[j], node_start[j + 1]);
@@ -158,12 +172,10 @@ impl Layout {
                 for &i in &nb[nb_ptr[j] as usize..nb_ptr[j + 1] as usize] {
                     row_idx.extend(node_start[i as usize]..node_start[i as usize + 1]);
                 }
-                if row_idx.len() > u32::MAX as usize {
-                    return Err(BuiltinError::Numeric("matrix too large for 32-bit indices".into()));
-                }
                 col_ptr.push(row_idx.len() as u32);
             }
         }
+        debug_assert_eq!(row_idx.len(), nnz);
         Ok(Layout { node_start, local, dof_node, col_ptr, row_idx, nb_ptr, nb, nb_off, attached })
     }
 

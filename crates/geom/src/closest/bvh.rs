@@ -75,8 +75,10 @@ pub struct BvhIndex {
     /// Triangles in leaf order, f64.
     tris: Vec<[V3; 3]>,
     /// Per leaf slot a bounding ball (centroid, radius) of the triangle: a cheap lower bound
-    /// |p − c| − r on the distance that skips most exact tests in a visited leaf.
-    balls: Vec<[f64; 4]>,
+    /// |p − c| − r on the distance that skips most exact tests in a visited leaf. Single
+    /// precision, the radius grown by the centre's rounding: half the memory of f64 (47 MB at
+    /// 2.9M triangles), and the bound stays a lower one.
+    balls: Vec<[f32; 4]>,
     /// Leaf slot → mesh triangle id.
     ids: Vec<u32>,
     /// Mesh triangle id → leaf slot.
@@ -225,7 +227,7 @@ impl BvhIndex {
     #[inline]
     fn test_leaf(&self, n: &Node, p: V3, best: &mut Best) {
         for s in n.index..n.index + n.count {
-            let [cx, cy, cz, r] = self.balls[s as usize];
+            let [cx, cy, cz, r] = self.balls[s as usize].map(f64::from);
             let dc2 = (p[0] - cx) * (p[0] - cx) + (p[1] - cy) * (p[1] - cy) + (p[2] - cz) * (p[2] - cz);
             let lim = best.d + r;
             if dc2 > lim * lim * SLACK {
@@ -428,10 +430,11 @@ impl ClosestPoint for BvhIndex {
 }
 
 /// Centroid and a radius (rounded up) enclosing the triangle's three vertices.
-fn ball(t: [V3; 3]) -> [f64; 4] {
-    let c = [0, 1, 2].map(|k| (t[0][k] + t[1][k] + t[2][k]) / 3.0);
-    let r = t.iter().map(|&v| crate::vec::dist(v, c)).fold(0.0, f64::max);
-    [c[0], c[1], c[2], r * (1.0 + 1e-12) + f64::MIN_POSITIVE]
+fn ball(t: [V3; 3]) -> [f32; 4] {
+    let c = [0, 1, 2].map(|k| ((t[0][k] + t[1][k] + t[2][k]) / 3.0) as f32);
+    let c64 = c.map(f64::from);
+    let r = t.iter().map(|&v| crate::vec::dist(v, c64)).fold(0.0, f64::max);
+    [c[0], c[1], c[2], up(r * (1.0 + 1e-12) + f64::from(f32::MIN_POSITIVE))]
 }
 
 /// A leaf over `tris` (its slots from `first`), its box rounded outward to f32.
