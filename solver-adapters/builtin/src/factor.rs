@@ -167,7 +167,8 @@ impl Single {
 
     /// Numeric LLᵀ of the scaled matrix (unit diagonal expected) into the reused buffer.
     fn numeric(&mut self, layout: &Layout, values: &[f64]) -> Result<Numeric, BuiltinError> {
-        let res = numeric_llt(&self.symbolic, &mut self.l_values, (&layout.col_ptr, &layout.row_idx, values), self.par, &mut self.mem);
+        let res =
+            numeric_llt(&self.symbolic, false, &mut self.l_values, (&layout.col_ptr, &layout.row_idx, values), self.par, &mut self.mem);
         match res {
             Ok(_) => {}
             Err(faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot { index }) => {

@@ -5,7 +5,9 @@ use crate::error::BuiltinError;
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::sparse::linalg::cholesky::supernodal::{self, SymbolicSupernodalCholesky};
-use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, CholeskySymbolicParams, SymbolicCholesky, SymmetricOrdering};
+use faer::sparse::linalg::cholesky::{
+    factorize_symbolic_cholesky, CholeskySymbolicParams, SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering,
+};
 use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::traits::math_utils::from_f64;
@@ -33,8 +35,12 @@ pub(crate) fn supernodal_symbolic(
 
 /// Numeric LLᵀ of the lower CSC matrix (col_ptr, row_idx, values) into `l_values`, in double
 /// or single precision, with tiny pivots pinned to [`PIN`] so that mechanisms can be located.
+/// A matrix already in the elimination order (`in_order`, a supernodal `symbolic`) goes to
+/// faer's supernodal kernel as it is: faer's general entry point copies A into its workspace
+/// first (about 8 bytes per entry, a quarter of a gigabyte per domain at the hood scale).
 pub(crate) fn numeric_llt<T: RealField>(
     symbolic: &SymbolicCholesky<u32>,
+    in_order: bool,
     l_values: &mut [T],
     (col_ptr, row_idx, values): (&[u32], &[u32], &[T]),
     par: Par,
@@ -42,26 +48,16 @@ pub(crate) fn numeric_llt<T: RealField>(
 ) -> Result<(), faer::linalg::cholesky::llt::factor::LltError> {
     let n = col_ptr.len() - 1;
     let a = SparseColMatRef::new(SymbolicSparseColMatRef::new_checked(n, n, col_ptr, None, row_idx), values);
-    symbolic.factorize_numeric_llt(l_values, a, Side::Lower, regularization(), par, MemStack::new(mem), Default::default()).map(|_| ())
+    let stack = MemStack::new(mem);
+    match symbolic.raw() {
+        SymbolicCholeskyRaw::Supernodal(sn) if in_order => {
+            supernodal::factorize_supernodal_numeric_llt(l_values, a, regularization(), sn, par, stack, Default::default()).map(|_| ())
+        }
+        _ => symbolic.factorize_numeric_llt(l_values, a, Side::Lower, regularization(), par, stack, Default::default()).map(|_| ()),
+    }
 }
 
-/// [`numeric_llt`] for a lower CSC matrix already in `symbolic`'s elimination order, handed to
-/// faer's supernodal kernel as it is: faer's own entry point copies A into its workspace first
-/// (about 8 bytes per entry, a quarter of a gigabyte per domain at the hood scale).
-pub(crate) fn numeric_llt_in_order<T: RealField>(
-    symbolic: &SymbolicSupernodalCholesky<u32>,
-    l_values: &mut [T],
-    (col_ptr, row_idx, values): (&[u32], &[u32], &[T]),
-    par: Par,
-    mem: &mut MemBuffer,
-) -> Result<(), faer::linalg::cholesky::llt::factor::LltError> {
-    let n = col_ptr.len() - 1;
-    let a = SparseColMatRef::new(SymbolicSparseColMatRef::new_checked(n, n, col_ptr, None, row_idx), values);
-    supernodal::factorize_supernodal_numeric_llt(l_values, a, regularization(), symbolic, par, MemStack::new(mem), Default::default())
-        .map(|_| ())
-}
-
-/// The workspace of [`numeric_llt_in_order`].
+/// The workspace of [`numeric_llt`] for a matrix in the elimination order.
 pub(crate) fn numeric_llt_in_order_scratch<T: RealField>(symbolic: &SymbolicSupernodalCholesky<u32>, par: Par) -> StackReq {
     supernodal::factorize_supernodal_numeric_llt_scratch::<u32, T>(symbolic, par, Default::default())
 }

@@ -12,7 +12,7 @@
 //! lands there last, stands out of the rounding.
 
 use crate::error::BuiltinError;
-use crate::kernels::{numeric_llt_in_order, numeric_llt_in_order_scratch, pinned_pivot, supernodal_symbolic};
+use crate::kernels::{numeric_llt, numeric_llt_in_order_scratch, pinned_pivot, supernodal_symbolic};
 use crate::layout::Layout;
 use crate::ordering::Dissection;
 use faer::dyn_stack::{MemBuffer, MemStack};
@@ -229,13 +229,6 @@ fn dense(values: &[f64], s: usize) -> MatRef<'_, f64> {
     MatRef::from_column_major_slice(values, s, s)
 }
 
-fn supernodal_of(symbolic: &SymbolicCholesky<u32>) -> &SymbolicSupernodalCholesky<u32> {
-    match symbolic.raw() {
-        SymbolicCholeskyRaw::Supernodal(s) => s,
-        SymbolicCholeskyRaw::Simplicial(_) => unreachable!("checked in Domain::new"),
-    }
-}
-
 fn node_dofs(layout: &Layout, j: u32) -> std::ops::Range<u32> {
     layout.node_start[j as usize]..layout.node_start[j as usize + 1]
 }
@@ -322,7 +315,10 @@ impl Domain {
     }
 
     fn supernodal(&self) -> &SymbolicSupernodalCholesky<u32> {
-        supernodal_of(&self.symbolic)
+        match self.symbolic.raw() {
+            SymbolicCholeskyRaw::Supernodal(s) => s,
+            SymbolicCholeskyRaw::Simplicial(_) => unreachable!("checked in Domain::new"),
+        }
     }
 
     /// Supernodes as (first column, columns, rows below the diagonal block, values col-major).
@@ -343,8 +339,7 @@ impl Domain {
         // (their vectors a tenth of a gigabyte at the hood scale) do not stand on top of them
         let values = self.gather(layout, k_values);
         let pattern = (self.col_ptr.as_slice(), self.row_idx.as_slice(), values.as_slice());
-        let sn = supernodal_of(&self.symbolic);
-        let factored = numeric_llt_in_order(sn, &mut self.l_values, pattern, self.par, &mut self.mem).is_ok();
+        let factored = numeric_llt(&self.symbolic, true, &mut self.l_values, pattern, self.par, &mut self.mem).is_ok();
         drop(values);
         if !factored {
             return false;
