@@ -92,8 +92,7 @@ pub async fn run<S: Solver>(
     }
     let pb = progress_bar(opts.progress, params.max_iterations as u64);
     pb.set_position(state.records.len() as u64);
-    let mut geometry = Geometry::of(&state.coords, &problem.faces);
-    let mut current = morph.match_scan(&state.coords, &geometry);
+    let (mut geometry, mut current) = morph.geometry_and_matches(&state.coords);
     while let Some(iteration) = morph.next_iteration(&state) {
         if twinmorph_solver_api::CancelToken::global().is_cancelled() {
             return Err(MorphError::Interrupted { after: state.records.len() });

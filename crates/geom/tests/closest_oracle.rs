@@ -263,3 +263,43 @@ fn deep_tree_matches_brute_force() {
         assert!((h.distance - b.distance).abs() <= TOL, "{p:?}: {} vs {}", h.distance, b.distance);
     }
 }
+
+#[test]
+fn a_tree_answers_the_same_whatever_the_threads_that_built_it() {
+    // 605k triangles: past the sizes from which obvhs builds in parallel (500k primitives);
+    // queries straight above vertices and edges, where several triangles tie
+    let n = 550usize;
+    let mut v = Vec::with_capacity((n + 1) * (n + 1));
+    for j in 0..=n {
+        for i in 0..=n {
+            let (x, y) = (i as f64 * 0.5, j as f64 * 0.5);
+            v.push([x, y, 4.0 * (x / 30.0).sin() * (y / 40.0).cos()]);
+        }
+    }
+    let id = |i: usize, j: usize| (j * (n + 1) + i) as u32;
+    let mut f = Vec::with_capacity(2 * n * n);
+    for j in 0..n {
+        for i in 0..n {
+            f.extend([[id(i, j), id(i + 1, j), id(i + 1, j + 1)], [id(i, j), id(i + 1, j + 1), id(i, j + 1)]]);
+        }
+    }
+    let m = TriMesh::new(v, f).unwrap();
+    let queries: Vec<V3> = (0..4000)
+        .map(|k| {
+            let (i, j) = ((k * 37) % n, (k * 91) % n);
+            let p = m.vertices[id(i, j) as usize];
+            let q = if k % 2 == 0 { p } else { m.vertices[id(i + 1, j) as usize] };
+            [(p[0] + q[0]) / 2.0, (p[1] + q[1]) / 2.0, p[2] + 0.7]
+        })
+        .collect();
+    let answers = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let idx = BvhIndex::build(&m);
+            queries.iter().map(|&p| idx.closest(p, &QueryOptions::default(), None).map(|h| (h.tri, h.point, h.normal))).collect::<Vec<_>>()
+        })
+    };
+    let one = answers(1);
+    assert!(one.iter().all(Option::is_some));
+    assert_eq!(one, answers(3));
+}

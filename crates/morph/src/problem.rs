@@ -96,6 +96,7 @@ pub fn covered_sample(m: &ScanMatch, x: [f64; 3], normal: [f64; 3], h: f64, cove
 }
 
 /// The closest scan point of every measured node, and the distance statistics over the covered ones.
+#[derive(Clone)]
 pub struct Matches {
     pub matches: Vec<Option<ScanMatch>>,
     pub stats: DistanceStats,

@@ -237,6 +237,17 @@ impl<'p, 'a> Morph<'p, 'a> {
         self.problem.match_scan(coords, &self.order, geometry, self.coverage_distance)
     }
 
+    /// The surface geometry and scan matches at `coords`; at the nominal coordinates, those
+    /// [`Morph::new`] found (a fresh morph's first iteration starts there).
+    pub fn geometry_and_matches(&self, coords: &[[f64; 3]]) -> (Geometry, Matches) {
+        if coords == self.problem.model.coords.as_slice() {
+            return (self.nominal_geometry.clone(), self.nominal.clone());
+        }
+        let geometry = Geometry::of(coords, &self.problem.faces);
+        let matches = self.match_scan(coords, &geometry);
+        (geometry, matches)
+    }
+
     /// The iteration to run next, or `None` when the morph has stopped.
     pub fn next_iteration(&self, state: &MorphState) -> Option<usize> {
         let p = self.params;

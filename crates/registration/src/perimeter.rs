@@ -6,6 +6,7 @@ use crate::error::{RegError, Side};
 use crate::matching::{match_perimeters, MatchParams, MatchReport, Pair};
 use crate::polyline::{validate_points, validate_scan_curve, Polyline};
 use crate::slip::{max_element_length_change, reparametrise, SlipParams};
+use rayon::prelude::*;
 use twinmorph_geom::vec::sub;
 
 /// Global alignment run before the non-rigid stage.
@@ -242,9 +243,10 @@ pub struct PartRegistration {
 /// locally (`local_sigma` = the matching's coverage distance).
 pub fn register_part(fe: &[Polyline], scan: &[Polyline], mp: &MatchParams, rp: &RegParams) -> Result<PartRegistration, RegError> {
     let matching = match_perimeters(fe, scan, mp)?;
+    // the pairs are independent: registered in parallel, collected in pair order
     let perimeters = matching
         .pairs
-        .iter()
+        .par_iter()
         .map(|pair| {
             let mut p = *rp;
             if pair.partial && p.local_sigma.is_none() {

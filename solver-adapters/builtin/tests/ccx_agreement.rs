@@ -1,6 +1,7 @@
 //! Agreement with CalculiX 2.20 on morph decks the test writes itself (flat deck, the
 //! *EQUATION + dummy-node idiom of docs/SOLVERS.md §1.4): a cylindrical patch and a bent sheet with
-//! normal and vector BCs, and two sheets joined by B31 spot welds. ccx expands S4 into C3D8I
+//! normal and vector BCs, two sheets joined by B31 spot welds, and a clamped plate under an
+//! edge load (where ccx's S4R is far off and its S4 agrees). ccx expands S4 into C3D8I
 //! and S4R into C3D8R, so agreement is to discretisation level: asserted within 2 % of the
 //! largest displacement for S4 (S4R differences are printed). Skips loudly when `ccx` is
 //! missing and CI is unset.
@@ -10,7 +11,7 @@ use std::fmt::Write;
 use std::path::Path;
 use std::process::Command;
 use twinmorph_builtin::meshgen::{append, grid, node, regular, GridSpec};
-use twinmorph_builtin::{Engine, StaticCase};
+use twinmorph_builtin::{Engine, NodeBc, StaticCase};
 use twinmorph_solver_api::*;
 
 fn ccx_available() -> bool {
@@ -309,4 +310,74 @@ fn two_sheets_with_b31_welds_agree_with_ccx() {
     let (m, lc) = welded_sheets(false);
     let (s4, s4r, _) = compare(dir.path(), "welds_free_edges", &m, &lc);
     assert!(s4 < 0.15 && s4r < 0.15, "welded sheets, free edges: {:.2} % / {:.2} % off ccx S4 / S4R", 100.0 * s4, 100.0 * s4r);
+}
+
+/// A clamped 55 × 35 × 3 mm steel plate with 700 N across its free edge (the data of
+/// `plate3.inp` of the CalculiX examples, README "ccx's S4R"), as an `nx`×`ny` grid:
+/// the model, its load case, and a ccx deck of it with shell type `ty`.
+fn cantilever(nx: usize, ny: usize, ty: &str) -> (FeModel, StaticCase, String) {
+    let spec = GridSpec { nx, ny, triangles: false, young: 210e3, poisson: 0.3, thickness: 3.0 };
+    let m = grid(&spec, |u, v| [55.0 * u, 35.0 * v, 0.0], regular);
+    let per_node = 700.0 / (ny + 1) as f64;
+    let clamp = NodeBc { frame: None, fixed: [Some(0.0); 6] };
+    let case = StaticCase {
+        bcs: (0..=ny).map(|j| (node(&spec, 0, j), clamp)).collect(),
+        forces: (0..=ny).map(|j| (node(&spec, nx, j), [0.0, 0.0, per_node, 0.0, 0.0, 0.0])).collect(),
+    };
+    let mut s = String::from("*NODE, NSET=NALL\n");
+    for (i, c) in m.coords.iter().enumerate() {
+        let _ = writeln!(s, "{}, {}, {}, {}", m.node_ids[i], e(c[0]), e(c[1]), e(c[2]));
+    }
+    let _ = writeln!(s, "*ELEMENT, TYPE={ty}, ELSET=EALL");
+    for el in &m.elements {
+        let ids: Vec<String> = el.nodes.iter().map(|&n| m.node_ids[n as usize].to_string()).collect();
+        let _ = writeln!(s, "{}, {}", el.id, ids.join(", "));
+    }
+    let _ = writeln!(s, "*MATERIAL, NAME=EL\n*ELASTIC\n210000., 0.3\n*SHELL SECTION, ELSET=EALL, MATERIAL=EL\n3.0");
+    let _ = writeln!(s, "*STEP\n*STATIC\n*BOUNDARY");
+    for (n, _) in &case.bcs {
+        let _ = writeln!(s, "{}, 1, 6", n + 1);
+    }
+    let _ = writeln!(s, "*CLOAD");
+    for (n, f) in &case.forces {
+        let _ = writeln!(s, "{}, 3, {}", n + 1, e(f[2]));
+    }
+    let _ = writeln!(s, "*NODE PRINT, NSET=NALL\nU\n*END STEP");
+    (m, case, s)
+}
+
+/// Mean deflection of the free edge (the last grid column).
+fn tip(u: &[[f64; 3]], nx: usize, ny: usize) -> f64 {
+    (0..=ny).map(|j| u[j * (nx + 1) + nx][2]).sum::<f64>() / (ny + 1) as f64
+}
+
+/// ccx expands S4R into one C3D8R brick through the thickness, whose single integration
+/// point lies on the mid-surface: bending is one of its hourglass modes, held only by the
+/// hourglass control, so the plate comes out far too soft and softer still when refined.
+#[test]
+fn a_cantilever_plate_matches_ccx_s4_while_ccx_s4r_hourglasses() {
+    if !ccx_available() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    // beam theory with E and with E/(1 − ν²): the wide plate lies between
+    let i = 35.0 * 27.0 / 12.0;
+    let beam = 700.0 * 55f64.powi(3) / (3.0 * 210e3 * i);
+    let strip = beam * (1.0 - 0.09);
+    let mut s4r = Vec::new();
+    for (nx, ny) in [(10, 6), (20, 12)] {
+        let (m, case, _) = cantilever(nx, ny, "S4R");
+        let ours = tip(&Engine::new(1).solve(&m, &case).unwrap().translations(), nx, ny);
+        let ccx = |ty: &str| {
+            let deck = cantilever(nx, ny, ty).2;
+            tip(&run_ccx(dir.path(), &format!("plate_{nx}_{}", ty.to_lowercase()), &deck, m.coords.len()), nx, ny)
+        };
+        let (s4, reduced) = (ccx("S4"), ccx("S4R"));
+        eprintln!("cantilever {nx}×{ny}: built-in {ours:.4} mm, ccx S4 {s4:.4}, ccx S4R {reduced:.4}, beam {beam:.4}, strip {strip:.4}");
+        assert!(ours > strip && ours < beam, "built-in {ours} outside the beam bounds [{strip}, {beam}]");
+        assert!((ours - s4).abs() < 0.01 * s4, "built-in {ours} against ccx S4 {s4}");
+        assert!(reduced > 10.0 * s4, "ccx S4R {reduced} is no longer far too soft (S4 {s4}): README \"ccx's S4R\" needs updating");
+        s4r.push(reduced);
+    }
+    assert!(s4r[1] > 1.5 * s4r[0], "ccx S4R does not soften with refinement: {s4r:?}");
 }
