@@ -1,5 +1,5 @@
 //! [`BvhIndex`]: an obvhs `Bvh2` (PLOC build, f32) re-packed into 64-byte sibling pairs with
-//! outward-rounded boxes over f64 triangles, and an exact nearest-primitive and ray traversal.
+//! outward-rounded boxes over the mesh's f64 triangles, and an exact nearest-primitive and ray traversal.
 
 use super::tri::{closest_on_triangle, ray_triangle};
 use super::{hit_normal, ClosestPoint, Hit, QueryOptions, QueryOrder, RayHit};
@@ -18,7 +18,7 @@ struct Node {
     /// 0 for an inner node, else the number of triangles of the leaf.
     count: u32,
     max: [f32; 3],
-    /// Inner: index of the child pair. Leaf: first slot in `tris`.
+    /// Inner: index of the child pair. Leaf: first slot in `corners`.
     index: u32,
 }
 
@@ -72,8 +72,9 @@ struct Pair([Node; 2]);
 pub struct BvhIndex {
     root: Node,
     pairs: Vec<Pair>,
-    /// Triangles in leaf order, f64.
-    tris: Vec<[V3; 3]>,
+    /// Each leaf slot's triangle as its vertex indices into `mesh.vertices`, in leaf order
+    /// (12 bytes a triangle; its f64 corners took 72, 211 MB at 2.9M triangles).
+    corners: Vec<[u32; 3]>,
     /// Per leaf slot a bounding ball (centroid, radius) of the triangle: a cheap lower bound
     /// |p − c| − r on the distance that skips most exact tests in a visited leaf. Single
     /// precision, the radius grown by the centre's rounding: half the memory of f64 (47 MB at
@@ -123,7 +124,7 @@ impl BvhIndex {
         let mut index = BvhIndex {
             root: Node::EMPTY,
             pairs: Vec::new(),
-            tris: Vec::with_capacity(nt),
+            corners: Vec::with_capacity(nt),
             balls: Vec::with_capacity(nt),
             ids: Vec::with_capacity(nt),
             slot_of: vec![0; nt],
@@ -152,16 +153,15 @@ impl BvhIndex {
         while let Some((ni, dest)) = stack.pop() {
             let on = &bvh.nodes[ni];
             let node = if on.prim_count > 0 {
-                let first = index.tris.len();
+                let first = index.corners.len() as u32;
                 for k in 0..on.prim_count as usize {
                     let id = bvh.primitive_indices[on.first_index as usize + k];
-                    let tri = mesh.triangle(id as usize);
-                    index.slot_of[id as usize] = index.tris.len() as u32;
-                    index.tris.push(tri);
-                    index.balls.push(ball(tri));
+                    index.slot_of[id as usize] = index.corners.len() as u32;
+                    index.corners.push(mesh.faces[id as usize]);
+                    index.balls.push(ball(mesh.triangle(id as usize)));
                     index.ids.push(id);
                 }
-                leaf(&index.tris[first..], first as u32)
+                leaf(&mesh.vertices, &index.corners, first, on.prim_count)
             } else {
                 let pi = index.pairs.len();
                 index.pairs.push(Pair([Node::EMPTY; 2]));
@@ -187,13 +187,13 @@ impl BvhIndex {
             return None;
         }
         let mesh = TriMesh { vertices: vertices.to_vec(), faces: self.mesh.faces.clone() };
-        let tris: Vec<[V3; 3]> = self.ids.par_iter().map(|&id| mesh.triangle(id as usize)).collect();
-        let balls = tris.par_iter().map(|&t| ball(t)).collect();
-        let relocate = |n: Node| if n.count > 0 { leaf(&tris[n.index as usize..(n.index + n.count) as usize], n.index) } else { n };
+        let corners = self.corners.clone();
+        let balls = corners.par_iter().map(|&f| ball(corners_at(&mesh.vertices, f))).collect();
+        let relocate = |n: Node| if n.count > 0 { leaf(&mesh.vertices, &corners, n.index, n.count) } else { n };
         let pairs = self.pairs.par_iter().map(|p| Pair(p.0.map(relocate))).collect();
         let root = relocate(self.root);
         let vnormals = mesh.vertex_normals();
-        let mut index = BvhIndex { root, pairs, tris, balls, ids: self.ids.clone(), slot_of: self.slot_of.clone(), mesh, vnormals };
+        let mut index = BvhIndex { root, pairs, corners, balls, ids: self.ids.clone(), slot_of: self.slot_of.clone(), mesh, vnormals };
         index.fill_inner_boxes();
         Some(index)
     }
@@ -224,6 +224,12 @@ impl BvhIndex {
         &self.vnormals
     }
 
+    /// The triangle of leaf slot `s`.
+    #[inline]
+    fn tri(&self, s: u32) -> [V3; 3] {
+        corners_at(&self.mesh.vertices, self.corners[s as usize])
+    }
+
     #[inline]
     fn test_leaf(&self, n: &Node, p: V3, best: &mut Best) {
         for s in n.index..n.index + n.count {
@@ -233,7 +239,7 @@ impl BvhIndex {
             if dc2 > lim * lim * SLACK {
                 continue;
             }
-            let [a, b, c] = self.tris[s as usize];
+            let [a, b, c] = self.tri(s);
             let (q, w, d2) = closest_on_triangle(p, a, b, c);
             if d2 < best.d2 || (!best.found && d2 <= best.d2) {
                 *best = Best { d2, d: d2.sqrt(), slot: s, q, w, found: true };
@@ -242,7 +248,7 @@ impl BvhIndex {
     }
 
     fn search(&self, p: V3, best: &mut Best, stack: &mut Vec<(u32, f64)>) {
-        if self.tris.is_empty() {
+        if self.corners.is_empty() {
             return;
         }
         if self.root.count > 0 {
@@ -292,7 +298,7 @@ impl BvhIndex {
         let max2 = if opts.max_dist.is_finite() { opts.max_dist * opts.max_dist } else { f64::INFINITY };
         let mut best = Best { d2: max2, d: max2.sqrt(), slot: 0, q: [0.0; 3], w: [0.0; 3], found: false };
         if let Some(&s) = hint.and_then(|h| self.slot_of.get(h as usize)) {
-            let [a, b, c] = self.tris[s as usize];
+            let [a, b, c] = self.tri(s);
             let (q, w, d2) = closest_on_triangle(p, a, b, c);
             if d2 <= best.d2 {
                 best = Best { d2, d: d2.sqrt(), slot: s, q, w, found: true };
@@ -309,7 +315,7 @@ impl BvhIndex {
     /// t_max]` (two-sided triangles; `dir` need not be unit, `t` is in units of `dir`). Use
     /// `[0, L]` for a ray, `[−L, L]` for "nearest crossing along the node normal either way".
     pub fn ray(&self, origin: V3, dir: V3, t_min: f64, t_max: f64) -> Option<RayHit> {
-        if self.tris.is_empty() || !(t_min <= t_max) {
+        if self.corners.is_empty() || !(t_min <= t_max) {
             return None;
         }
         let mut best: Option<(f64, u32, [f64; 3])> = None;
@@ -322,7 +328,7 @@ impl BvhIndex {
             }
             if n.count > 0 {
                 for s in n.index..n.index + n.count {
-                    let [a, b, c] = self.tris[s as usize];
+                    let [a, b, c] = self.tri(s);
                     if let Some((t, w)) = ray_triangle(origin, dir, a, b, c, t_min, t_max) {
                         if best.is_none_or(|b| t.abs() < b.0.abs()) {
                             best = Some((t, s, w));
@@ -369,17 +375,17 @@ impl BvhIndex {
 
     /// Number of triangles indexed.
     pub fn len(&self) -> usize {
-        self.tris.len()
+        self.corners.len()
     }
 
     pub fn is_empty(&self) -> bool {
-        self.tris.is_empty()
+        self.corners.is_empty()
     }
 
     /// Distance from `p` to the triangle `tri` (for tests and diagnostics).
     pub fn distance_to_triangle(&self, p: V3, tri: u32) -> Option<f64> {
         let s = *self.slot_of.get(tri as usize)?;
-        let [a, b, c] = self.tris[s as usize];
+        let [a, b, c] = self.tri(s);
         Some(crate::vec::norm(sub(p, closest_on_triangle(p, a, b, c).0)))
     }
 }
@@ -437,10 +443,15 @@ fn ball(t: [V3; 3]) -> [f32; 4] {
     [c[0], c[1], c[2], up(r * (1.0 + 1e-12) + f64::from(f32::MIN_POSITIVE))]
 }
 
-/// A leaf over `tris` (its slots from `first`), its box rounded outward to f32.
-fn leaf(tris: &[[V3; 3]], first: u32) -> Node {
-    let mut n = Node { count: tris.len() as u32, index: first, ..Node::EMPTY };
-    for p in tris.iter().flatten() {
+#[inline]
+fn corners_at(vertices: &[V3], f: [u32; 3]) -> [V3; 3] {
+    f.map(|v| vertices[v as usize])
+}
+
+/// A leaf over the `count` slots from `first`, its box rounded outward to f32.
+fn leaf(vertices: &[V3], corners: &[[u32; 3]], first: u32, count: u32) -> Node {
+    let mut n = Node { count, index: first, ..Node::EMPTY };
+    for p in corners[first as usize..(first + count) as usize].iter().flat_map(|&f| corners_at(vertices, f)) {
         for j in 0..3 {
             n.min[j] = n.min[j].min(down(p[j]));
             n.max[j] = n.max[j].max(up(p[j]));
