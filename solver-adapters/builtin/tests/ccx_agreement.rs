@@ -29,12 +29,18 @@ fn e(v: f64) -> String {
     format!("{v:.10e}")
 }
 
-/// Flat ccx deck: nodes, dummy node, elements, sections, *EQUATION for normal BCs, step.
-fn ccx_deck(m: &FeModel, lc: &LoadCase, shell_type: &str) -> String {
+/// `*NODE, NSET=NALL` with every node of `m`.
+fn node_block(m: &FeModel) -> String {
     let mut s = String::from("*NODE, NSET=NALL\n");
     for (i, c) in m.coords.iter().enumerate() {
         let _ = writeln!(s, "{}, {}, {}, {}", m.node_ids[i], e(c[0]), e(c[1]), e(c[2]));
     }
+    s
+}
+
+/// Flat ccx deck: nodes, dummy node, elements, sections, *EQUATION for normal BCs, step.
+fn ccx_deck(m: &FeModel, lc: &LoadCase, shell_type: &str) -> String {
+    let mut s = node_block(m);
     let dummy = 999_001;
     let _ = writeln!(s, "*NODE\n{dummy}, 0., 0., 0.");
     let mut shells = String::new();
@@ -313,9 +319,8 @@ fn two_sheets_with_b31_welds_agree_with_ccx() {
 }
 
 /// A clamped 55 × 35 × 3 mm steel plate with 700 N across its free edge (the data of
-/// `plate3.inp` of the CalculiX examples, README "ccx's S4R"), as an `nx`×`ny` grid:
-/// the model, its load case, and a ccx deck of it with shell type `ty`.
-fn cantilever(nx: usize, ny: usize, ty: &str) -> (FeModel, StaticCase, String) {
+/// `plate3.inp` of the CalculiX examples, README "ccx's S4R"), as an `nx`×`ny` grid.
+fn cantilever(nx: usize, ny: usize) -> (FeModel, StaticCase) {
     let spec = GridSpec { nx, ny, triangles: false, young: 210e3, poisson: 0.3, thickness: 3.0 };
     let m = grid(&spec, |u, v| [55.0 * u, 35.0 * v, 0.0], regular);
     let per_node = 700.0 / (ny + 1) as f64;
@@ -324,10 +329,12 @@ fn cantilever(nx: usize, ny: usize, ty: &str) -> (FeModel, StaticCase, String) {
         bcs: (0..=ny).map(|j| (node(&spec, 0, j), clamp)).collect(),
         forces: (0..=ny).map(|j| (node(&spec, nx, j), [0.0, 0.0, per_node, 0.0, 0.0, 0.0])).collect(),
     };
-    let mut s = String::from("*NODE, NSET=NALL\n");
-    for (i, c) in m.coords.iter().enumerate() {
-        let _ = writeln!(s, "{}, {}, {}, {}", m.node_ids[i], e(c[0]), e(c[1]), e(c[2]));
-    }
+    (m, case)
+}
+
+/// The cantilever as a ccx deck with shell type `ty`.
+fn cantilever_deck(m: &FeModel, case: &StaticCase, ty: &str) -> String {
+    let mut s = node_block(m);
     let _ = writeln!(s, "*ELEMENT, TYPE={ty}, ELSET=EALL");
     for el in &m.elements {
         let ids: Vec<String> = el.nodes.iter().map(|&n| m.node_ids[n as usize].to_string()).collect();
@@ -343,7 +350,7 @@ fn cantilever(nx: usize, ny: usize, ty: &str) -> (FeModel, StaticCase, String) {
         let _ = writeln!(s, "{}, 3, {}", n + 1, e(f[2]));
     }
     let _ = writeln!(s, "*NODE PRINT, NSET=NALL\nU\n*END STEP");
-    (m, case, s)
+    s
 }
 
 /// Mean deflection of the free edge (the last grid column).
@@ -366,10 +373,10 @@ fn a_cantilever_plate_matches_ccx_s4_while_ccx_s4r_hourglasses() {
     let strip = beam * (1.0 - 0.09);
     let mut s4r = Vec::new();
     for (nx, ny) in [(10, 6), (20, 12)] {
-        let (m, case, _) = cantilever(nx, ny, "S4R");
+        let (m, case) = cantilever(nx, ny);
         let ours = tip(&Engine::new(1).solve(&m, &case).unwrap().translations(), nx, ny);
         let ccx = |ty: &str| {
-            let deck = cantilever(nx, ny, ty).2;
+            let deck = cantilever_deck(&m, &case, ty);
             tip(&run_ccx(dir.path(), &format!("plate_{nx}_{}", ty.to_lowercase()), &deck, m.coords.len()), nx, ny)
         };
         let (s4, reduced) = (ccx("S4"), ccx("S4R"));
