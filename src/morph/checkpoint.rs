@@ -49,6 +49,9 @@ struct State {
     /// [`MorphState::previous`], two f64 per node; none before the first iteration.
     #[serde(default)]
     previous_file: Option<String>,
+    /// [`MorphState::anchor`]; none before the two-sided fit began.
+    #[serde(default)]
+    anchor_file: Option<String>,
 }
 
 fn to_bytes<const K: usize>(c: &[[f64; K]]) -> Vec<u8> {
@@ -85,6 +88,10 @@ impl Checkpoint {
         if let Some(name) = &previous_file {
             write_atomic(&dir.join(name), &to_bytes(&state.previous)).map_err(werr(&dir.join(name)))?;
         }
+        let anchor_file = (!state.anchor.is_empty()).then(|| format!("anchor_{it:03}.bin"));
+        if let Some(name) = &anchor_file {
+            write_atomic(&dir.join(name), &to_bytes(&state.anchor)).map_err(werr(&dir.join(name)))?;
+        }
         let saved = State {
             input_hash: input_hash.to_string(),
             iteration: it,
@@ -99,6 +106,7 @@ impl Checkpoint {
             suspect_far_normals: state.suspects.far_normals,
             suspect_removed_rows: state.suspects.removed_rows,
             previous_file: previous_file.clone(),
+            anchor_file: anchor_file.clone(),
         };
         let json = serde_json::to_vec_pretty(&saved)
             .map_err(|e| CheckpointError::Write { path: dir.join("state.json"), source: std::io::Error::other(e) })?;
@@ -106,7 +114,8 @@ impl Checkpoint {
         if let Ok(entries) = std::fs::read_dir(dir) {
             for e in entries.flatten() {
                 let name = e.file_name().to_string_lossy().to_string();
-                if name.ends_with(".bin") && name != coords_file && name != best_file && Some(&name) != previous_file.as_ref() {
+                let kept = [Some(&coords_file), Some(&best_file), previous_file.as_ref(), anchor_file.as_ref()];
+                if name.ends_with(".bin") && !kept.contains(&Some(&name)) {
                     let _ = std::fs::remove_file(e.path());
                 }
             }
@@ -161,8 +170,19 @@ impl Checkpoint {
             Some(name) => array::<2>(name, nodes, dir, &read)?,
             None => Vec::new(),
         };
-        let morph =
-            MorphState { coords: coords(&state.coords_file)?, records: state.records, active: state.active, best, suspects, previous };
+        let anchor = match &state.anchor_file {
+            Some(name) => coords(name)?,
+            None => Vec::new(),
+        };
+        let morph = MorphState {
+            coords: coords(&state.coords_file)?,
+            records: state.records,
+            active: state.active,
+            best,
+            suspects,
+            previous,
+            anchor,
+        };
         Ok(Checkpoint { input_hash: state.input_hash, state: morph })
     }
 }
@@ -182,12 +202,14 @@ mod tests {
             best: Best { iteration: 0, rms: 1.5, coords: c.clone() },
             suspects: Suspects::default(),
             previous: vec![[0.25, -1.0 / 3.0], [0.0, f64::MIN_POSITIVE]],
+            anchor: vec![[1.0 / 7.0, 2.0, -3.5], [0.0, -0.0, 1e-12]],
         };
         Checkpoint::save(dir.path(), "abc", &state).unwrap();
         let back = Checkpoint::load(dir.path(), "abc", 2).unwrap().unwrap();
         let bits = |v: &[[f64; 3]]| v.iter().flat_map(|p| p.map(f64::to_bits)).collect::<Vec<_>>();
         assert_eq!(bits(&back.state.coords), bits(&c));
         assert_eq!(back.state.previous, state.previous);
+        assert_eq!(bits(&back.state.anchor), bits(&state.anchor));
         assert!(matches!(Checkpoint::load(dir.path(), "xyz", 2), Err(CheckpointError::InputsChanged { .. })));
         assert!(Checkpoint::load(&dir.path().join("none"), "abc", 2).unwrap().is_none());
     }

@@ -78,6 +78,9 @@ pub struct BoundaryInputs<'a> {
     /// Largest value (mm) a class (c) normal BC may take: set once far moves have made the
     /// fit worse, so far nodes come in by steps instead of not at all.
     pub far_step: Option<f64>,
+    /// The two-sided fit's move along the scan per node (empty, or `None`, where none): added
+    /// to the node's normal BC, which becomes a vector (a zero move holds it in place).
+    pub tangential: &'a [Option<[f64; 3]>],
 }
 
 /// A node whose distance changed sign at each of its last two normal BCs, keeping more than
@@ -128,6 +131,9 @@ pub struct Boundary {
     pub distances: Vec<f64>,
     /// Normal BCs damped because their node oscillates about the scan.
     pub oscillating: usize,
+    /// Normal BCs that carry a tangential step of the two-sided fit, and the largest step (mm).
+    pub sliding: usize,
+    pub max_slide: f64,
 }
 
 /// Build the load case of one iteration.
@@ -137,6 +143,7 @@ pub fn build(inp: &BoundaryInputs<'_>, stage: &StageValues) -> Boundary {
     let mut values = vec![0.0; n];
     let mut distances = vec![0.0; n];
     let mut oscillating = 0;
+    let (mut sliding, mut max_slide) = (0, 0.0f64);
     let mut load = LoadCase::default();
     let mut has_vector = vec![false; n];
     for &(i, v) in inp.perimeter {
@@ -201,11 +208,19 @@ pub fn build(inp: &BoundaryInputs<'_>, stage: &StageValues) -> Boundary {
             roles[i as usize] = role_of[c];
             values[i as usize] = value;
             distances[i as usize] = b;
-            load.prescribed.push((i, Prescribed::Normal { normal: inp.geometry.normals[i as usize], value }));
+            let normal = inp.geometry.normals[i as usize];
+            match inp.tangential.get(i as usize).copied().flatten() {
+                Some(t) => {
+                    sliding += usize::from(t != [0.0; 3]);
+                    max_slide = max_slide.max(twinmorph_geom::vec::norm(t));
+                    load.prescribed.push((i, Prescribed::Vector(std::array::from_fn(|k| normal[k] * value + t[k]))));
+                }
+                None => load.prescribed.push((i, Prescribed::Normal { normal, value })),
+            }
         }
     }
     load.prescribed.sort_by_key(|p| p.0);
-    Boundary { load, roles, values, distances, oscillating }
+    Boundary { load, roles, values, distances, oscillating, sliding, max_slide }
 }
 
 /// The matched normal distance b of measured node `i` through the filters (search distance,
@@ -331,6 +346,16 @@ mod tests {
 
     /// The load case of the plate `c` with matches `m` and perimeter vectors `perimeter`.
     fn build_on(c: &[[f64; 3]], m: &[Option<ScanMatch>], perimeter: &[(u32, [f64; 3])], edit: impl Fn(&mut StageValues)) -> Boundary {
+        build_sliding(c, m, perimeter, &[], edit)
+    }
+
+    fn build_sliding(
+        c: &[[f64; 3]],
+        m: &[Option<ScanMatch>],
+        perimeter: &[(u32, [f64; 3])],
+        tangential: &[Option<[f64; 3]>],
+        edit: impl Fn(&mut StageValues),
+    ) -> Boundary {
         let n = c.len();
         let normals = vec![[0.0, 0.0, 1.0]; n];
         let h = vec![1.0; n];
@@ -343,11 +368,28 @@ mod tests {
             perimeter,
             element_size: 1.0,
             previous: &[],
+            tangential,
             far_step: None,
         };
         let mut st = MorphParams::default().initial;
         edit(&mut st);
         build(&inp, &st)
+    }
+
+    #[test]
+    fn a_sliding_node_takes_its_normal_value_and_its_move_as_one_vector_and_a_held_one_no_move() {
+        let (c, m) = plate(0.02);
+        let mut tangential = vec![None; c.len()];
+        tangential[60] = Some([0.1, -0.05, 0.0]);
+        tangential[61] = Some([0.0; 3]);
+        let b = build_sliding(&c, &m, &[], &tangential, |s| s.class_a.n = 1);
+        let of = |i: u32| b.load.prescribed.iter().find(|p| p.0 == i).map(|p| p.1);
+        let value = b.values[60];
+        assert!(value > 0.0);
+        assert_eq!(of(60), Some(Prescribed::Vector([0.1, -0.05, value])));
+        assert_eq!(of(61), Some(Prescribed::Vector([0.0, 0.0, b.values[61]])));
+        assert!(matches!(of(62), Some(Prescribed::Normal { .. })));
+        assert_eq!((b.sliding, b.max_slide), (1, 0.1f64.hypot(0.05)));
     }
 
     #[test]
@@ -372,6 +414,7 @@ mod tests {
             perimeter: &[],
             element_size: 1.0,
             previous: &previous,
+            tangential: &[],
             far_step: None,
         };
         let mut st = MorphParams::default().initial;

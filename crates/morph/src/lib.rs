@@ -16,6 +16,7 @@ pub mod scan_to_model;
 pub mod setup;
 pub mod sheets;
 pub mod step;
+pub mod two_sided;
 
 pub use params::MorphParams;
 pub use problem::{Matches, Problem, ScanOutline, MIN_COVERED_FRACTION};

@@ -127,6 +127,10 @@ pub struct StageValues {
     pub hold_class_a: bool,
     pub coarsening: Coarsening,
     pub weight: WeightFunction,
+    /// The two-sided fit: nodes where the facets turn (bends, fillets) also slide along the
+    /// surface so that the scan's points lie on the facets ([`crate::two_sided`]).
+    #[serde(default)]
+    pub two_sided: bool,
 }
 
 /// When a relaxing stage takes over (§3.4 "Relaxing parameters"). Checked after each
@@ -170,6 +174,8 @@ pub struct Stage {
     pub coarsening: Option<Coarsening>,
     #[serde(default)]
     pub weight: Option<WeightFunction>,
+    #[serde(default)]
+    pub two_sided: Option<bool>,
 }
 
 impl Stage {
@@ -177,7 +183,19 @@ impl Stage {
         macro_rules! set {
             ($($f:ident),*) => { $( if let Some(x) = &self.$f { v.$f = x.clone(); } )* };
         }
-        set!(search_distance, normal_angle, remove_rows, outline_rows, class_a, class_b, class_c, hold_class_a, coarsening, weight);
+        set!(
+            search_distance,
+            normal_angle,
+            remove_rows,
+            outline_rows,
+            class_a,
+            class_b,
+            class_c,
+            hold_class_a,
+            coarsening,
+            weight,
+            two_sided
+        );
     }
 }
 
@@ -290,6 +308,7 @@ impl Default for MorphParams {
                 hold_class_a: false,
                 coarsening: Coarsening::Literal,
                 weight: WeightFunction::default(),
+                two_sided: false,
             },
             relax: vec![
                 Stage {
@@ -302,6 +321,7 @@ impl Default for MorphParams {
                     when: Condition::RmsBelow(0.1),
                     class_a: Some(ClassParams { upper: Some(0.05), n: 1 }),
                     class_b: Some(ClassParams { upper: Some(1.0), n: 1 }),
+                    two_sided: Some(true),
                     ..Stage::empty(Condition::RmsBelow(0.1))
                 },
             ],
@@ -325,6 +345,7 @@ impl Stage {
             hold_class_a: None,
             coarsening: None,
             weight: None,
+            two_sided: None,
         }
     }
 }

@@ -115,6 +115,12 @@ pub struct IterationRecord {
     /// Normal BCs halved because their node oscillated about the scan over the last iterations.
     #[serde(default)]
     pub oscillating: usize,
+    /// Nodes where the facets turn that also slid along the surface or the outline (the
+    /// two-sided fit), and the largest such move (mm).
+    #[serde(default)]
+    pub sliding: usize,
+    #[serde(default)]
+    pub max_slide: f64,
     /// Matches that lay on another sheet's scan part and were taken on their own sheet's.
     #[serde(default)]
     pub strays: usize,

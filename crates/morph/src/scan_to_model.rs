@@ -5,7 +5,7 @@ use crate::problem::ScanOutline;
 use crate::report::DistanceStats;
 use serde::{Deserialize, Serialize};
 use twinmorph_geom::vec::{dot, norm, sub};
-use twinmorph_geom::{perimeters, BvhIndex, ClosestPoint, QueryOptions, QueryOrder, TriMesh};
+use twinmorph_geom::{perimeters, BvhIndex, ClosestPoint, Hit, QueryOptions, QueryOrder, TriMesh};
 
 /// An outline corner turns by more than this (degrees).
 pub const CORNER_TURN: f64 = 30.0;
@@ -133,17 +133,36 @@ impl ModelIndex {
         }
     }
 
-    fn classify(&self, bvh: &BvhIndex, points: &[[f64; 3]], regions: &[Region], h: f64) -> Vec<PointToModel> {
+    /// The model's triangles (quads split as [`triangles`] does).
+    pub fn triangles(&self) -> &[[u32; 3]] {
+        &self.bvh.mesh().faces
+    }
+
+    /// The closest points on the model at `coords` of `points`, `None` where that lies on the
+    /// model's outline.
+    pub fn inner_hits(&self, points: &[[f64; 3]], coords: &[[f64; 3]]) -> Option<Vec<Option<Hit>>> {
+        let bvh = self.bvh.refit(coords)?;
+        let faces = self.triangles();
+        let hits = bvh.closest_batch(points, &QueryOrder::morton(points), &QueryOptions::default(), None, true);
+        Some(hits.into_iter().map(|hit| hit.filter(|h| !self.outline.holds(faces[h.tri as usize], h.bary))).collect())
+    }
+
+    fn over(&self, bvh: &BvhIndex, points: &[[f64; 3]], h: f64) -> Vec<Option<Hit>> {
         let faces = &bvh.mesh().faces;
         let hits = bvh.closest_batch(points, &QueryOrder::morton(points), &QueryOptions::default(), None, true);
         points
             .iter()
-            .zip(&hits)
-            .map(|(p, hit)| {
+            .zip(hits)
+            .map(|(p, hit)| hit.filter(|hit| crate::boundary::outline_offset(&self.outline.scan_match(faces, hit), *p) <= BESIDE_MODEL * h))
+            .collect()
+    }
+
+    fn classify(&self, bvh: &BvhIndex, points: &[[f64; 3]], regions: &[Region], h: f64) -> Vec<PointToModel> {
+        let faces = &bvh.mesh().faces;
+        self.over(bvh, points, h)
+            .into_iter()
+            .map(|hit| {
                 let Some(hit) = hit else { return PointToModel::Beside };
-                if crate::boundary::outline_offset(&self.outline.scan_match(faces, hit), *p) > BESIDE_MODEL * h {
-                    return PointToModel::Beside;
-                }
                 let f = faces[hit.tri as usize];
                 let region = f.iter().map(|&v| regions[v as usize]).max_by_key(|r| *r as u8).unwrap_or_default();
                 PointToModel::Over { distance: hit.distance, region }

@@ -7,10 +7,11 @@ use crate::params::{Condition, MorphParams, StageValues};
 use crate::problem::{covered_sample, signed_distances, Matches, Problem, MIN_COVERED_FRACTION};
 use crate::report::*;
 use crate::scan_to_model::{node_regions, scan_to_model, stride_for, ModelIndex, Region, ScanToModel};
+use crate::two_sided;
 use std::collections::HashSet;
 use twinmorph_fe::{LoadCase, Prescribed};
-use twinmorph_geom::vec::{dist, dot, sub};
-use twinmorph_geom::QueryOrder;
+use twinmorph_geom::vec::{add, dist, dot, sub};
+use twinmorph_geom::{ClosestPoint, QueryOrder};
 
 /// Why a morph cannot start: the scan does not cover the model.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -68,7 +69,23 @@ pub struct MorphState {
     pub suspects: Suspects,
     /// The distance b of each node's normal BC in the last two iterations, newest first.
     pub previous: Vec<[f64; 2]>,
+    /// The coordinates where the two-sided fit began (empty before): its tether.
+    pub anchor: Vec<[f64; 3]>,
 }
+
+/// A perimeter node within this share of its mean edge of its registered target may slide
+/// along the outline in the two-sided fit.
+pub const REACHED_SHARE: f64 = 0.1;
+
+/// An outline that turns by more than this (degrees) at a node has a corner there, or a fold's
+/// end: the node stays in the two-sided fit.
+pub const FOLD_TURN: f64 = 60.0;
+
+/// The two-sided fit leaves alone the nodes within this many element rows of one that nothing
+/// holds (uncovered, or a perimeter without its vector): the FE fill of an unmeasured region
+/// follows the in-plane hold of the nodes around it (a bead panel with holes and a crop: RMS
+/// against the clean scan 0.092 mm at 1 row, 0.028 at 2, 0.017 at 5; 0.019 without the fit).
+pub const FREE_ROWS: usize = 5;
 
 /// Share of the fixed set that may lose coverage in one iteration before it is rolled back.
 pub const MAX_LOST_SHARE: f64 = 0.1;
@@ -79,6 +96,14 @@ pub const CONVERGED_MAX_FACTOR: f64 = 5.0;
 
 /// Relative rise of the fixed set's RMS in one iteration that rolls it back.
 pub const MAX_RMS_RISE: f64 = 0.02;
+
+/// The moves of the two-sided fit: along the scan for interior nodes (zero where none), and
+/// the perimeter vectors that replace the registered ones of the perimeter nodes that slide.
+#[derive(Debug, Clone, Default)]
+struct Slides {
+    steps: Vec<Option<[f64; 3]>>,
+    perimeter: Vec<(u32, [f64; 3])>,
+}
 
 /// One iteration's load case and how it was made.
 #[derive(Debug, Clone)]
@@ -162,6 +187,8 @@ pub struct Morph<'p, 'a> {
     model_index: ModelIndex,
     pub nominal_geometry: Geometry,
     pub nominal: Matches,
+    /// The two outline neighbours of each node on the model's outline (where it has two).
+    outline_neighbours: Vec<Option<[u32; 2]>>,
 }
 
 impl<'p, 'a> Morph<'p, 'a> {
@@ -193,6 +220,7 @@ impl<'p, 'a> Morph<'p, 'a> {
         let scan_points: Vec<[f64; 3]> = mesh.vertices.iter().zip(&used).filter(|(_, &u)| u).map(|(p, _)| *p).collect();
         let model_index = ModelIndex::new(coords, faces, scan_points.len());
         Ok(Morph {
+            outline_neighbours: outline_neighbours(coords.len(), faces),
             fixed,
             regions: node_regions(coords, faces),
             scan_points,
@@ -219,6 +247,7 @@ impl<'p, 'a> Morph<'p, 'a> {
             best,
             suspects: Suspects::default(),
             previous: Vec::new(),
+            anchor: Vec::new(),
         }
     }
 
@@ -305,6 +334,13 @@ impl<'p, 'a> Morph<'p, 'a> {
         let perimeters_only = self.params.perimeters.perimeters_first
             && perimeters_lag(&perimeter, &current.matches, &problem.fe_perimeter, self.element_size);
         let nobody = vec![false; coords.len()];
+        let slides = if stage.two_sided && !perimeters_only { self.slides(state, geometry, current) } else { Slides::default() };
+        let mut perimeter = perimeter;
+        for &(i, v) in &slides.perimeter {
+            if let Some(p) = perimeter.iter_mut().find(|p| p.0 == i) {
+                p.1 = v;
+            }
+        }
         let inputs = BoundaryInputs {
             geometry: NodeGeometry { coords, normals: &geometry.normals, max_edge: &geometry.max_edge, mean_edge: &geometry.mean_edge },
             matches: &current.matches,
@@ -315,8 +351,11 @@ impl<'p, 'a> Morph<'p, 'a> {
             element_size: self.element_size,
             previous: &state.previous,
             far_step,
+            tangential: &slides.steps,
         };
         let mut boundary = boundary::build(&inputs, &stage);
+        boundary.sliding += slides.perimeter.len();
+        boundary.max_slide = slides.perimeter.iter().map(|p| twinmorph_geom::vec::norm(p.1)).fold(boundary.max_slide, f64::max);
         let restrained = crate::restraint::ensure_restrained(problem.model, coords, &mut boundary.load)
             + crate::restraint::hold_weak_modes(problem.model, coords, &mut boundary.load);
         IterationPlan {
@@ -391,6 +430,87 @@ impl<'p, 'a> Morph<'p, 'a> {
             .collect()
     }
 
+    /// The two-sided fit's moves for the measured nodes where the facets turn, from the scan
+    /// points near them, with the covered nodes at their matches (where this iteration's
+    /// normal BCs take them). An interior node's move goes from its match to the scan point
+    /// nearest its step; a perimeter node that has reached its target slides along the outline.
+    fn slides(&self, state: &MorphState, geometry: &Geometry, current: &Matches) -> Slides {
+        let problem = self.problem;
+        let on_scan =
+            |i: usize| current.matches[i].filter(|m| problem.measured[i] && m.distance <= self.coverage_distance && !m.on_boundary);
+        let projected: Vec<[f64; 3]> = (0..state.coords.len()).map(|i| on_scan(i).map_or(state.coords[i], |m| m.point)).collect();
+        let targets: std::collections::HashMap<u32, [f64; 3]> = problem.perimeter_targets.iter().copied().collect();
+        // reached when the fit began (its slides move the node off the target on purpose), and
+        // not at a sharp corner of the outline or the end of a fold, which stay where they are
+        let slides_along = |i: usize| {
+            let at = state.anchor.get(i).unwrap_or(&state.coords[i]);
+            let Some([a, b]) = self.outline_neighbours[i] else { return false };
+            let (x, pa, pb) = (state.coords[i], state.coords[a as usize], state.coords[b as usize]);
+            let corner = twinmorph_geom::vec::angle(sub(x, pa), sub(pb, x)) > FOLD_TURN.to_radians();
+            !corner
+                && geometry.folds[i].is_none()
+                && targets.get(&(i as u32)).is_some_and(|t| dist(*t, *at) <= REACHED_SHARE * geometry.mean_edge[i])
+        };
+        let tris = self.model_index.triangles();
+        let turning = two_sided::turning_nodes(&projected, tris, &geometry.normals);
+        let perimeters = !state.suspects.perimeters;
+        let held = |i: usize| on_scan(i).is_some() || (perimeters && targets.contains_key(&(i as u32)));
+        let free: Vec<bool> = (0..projected.len()).map(|i| !held(i)).collect();
+        let near_free = mesh_info::within_rows(&free, FREE_ROWS, &problem.faces);
+        let take: Vec<bool> = (0..projected.len())
+            .map(|i| {
+                let eligible = if problem.fe_perimeter[i] { perimeters && slides_along(i) } else { on_scan(i).is_some() };
+                turning[i] && problem.measured[i] && !near_free[i] && eligible
+            })
+            .collect();
+        let taken: Vec<[f64; 3]> = projected.iter().zip(&take).filter(|(_, t)| **t).map(|(x, _)| *x).collect();
+        let Some((lo, hi)) = twinmorph_geom::vec::bbox(&taken) else { return Slides::default() };
+        let reach = 2.0 * self.element_size;
+        let near = |p: &[f64; 3]| (0..3).all(|k| p[k] >= lo[k] - reach && p[k] <= hi[k] + reach);
+        let points: Vec<[f64; 3]> = self.scan_points.iter().filter(|p| near(p)).copied().collect();
+        let Some(hits) = self.model_index.inner_hits(&points, &projected) else { return Slides::default() };
+        let inputs = two_sided::Inputs {
+            coords: &projected,
+            tris,
+            normals: &geometry.normals,
+            mean_edge: &geometry.mean_edge,
+            anchor: &state.anchor,
+        };
+        let steps = two_sided::tangential_steps(&points, &hits, &inputs, &take);
+        let holdable: Vec<bool> = (0..projected.len()).map(|i| on_scan(i).is_some() && !near_free[i]).collect();
+        self.onto_scan(&steps, &projected, &state.coords, &holdable)
+    }
+
+    /// The fit's `steps` (taken at `projected`) made moves onto the scan: an interior node's from
+    /// its match, a perimeter node's along its outline edges; the `holdable` nodes next to a
+    /// moving one hold their place along the surface (dragged along by the FE, they would leave
+    /// a curved scan).
+    fn onto_scan(&self, steps: &[[f64; 3]], projected: &[[f64; 3]], coords: &[[f64; 3]], holdable: &[bool]) -> Slides {
+        let problem = self.problem;
+        let opts = twinmorph_geom::QueryOptions::default();
+        let onto = |p: [f64; 3]| problem.scan.closest(p, &opts, None).map(|h| h.point);
+        let moving: Vec<bool> = steps.iter().map(|s| *s != [0.0; 3]).collect();
+        let ring = mesh_info::within_rows(&moving, 1, &problem.faces);
+        let mut moves = vec![None; steps.len()];
+        let mut perimeter = Vec::new();
+        for i in 0..steps.len() {
+            let from = projected[i];
+            if !moving[i] {
+                moves[i] = (ring[i] && holdable[i]).then_some([0.0; 3]);
+            } else if let Some([a, b]) = self.outline_neighbours[i].filter(|_| problem.fe_perimeter[i]) {
+                // toward the outline neighbour the step points to
+                let Some(d) = twinmorph_geom::vec::normalize(sub(projected[b as usize], projected[a as usize])) else { continue };
+                let s = dot(steps[i], d);
+                let Some(u) = twinmorph_geom::vec::normalize(sub(projected[if s > 0.0 { b } else { a } as usize], from)) else { continue };
+                let to = add(from, u.map(|c| c * s.abs()));
+                perimeter.push((i as u32, sub(onto(to).unwrap_or(to), coords[i])));
+            } else {
+                moves[i] = onto(add(from, steps[i])).map(|p| sub(p, from));
+            }
+        }
+        Slides { steps: moves, perimeter }
+    }
+
     /// Apply a solve's displacements `u` to `coords` and judge the result.
     pub fn attempt(&self, coords: &[[f64; 3]], u: &[[f64; 3]]) -> Attempt {
         let faces = &self.problem.faces;
@@ -425,6 +545,8 @@ impl<'p, 'a> Morph<'p, 'a> {
             inverted: solved.attempt.inverted,
             damped_retries: solved.retries,
             oscillating: plan.boundary.oscillating,
+            sliding: plan.boundary.sliding,
+            max_slide: plan.boundary.max_slide * solved.damping,
             strays: plan.strays,
             damping_factor: solved.damping,
             perimeters_only: plan.perimeters_only,
@@ -534,6 +656,9 @@ impl<'p, 'a> Morph<'p, 'a> {
                     Condition::IterationAtLeast(it) => record.iteration + 1 >= it,
                     Condition::PerimetersReached => perimeters_reached,
                 };
+        }
+        if state.anchor.is_empty() && self.stage(&state.active).1.two_sided {
+            state.anchor = state.coords.clone();
         }
         state.records.push(record);
     }
@@ -674,6 +799,16 @@ fn perimeters_lag(perimeter: &[(u32, [f64; 3])], matches: &[Option<ScanMatch>], 
 }
 
 /// Trailing iterations whose RMS improved by less than `min_improvement` (relative) on the best before them.
+/// The two outline neighbours of every node with exactly two outline edges.
+fn outline_neighbours(n: usize, faces: &[Vec<u32>]) -> Vec<Option<[u32; 2]>> {
+    let mut seen: Vec<Vec<u32>> = vec![Vec::new(); n];
+    for [a, b] in twinmorph_geom::topo::EdgeTable::new(faces).boundary_edges() {
+        seen[a as usize].push(b);
+        seen[b as usize].push(a);
+    }
+    seen.into_iter().map(|v| (v.len() == 2).then(|| [v[0], v[1]])).collect()
+}
+
 pub fn count_stagnant(records: &[IterationRecord], min_improvement: f64) -> usize {
     let mut best = f64::INFINITY;
     let mut stagnant = 0;
@@ -706,6 +841,8 @@ mod tests {
             inverted: 0,
             damped_retries: 0,
             oscillating: 0,
+            sliding: 0,
+            max_slide: 0.0,
             strays: 0,
             damping_factor: 1.0,
             perimeters_only: false,
