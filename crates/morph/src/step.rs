@@ -97,8 +97,9 @@ pub const CONVERGED_MAX_FACTOR: f64 = 5.0;
 /// Relative rise of the fixed set's RMS in one iteration that rolls it back.
 pub const MAX_RMS_RISE: f64 = 0.02;
 
-/// The moves of the two-sided fit: along the scan for interior nodes (zero where none), and
-/// the perimeter vectors that replace the registered ones of the perimeter nodes that slide.
+/// The moves of the two-sided fit: along the scan for interior nodes (`None` where a node keeps
+/// its normal BC, zero where it is held in place), and the perimeter vectors that replace the
+/// registered ones of the perimeter nodes that slide.
 #[derive(Debug, Clone, Default)]
 struct Slides {
     steps: Vec<Option<[f64; 3]>>,
