@@ -143,32 +143,31 @@ impl ModelIndex {
     pub fn inner_hits(&self, points: &[[f64; 3]], coords: &[[f64; 3]]) -> Option<Vec<Option<Hit>>> {
         let bvh = self.bvh.refit(coords)?;
         let faces = self.triangles();
-        let hits = bvh.closest_batch(points, &QueryOrder::morton(points), &QueryOptions::default(), None, true);
-        Some(hits.into_iter().map(|hit| hit.filter(|h| !self.outline.holds(faces[h.tri as usize], h.bary))).collect())
-    }
-
-    fn over(&self, bvh: &BvhIndex, points: &[[f64; 3]], h: f64) -> Vec<Option<Hit>> {
-        let faces = &bvh.mesh().faces;
-        let hits = bvh.closest_batch(points, &QueryOrder::morton(points), &QueryOptions::default(), None, true);
-        points
-            .iter()
-            .zip(hits)
-            .map(|(p, hit)| hit.filter(|hit| crate::boundary::outline_offset(&self.outline.scan_match(faces, hit), *p) <= BESIDE_MODEL * h))
-            .collect()
+        Some(closest(&bvh, points).into_iter().map(|hit| hit.filter(|h| !self.outline.holds(faces[h.tri as usize], h.bary))).collect())
     }
 
     fn classify(&self, bvh: &BvhIndex, points: &[[f64; 3]], regions: &[Region], h: f64) -> Vec<PointToModel> {
         let faces = &bvh.mesh().faces;
-        self.over(bvh, points, h)
-            .into_iter()
-            .map(|hit| {
+        let hits = closest(bvh, points);
+        points
+            .iter()
+            .zip(&hits)
+            .map(|(p, hit)| {
                 let Some(hit) = hit else { return PointToModel::Beside };
+                if crate::boundary::outline_offset(&self.outline.scan_match(faces, hit), *p) > BESIDE_MODEL * h {
+                    return PointToModel::Beside;
+                }
                 let f = faces[hit.tri as usize];
                 let region = f.iter().map(|&v| regions[v as usize]).max_by_key(|r| *r as u8).unwrap_or_default();
                 PointToModel::Over { distance: hit.distance, region }
             })
             .collect()
     }
+}
+
+/// The closest point on the model of every point, in parallel.
+fn closest(bvh: &BvhIndex, points: &[[f64; 3]]) -> Vec<Option<Hit>> {
+    bvh.closest_batch(points, &QueryOrder::morton(points), &QueryOptions::default(), None, true)
 }
 
 /// Scan-to-model of every `stride`-th point of `points` against the model at `coords`.

@@ -73,20 +73,6 @@ pub struct MorphState {
     pub anchor: Vec<[f64; 3]>,
 }
 
-/// A perimeter node within this share of its mean edge of its registered target may slide
-/// along the outline in the two-sided fit.
-pub const REACHED_SHARE: f64 = 0.1;
-
-/// An outline that turns by more than this (degrees) at a node has a corner there, or a fold's
-/// end: the node stays in the two-sided fit.
-pub const FOLD_TURN: f64 = 60.0;
-
-/// The two-sided fit leaves alone the nodes within this many element rows of one that nothing
-/// holds (uncovered, or a perimeter without its vector): the FE fill of an unmeasured region
-/// follows the in-plane hold of the nodes around it (a bead panel with holes and a crop: RMS
-/// against the clean scan 0.092 mm at 1 row, 0.028 at 2, 0.017 at 5; 0.019 without the fit).
-pub const FREE_ROWS: usize = 5;
-
 /// Share of the fixed set that may lose coverage in one iteration before it is rolled back.
 pub const MAX_LOST_SHARE: f64 = 0.1;
 
@@ -336,12 +322,8 @@ impl<'p, 'a> Morph<'p, 'a> {
             && perimeters_lag(&perimeter, &current.matches, &problem.fe_perimeter, self.element_size);
         let nobody = vec![false; coords.len()];
         let slides = if stage.two_sided && !perimeters_only { self.slides(state, geometry, current) } else { Slides::default() };
-        let mut perimeter = perimeter;
-        for &(i, v) in &slides.perimeter {
-            if let Some(p) = perimeter.iter_mut().find(|p| p.0 == i) {
-                p.1 = v;
-            }
-        }
+        let slid: std::collections::HashMap<u32, [f64; 3]> = slides.perimeter.iter().copied().collect();
+        let perimeter: Vec<(u32, [f64; 3])> = perimeter.into_iter().map(|(i, v)| (i, slid.get(&i).copied().unwrap_or(v))).collect();
         let inputs = BoundaryInputs {
             geometry: NodeGeometry { coords, normals: &geometry.normals, max_edge: &geometry.max_edge, mean_edge: &geometry.mean_edge },
             matches: &current.matches,
@@ -447,17 +429,17 @@ impl<'p, 'a> Morph<'p, 'a> {
             let at = state.anchor.get(i).unwrap_or(&state.coords[i]);
             let Some([a, b]) = self.outline_neighbours[i] else { return false };
             let (x, pa, pb) = (state.coords[i], state.coords[a as usize], state.coords[b as usize]);
-            let corner = twinmorph_geom::vec::angle(sub(x, pa), sub(pb, x)) > FOLD_TURN.to_radians();
+            let corner = twinmorph_geom::vec::angle(sub(x, pa), sub(pb, x)) > two_sided::FOLD_TURN.to_radians();
             !corner
                 && geometry.folds[i].is_none()
-                && targets.get(&(i as u32)).is_some_and(|t| dist(*t, *at) <= REACHED_SHARE * geometry.mean_edge[i])
+                && targets.get(&(i as u32)).is_some_and(|t| dist(*t, *at) <= two_sided::REACHED_SHARE * geometry.mean_edge[i])
         };
         let tris = self.model_index.triangles();
         let turning = two_sided::turning_nodes(&projected, tris, &geometry.normals);
         let perimeters = !state.suspects.perimeters;
         let held = |i: usize| on_scan(i).is_some() || (perimeters && targets.contains_key(&(i as u32)));
         let free: Vec<bool> = (0..projected.len()).map(|i| !held(i)).collect();
-        let near_free = mesh_info::within_rows(&free, FREE_ROWS, &problem.faces);
+        let near_free = mesh_info::within_rows(&free, two_sided::FREE_ROWS, &problem.faces);
         let take: Vec<bool> = (0..projected.len())
             .map(|i| {
                 let eligible = if problem.fe_perimeter[i] { perimeters && slides_along(i) } else { on_scan(i).is_some() };

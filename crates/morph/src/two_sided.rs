@@ -37,6 +37,20 @@ pub const MAX_STEP: f64 = 0.1;
 /// spike). A facet of length L whose node normals differ by φ spans an arc of sagitta ≈ Lφ/8.
 pub const MAX_CHORD_ERRORS: f64 = 2.0;
 
+/// A perimeter node within this share of its mean edge of its registered target may slide
+/// along the outline in the two-sided fit.
+pub const REACHED_SHARE: f64 = 0.1;
+
+/// An outline that turns by more than this (degrees) at a node has a corner there, or a fold's
+/// end: the node stays where it is in the two-sided fit.
+pub const FOLD_TURN: f64 = 60.0;
+
+/// The two-sided fit leaves alone the nodes within this many element rows of one that nothing
+/// holds (uncovered, or a perimeter without its vector): the FE fill of an unmeasured region
+/// follows the in-plane hold of the nodes around it (a bead panel with holes and a crop: RMS
+/// against the clean scan 0.092 mm at 1 row, 0.028 at 2, 0.017 at 5; 0.019 without the fit).
+pub const FREE_ROWS: usize = 5;
+
 /// The model the steps are taken on.
 #[derive(Debug, Clone, Copy)]
 pub struct Inputs<'a> {
