@@ -261,7 +261,7 @@ fn damaged_scans_never_come_out_worse_than_the_nominal_model() {
     let cells = [
         ("noise", noise, [Bar, Bar, Bar]),
         ("crop 10 mm all round", crop, [Safe, Safe, Known]),
-        ("3 holes r 12 mm", holes, [Bar, Bar, Safe]),
+        ("3 holes r 12 mm", holes, [Bar, Bar, Bar]),
         ("0.5 % spikes + 5 debris", spikes, [Bar, Bar, Bar]),
         ("all together", all, [Safe, Safe, Known]),
     ];

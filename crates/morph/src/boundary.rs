@@ -37,6 +37,8 @@ pub enum NodeRole {
     Unassigned,
     /// On a sharp fold that the scan has too: moved onto the scan's fold, both sides' planes.
     FoldVector,
+    /// Uncovered, held to the offset that the fitted fill predicts ([`crate::fill`]).
+    Filled,
 }
 
 impl NodeRole {
@@ -81,6 +83,8 @@ pub struct BoundaryInputs<'a> {
     /// The two-sided fit's move along the scan per node (empty, or `None`, where none): added
     /// to the node's normal BC, which becomes a vector (a zero move holds it in place).
     pub tangential: &'a [Option<[f64; 3]>],
+    /// The fitted fill's normal BC value per uncovered node (empty, or `None`, where none).
+    pub fill: &'a [Option<f64>],
 }
 
 /// A node whose distance changed sign at each of its last two normal BCs, keeping more than
@@ -170,6 +174,12 @@ pub fn build(inp: &BoundaryInputs<'_>, stage: &StageValues) -> Boundary {
             let f = stage.weight.weight(twinmorph_geom::vec::norm(u), inp.element_size);
             roles[i] = NodeRole::FoldVector;
             load.prescribed.push((i as u32, Prescribed::Vector(u.map(|c| c * f))));
+            continue;
+        }
+        if let (Err(NodeRole::Uncovered), Some(value)) = (filtered, inp.fill.get(i).copied().flatten()) {
+            roles[i] = NodeRole::Filled;
+            values[i] = value;
+            load.prescribed.push((i as u32, Prescribed::Normal { normal: inp.geometry.normals[i], value }));
             continue;
         }
         let b = match filtered {
@@ -346,7 +356,7 @@ mod tests {
 
     /// The load case of the plate `c` with matches `m` and perimeter vectors `perimeter`.
     fn build_on(c: &[[f64; 3]], m: &[Option<ScanMatch>], perimeter: &[(u32, [f64; 3])], edit: impl Fn(&mut StageValues)) -> Boundary {
-        build_sliding(c, m, perimeter, &[], edit)
+        build_sliding(c, m, perimeter, &[], &[], edit)
     }
 
     fn build_sliding(
@@ -354,6 +364,7 @@ mod tests {
         m: &[Option<ScanMatch>],
         perimeter: &[(u32, [f64; 3])],
         tangential: &[Option<[f64; 3]>],
+        fill: &[Option<f64>],
         edit: impl Fn(&mut StageValues),
     ) -> Boundary {
         let n = c.len();
@@ -369,6 +380,7 @@ mod tests {
             element_size: 1.0,
             previous: &[],
             tangential,
+            fill,
             far_step: None,
         };
         let mut st = MorphParams::default().initial;
@@ -382,7 +394,7 @@ mod tests {
         let mut tangential = vec![None; c.len()];
         tangential[60] = Some([0.1, -0.05, 0.0]);
         tangential[61] = Some([0.0; 3]);
-        let b = build_sliding(&c, &m, &[], &tangential, |s| s.class_a.n = 1);
+        let b = build_sliding(&c, &m, &[], &tangential, &[], |s| s.class_a.n = 1);
         let of = |i: u32| b.load.prescribed.iter().find(|p| p.0 == i).map(|p| p.1);
         let value = b.values[60];
         assert!(value > 0.0);
@@ -390,6 +402,20 @@ mod tests {
         assert_eq!(of(61), Some(Prescribed::Vector([0.0, 0.0, b.values[61]])));
         assert!(matches!(of(62), Some(Prescribed::Normal { .. })));
         assert_eq!((b.sliding, b.max_slide), (1, 0.1f64.hypot(0.05)));
+    }
+
+    #[test]
+    fn an_uncovered_node_with_a_fill_value_is_held_to_it_and_one_without_stays_free() {
+        let (c, mut m) = plate(0.02);
+        m[5] = None;
+        m[6] = None;
+        let mut fill = vec![None; c.len()];
+        fill[5] = Some(0.3);
+        let b = build_sliding(&c, &m, &[], &[], &fill, |_| {});
+        let of = |i: u32| b.load.prescribed.iter().find(|p| p.0 == i).map(|p| p.1);
+        assert_eq!(b.roles[5], NodeRole::Filled);
+        assert_eq!(of(5), Some(Prescribed::Normal { normal: [0.0, 0.0, 1.0], value: 0.3 }));
+        assert_eq!((b.roles[6], of(6)), (NodeRole::Uncovered, None));
     }
 
     #[test]
@@ -415,6 +441,7 @@ mod tests {
             element_size: 1.0,
             previous: &previous,
             tangential: &[],
+            fill: &[],
             far_step: None,
         };
         let mut st = MorphParams::default().initial;

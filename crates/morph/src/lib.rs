@@ -4,6 +4,7 @@
 pub mod alignment;
 pub mod boundary;
 pub mod compare;
+pub mod fill;
 pub mod mesh_info;
 pub mod params;
 pub mod perimeters;

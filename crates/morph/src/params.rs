@@ -131,6 +131,11 @@ pub struct StageValues {
     /// surface so that the scan's points lie on the facets ([`crate::two_sided`]).
     #[serde(default)]
     pub two_sided: bool,
+    /// The fitted fill: uncovered measured nodes near the covered ones are held to the offsets
+    /// that a smooth field fitted to the covered nodes predicts ([`crate::fill`]); the others
+    /// are filled by the FE solution alone.
+    #[serde(default)]
+    pub fitted_fill: bool,
 }
 
 /// When a relaxing stage takes over (§3.4 "Relaxing parameters"). Checked after each
@@ -176,6 +181,8 @@ pub struct Stage {
     pub weight: Option<WeightFunction>,
     #[serde(default)]
     pub two_sided: Option<bool>,
+    #[serde(default)]
+    pub fitted_fill: Option<bool>,
 }
 
 impl Stage {
@@ -194,7 +201,8 @@ impl Stage {
             hold_class_a,
             coarsening,
             weight,
-            two_sided
+            two_sided,
+            fitted_fill
         );
     }
 }
@@ -309,6 +317,7 @@ impl Default for MorphParams {
                 coarsening: Coarsening::Literal,
                 weight: WeightFunction::default(),
                 two_sided: false,
+                fitted_fill: false,
             },
             relax: vec![
                 Stage {
@@ -322,6 +331,7 @@ impl Default for MorphParams {
                     class_a: Some(ClassParams { upper: Some(0.05), n: 1 }),
                     class_b: Some(ClassParams { upper: Some(1.0), n: 1 }),
                     two_sided: Some(true),
+                    fitted_fill: Some(true),
                     ..Stage::empty(Condition::RmsBelow(0.1))
                 },
             ],
@@ -346,6 +356,7 @@ impl Stage {
             coarsening: None,
             weight: None,
             two_sided: None,
+            fitted_fill: None,
         }
     }
 }

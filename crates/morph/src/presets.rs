@@ -17,6 +17,7 @@ fn paper_stage(search: f64, rows: usize, angle: f64, na: usize, nb: usize, nc: u
         coarsening: Coarsening::Literal,
         weight: WeightFunction::Paper { scale: None, min_scale: None },
         two_sided: false,
+        fitted_fill: false,
     }
 }
 

@@ -55,6 +55,9 @@ pub struct RoleCounts {
     /// Nodes on sharp folds moved onto the scan's fold.
     #[serde(default)]
     pub fold_vector: usize,
+    /// Uncovered nodes held to the fitted fill's prediction.
+    #[serde(default)]
+    pub filled: usize,
 }
 
 impl RoleCounts {
@@ -73,6 +76,7 @@ impl RoleCounts {
                 NodeRole::Uncovered => c.uncovered += 1,
                 NodeRole::NotMeasured => c.not_measured += 1,
                 NodeRole::FoldVector => c.fold_vector += 1,
+                NodeRole::Filled => c.filled += 1,
                 NodeRole::Unassigned => {}
             }
         }

@@ -7,7 +7,7 @@ use crate::params::{Condition, MorphParams, StageValues};
 use crate::problem::{covered_sample, signed_distances, Matches, Problem, MIN_COVERED_FRACTION};
 use crate::report::*;
 use crate::scan_to_model::{node_regions, scan_to_model, stride_for, ModelIndex, Region, ScanToModel};
-use crate::two_sided;
+use crate::{fill, two_sided};
 use std::collections::HashSet;
 use twinmorph_fe::{LoadCase, Prescribed};
 use twinmorph_geom::vec::{add, dist, dot, sub};
@@ -322,6 +322,7 @@ impl<'p, 'a> Morph<'p, 'a> {
             && perimeters_lag(&perimeter, &current.matches, &problem.fe_perimeter, self.element_size);
         let nobody = vec![false; coords.len()];
         let slides = if stage.two_sided && !perimeters_only { self.slides(state, geometry, current) } else { Slides::default() };
+        let fill = if stage.fitted_fill && !perimeters_only { self.fill_values(coords, geometry, current, &stage) } else { Vec::new() };
         let slid: std::collections::HashMap<u32, [f64; 3]> = slides.perimeter.iter().copied().collect();
         let perimeter: Vec<(u32, [f64; 3])> = perimeter.into_iter().map(|(i, v)| (i, slid.get(&i).copied().unwrap_or(v))).collect();
         let inputs = BoundaryInputs {
@@ -335,6 +336,7 @@ impl<'p, 'a> Morph<'p, 'a> {
             previous: &state.previous,
             far_step,
             tangential: &slides.steps,
+            fill: &fill,
         };
         let mut boundary = boundary::build(&inputs, &stage);
         boundary.sliding += slides.perimeter.len();
@@ -350,6 +352,32 @@ impl<'p, 'a> Morph<'p, 'a> {
             restrained,
             strays: current.strays,
         }
+    }
+
+    /// The fitted fill's normal BC values (along each node's normal now) for the uncovered
+    /// measured nodes, from the offsets of the covered nodes' matches from the nominal surface
+    /// (sliding nodes included: a node's offset is measured as the fill's is applied).
+    fn fill_values(&self, coords: &[[f64; 3]], geometry: &Geometry, current: &Matches, stage: &StageValues) -> Vec<Option<f64>> {
+        let (nominal, n0) = (&self.problem.model.coords, &self.nominal_geometry.normals);
+        let usable = |i: usize| current.matches[i].filter(|m| self.problem.measured[i] && m.distance <= stage.search_distance);
+        let uncovered: Vec<usize> = (0..coords.len())
+            .filter(|&i| self.problem.measured[i] && usable(i).is_none_or(|m| boundary::is_uncovered(&m, coords[i], geometry.mean_edge[i])))
+            .collect();
+        if uncovered.is_empty() {
+            return Vec::new();
+        }
+        let samples: Vec<fill::Sample> = (0..coords.len())
+            .filter_map(|i| usable(i).filter(|m| !m.on_boundary).map(|m| (i, m)))
+            .map(|(i, m)| fill::Sample { at: nominal[i], normal: n0[i], offset: dot(sub(m.point, nominal[i]), n0[i]) })
+            .collect();
+        let queries: Vec<_> = uncovered.iter().map(|&i| (nominal[i], n0[i])).collect();
+        let predicted = fill::predicted_offsets(&samples, &queries, self.element_size);
+        let mut values = vec![None; coords.len()];
+        for (&i, offset) in uncovered.iter().zip(predicted) {
+            let along = dot(geometry.normals[i], n0[i]);
+            values[i] = offset.filter(|_| along.abs() >= 0.5).map(|o| (o - dot(sub(coords[i], nominal[i]), n0[i])) / along);
+        }
+        values
     }
 
     /// Rows near FE perimeters and near the scan's coverage outline get no normal BCs.
