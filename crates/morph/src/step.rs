@@ -316,6 +316,10 @@ impl<'p, 'a> Morph<'p, 'a> {
         if state.suspects.removed_rows {
             (stage.remove_rows, stage.outline_rows) = (0, 0);
         }
+        // the rows next to a perimeter are left to its vector BCs; without them they take BCs
+        if state.suspects.perimeters {
+            stage.remove_rows = 0;
+        }
         let blocked = self.blocked_rows(coords, geometry, current, &stage);
         let perimeter = if state.suspects.perimeters { Vec::new() } else { self.perimeter_vectors(coords, &stage) };
         let perimeters_only = self.params.perimeters.perimeters_first

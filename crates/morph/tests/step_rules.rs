@@ -122,3 +122,20 @@ fn a_nominal_model_on_the_scan_is_converged_not_rejected() {
         assert!(report.rejected.is_none());
     });
 }
+
+/// The rows next to a perimeter are left to its vector BCs; once those are dropped as
+/// suspects, nothing else would move the rows (a coarse plate cropped by a third of an element
+/// stagnated 3.9 mm off the scan): they take normal BCs.
+#[test]
+fn without_the_perimeter_vectors_the_rows_next_to_the_perimeter_take_bcs() {
+    use twinmorph_morph::boundary::NodeRole;
+    with_morph(2.0, |problem, morph| {
+        let mut state = morph.start();
+        let geometry = twinmorph_morph::step::Geometry::of(&state.coords, &problem.faces);
+        let plan = morph.plan(&state, &geometry, &morph.nominal);
+        assert!(plan.boundary.roles.contains(&NodeRole::FilteredRows));
+        state.suspects.perimeters = true;
+        let redo = morph.plan(&state, &geometry, &morph.nominal);
+        assert!(!redo.boundary.roles.contains(&NodeRole::FilteredRows), "rows removed without perimeter vectors");
+    });
+}
