@@ -320,13 +320,18 @@ impl<'p, 'a> Morph<'p, 'a> {
         if state.suspects.perimeters {
             stage.remove_rows = 0;
         }
-        let blocked = self.blocked_rows(coords, geometry, current, &stage);
+        let uncovered = self.uncovered(coords, geometry, current, &stage);
+        let blocked = self.blocked_rows(&uncovered, &stage);
         let perimeter = if state.suspects.perimeters { Vec::new() } else { self.perimeter_vectors(coords, &stage) };
         let perimeters_only = self.params.perimeters.perimeters_first
             && perimeters_lag(&perimeter, &current.matches, &problem.fe_perimeter, self.element_size);
         let nobody = vec![false; coords.len()];
         let slides = if stage.two_sided && !perimeters_only { self.slides(state, geometry, current) } else { Slides::default() };
-        let fill = if stage.fitted_fill && !perimeters_only { self.fill_values(coords, geometry, current, &stage) } else { Vec::new() };
+        let fill = if stage.fitted_fill && !perimeters_only {
+            self.fill_values(coords, geometry, current, &stage, &uncovered)
+        } else {
+            Vec::new()
+        };
         let slid: std::collections::HashMap<u32, [f64; 3]> = slides.perimeter.iter().copied().collect();
         let perimeter: Vec<(u32, [f64; 3])> = perimeter.into_iter().map(|(i, v)| (i, slid.get(&i).copied().unwrap_or(v))).collect();
         let inputs = BoundaryInputs {
@@ -361,17 +366,23 @@ impl<'p, 'a> Morph<'p, 'a> {
     /// The fitted fill's normal BC values (along each node's normal now) for the uncovered
     /// measured nodes, from the offsets of the covered nodes' matches from the nominal surface
     /// (sliding nodes included: a node's offset is measured as the fill's is applied).
-    fn fill_values(&self, coords: &[[f64; 3]], geometry: &Geometry, current: &Matches, stage: &StageValues) -> Vec<Option<f64>> {
+    fn fill_values(
+        &self,
+        coords: &[[f64; 3]],
+        geometry: &Geometry,
+        current: &Matches,
+        stage: &StageValues,
+        uncovered: &[bool],
+    ) -> Vec<Option<f64>> {
         let (nominal, n0) = (&self.problem.model.coords, &self.nominal_geometry.normals);
-        let usable = |i: usize| current.matches[i].filter(|m| self.problem.measured[i] && m.distance <= stage.search_distance);
-        let uncovered: Vec<usize> = (0..coords.len())
-            .filter(|&i| self.problem.measured[i] && usable(i).is_none_or(|m| boundary::is_uncovered(&m, coords[i], geometry.mean_edge[i])))
-            .collect();
+        let uncovered: Vec<usize> = (0..coords.len()).filter(|&i| uncovered[i]).collect();
         if uncovered.is_empty() {
             return Vec::new();
         }
+        let on_scan =
+            |i: usize| current.matches[i].filter(|m| self.problem.measured[i] && m.distance <= stage.search_distance && !m.on_boundary);
         let samples: Vec<fill::Sample> = (0..coords.len())
-            .filter_map(|i| usable(i).filter(|m| !m.on_boundary).map(|m| (i, m)))
+            .filter_map(|i| on_scan(i).map(|m| (i, m)))
             .map(|(i, m)| fill::Sample { at: nominal[i], normal: n0[i], offset: dot(sub(m.point, nominal[i]), n0[i]) })
             .collect();
         let queries: Vec<_> = uncovered.iter().map(|&i| (nominal[i], n0[i])).collect();
@@ -384,22 +395,27 @@ impl<'p, 'a> Morph<'p, 'a> {
         values
     }
 
-    /// Rows near FE perimeters and near the scan's coverage outline get no normal BCs.
-    fn blocked_rows(&self, coords: &[[f64; 3]], geometry: &Geometry, current: &Matches, stage: &StageValues) -> Vec<bool> {
-        let problem = self.problem;
-        let faces = &problem.faces;
-        let n = coords.len();
-        let uncovered: Vec<bool> = (0..n)
+    /// The measured nodes the scan does not cover in this stage: no match within its search
+    /// distance, or one beside the scan's outline.
+    fn uncovered(&self, coords: &[[f64; 3]], geometry: &Geometry, current: &Matches, stage: &StageValues) -> Vec<bool> {
+        (0..coords.len())
             .map(|i| {
-                problem.measured[i]
+                self.problem.measured[i]
                     && match &current.matches[i] {
                         None => true,
                         Some(m) => m.distance > stage.search_distance || boundary::is_uncovered(m, coords[i], geometry.mean_edge[i]),
                     }
             })
-            .collect();
+            .collect()
+    }
+
+    /// Rows near FE perimeters and near the scan's coverage outline get no normal BCs.
+    fn blocked_rows(&self, uncovered: &[bool], stage: &StageValues) -> Vec<bool> {
+        let problem = self.problem;
+        let faces = &problem.faces;
+        let n = uncovered.len();
         let near_outline =
-            if stage.outline_rows > 0 { mesh_info::within_rows(&uncovered, stage.outline_rows, faces) } else { vec![false; n] };
+            if stage.outline_rows > 0 { mesh_info::within_rows(uncovered, stage.outline_rows, faces) } else { vec![false; n] };
         let open: Vec<bool> = (0..n).map(|i| problem.measured[i] && !uncovered[i] && !near_outline[i]).collect();
         let near_perimeter = self.perimeter_rows(&open, stage.remove_rows);
         (0..n).map(|i| near_perimeter[i] || near_outline[i]).collect()
